@@ -1,0 +1,124 @@
+//! The radial-polynomial fisheye camera (SPEC §2), the model of WoodScape and of the paper.
+
+use crate::{Camera, RadialPoly};
+use anyhow::{bail, Result};
+
+/// Radial-polynomial fisheye camera.
+///
+/// Projection of `(X, Y, Z)`: `χ = √(X²+Y²)`, `θ = atan2(χ, Z)`, `ρ = p(θ)`,
+/// `u = cx + ρ·X/χ`, `v = cy + a·ρ·Y/χ` (pixels; `(cx, cy)` when `χ = 0`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FisheyeCamera {
+    poly: RadialPoly,
+    /// Principal point `[cx, cy]` in pixels (SPEC §1 convention).
+    principal_point: [f64; 2],
+    /// `a`: vertical pixel scale relative to horizontal.
+    aspect_ratio: f64,
+    /// `[width, height]` in pixels.
+    size: [u32; 2],
+}
+
+impl FisheyeCamera {
+    /// Errors on non-finite values, a non-positive aspect ratio or size, or a non-invertible polynomial.
+    pub fn new(coeffs: &[f64], principal_point: [f64; 2], aspect_ratio: f64, size: [u32; 2]) -> Result<Self> {
+        let poly = RadialPoly::new(coeffs)?;
+        if !principal_point.iter().all(|v| v.is_finite()) {
+            bail!("principal point {principal_point:?} is not finite");
+        }
+        if !(aspect_ratio.is_finite() && aspect_ratio > 0.0) {
+            bail!("aspect ratio {aspect_ratio} must be finite and > 0");
+        }
+        if size[0] == 0 || size[1] == 0 {
+            bail!("image size {size:?} must be positive");
+        }
+        Ok(FisheyeCamera { poly, principal_point, aspect_ratio, size })
+    }
+
+    pub fn poly(&self) -> &RadialPoly {
+        &self.poly
+    }
+    pub fn coeffs(&self) -> &[f64] {
+        self.poly.coeffs()
+    }
+    pub fn principal_point(&self) -> [f64; 2] {
+        self.principal_point
+    }
+    pub fn aspect_ratio(&self) -> f64 {
+        self.aspect_ratio
+    }
+    /// End of the invertible range of θ (radians): points beyond it cannot be projected.
+    pub fn theta_max(&self) -> f64 {
+        self.poly.theta_max()
+    }
+    /// Full field of view the model can represent, `2·θ_max`, in degrees.
+    pub fn fov_deg(&self) -> f64 {
+        2.0 * self.theta_max().to_degrees()
+    }
+
+    /// The same camera for the image resized to `new_size` (SPEC §1: `x' = (x + 0.5)·s − 0.5`).
+    /// Coefficients scale by the horizontal factor; a non-uniform resize changes the aspect ratio.
+    pub fn resized(&self, new_size: [u32; 2]) -> Result<Self> {
+        let sx = new_size[0] as f64 / self.size[0] as f64;
+        let sy = new_size[1] as f64 / self.size[1] as f64;
+        let coeffs: Vec<f64> = self.coeffs().iter().map(|k| k * sx).collect();
+        let pp = [(self.principal_point[0] + 0.5) * sx - 0.5, (self.principal_point[1] + 0.5) * sy - 0.5];
+        FisheyeCamera::new(&coeffs, pp, self.aspect_ratio * sy / sx, new_size)
+    }
+
+    /// The same camera for the sub-image whose top-left pixel is `(x0, y0)` in this image.
+    pub fn cropped(&self, offset: [u32; 2], new_size: [u32; 2]) -> Result<Self> {
+        if offset[0] + new_size[0] > self.size[0] || offset[1] + new_size[1] > self.size[1] {
+            bail!("crop {new_size:?} at {offset:?} does not fit in the {:?} image", self.size);
+        }
+        let pp = [self.principal_point[0] - offset[0] as f64, self.principal_point[1] - offset[1] as f64];
+        FisheyeCamera::new(self.coeffs(), pp, self.aspect_ratio, new_size)
+    }
+
+    /// Centre-crop to a square (offset `floor((W − H)/2)` along the longer side, SPEC §9), then resize
+    /// to `side × side`.
+    pub fn square_resized(&self, side: u32) -> Result<Self> {
+        let [w, h] = self.size;
+        let s = w.min(h);
+        let off = [(w - s) / 2, (h - s) / 2];
+        self.cropped(off, [s, s])?.resized([side, side])
+    }
+}
+
+impl Camera for FisheyeCamera {
+    #[inline]
+    fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
+        let [x, y, z] = p;
+        let chi = (x * x + y * y).sqrt();
+        let [cx, cy] = self.principal_point;
+        if !(chi.is_finite() && z.is_finite()) {
+            return None;
+        }
+        if chi == 0.0 {
+            // On the optical axis: valid in front of the camera; behind it θ = π.
+            return if z > 0.0 || self.theta_max() >= std::f64::consts::PI { Some([cx, cy]) } else { None };
+        }
+        let theta = chi.atan2(z);
+        if theta > self.theta_max() {
+            return None;
+        }
+        let rho = self.poly.eval(theta);
+        Some([cx + rho * x / chi, cy + self.aspect_ratio * rho * y / chi])
+    }
+
+    #[inline]
+    fn unproject(&self, px: [f64; 2]) -> Option<[f64; 3]> {
+        let x = px[0] - self.principal_point[0];
+        let y = (px[1] - self.principal_point[1]) / self.aspect_ratio;
+        let rho = (x * x + y * y).sqrt();
+        if rho == 0.0 {
+            return Some([0.0, 0.0, 1.0]);
+        }
+        let theta = self.poly.inverse(rho)?;
+        let s = theta.sin() / rho;
+        Some([s * x, s * y, theta.cos()])
+    }
+
+    fn size(&self) -> [u32; 2] {
+        self.size
+    }
+}

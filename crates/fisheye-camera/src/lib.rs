@@ -1,0 +1,19 @@
+//! Camera models for fisheye images (SPEC §1–§3).
+//!
+//! Conventions used everywhere in this crate:
+//! - Pixel coordinates are `[x, y]` = (column, row) in pixels; pixel centres sit at integer coordinates,
+//!   so a `W×H` image covers `[-0.5, W-0.5) × [-0.5, H-0.5)` (OpenCV's convention).
+//! - Camera frame: x right, y down, z forward. Rays returned by `unproject` are unit vectors.
+//! - Angles are radians unless a name says `_deg`.
+//! - Invalid results (a point beyond the model's invertible range, a pixel outside `p(θ_max)`) are `None`
+//!   (or NaN in bulk grids), never a guess.
+
+mod camera;
+mod fisheye;
+mod pinhole;
+mod poly;
+
+pub use camera::{inside_image, Camera};
+pub use fisheye::FisheyeCamera;
+pub use pinhole::PinholeCamera;
+pub use poly::RadialPoly;

@@ -1,0 +1,143 @@
+//! `cargo xtask` — the project's runner.
+//!
+//! It builds with nothing but the standard library, so it works on a fresh machine. For every command it
+//! first prepares the environment the real binaries need (see [`env`]): libtorch through a cached Python
+//! venv holding `torch==2.13.0`, and OpenCV through the system packages. Then it either runs the test
+//! suite (`cargo xtask test`) or builds the `fsp` binary in release mode and runs it with the arguments.
+
+mod env;
+
+use std::process::{Command, ExitCode};
+
+/// Commands forwarded to the `fsp` binary, with the one-line description `cargo xtask --help` shows.
+const FORWARDED: &[(&str, &str)] = &[
+    ("demo", "The main job on embedded sample data: train (demo preset), benchmark, report"),
+    ("camera-info", "Print size, principal point, theta_max, field of view and validity of a camera"),
+    ("fit-camera", "Fit the radial-polynomial model to a RobotCar SDK distortion LUT"),
+    ("make-luts", "Sample train/test warp banks and write their LUT files"),
+    ("warp-image", "Warp one image through one warp of a bank"),
+    ("warp-figure", "Write the paper's Figure 3 (original, warped, unwarped, |difference|)"),
+    ("detect", "Detect keypoints and descriptors in an image with SuperPoint weights"),
+    ("match", "Draw mutual-nearest-neighbour matches between two images"),
+    ("make-samples", "Build the embedded HPatches- and RobotCar-layout sample sets"),
+    ("bench-hpatches", "Repeatability and homography correctness on HPatches (Tables 1, 2)"),
+    ("eval-robotcar", "Repeatability, M_c and RMSE on fisheye pairs (Tables 1, 2)"),
+    ("shapes", "Generate the synthetic-shapes dataset"),
+    ("adapt", "Fisheye or homographic adaptation: pseudo ground-truth keypoints"),
+    ("train", "Train MagicPoint / SuperPoint (whole pipeline or one stage)"),
+];
+
+fn usage() -> String {
+    let mut s = String::from(
+        "cargo xtask <COMMAND> [ARGS...]\n\n\
+         Runner commands:\n  \
+         test            Format check, clippy (warnings are errors) and the whole workspace's tests\n  \
+         setup           Only prepare libtorch (cached venv) and OpenCV (system packages)\n  \
+         env             Print shell exports for using cargo/the binaries directly: eval \"$(cargo xtask env)\"\n\n\
+         Project commands (run the release `fsp` binary; `cargo xtask <COMMAND> --help` explains each):\n",
+    );
+    for (name, what) in FORWARDED {
+        s.push_str(&format!("  {name:<15} {what}\n"));
+    }
+    s.push_str(
+        "\nEnvironment: LIBTORCH (use this libtorch instead of the cached venv), FSP_CACHE_DIR (cache root,\n\
+         default $XDG_CACHE_HOME/fisheye-superpoint or ~/.cache/fisheye-superpoint), FSP_SKIP_OPENCV_INSTALL=1.\n",
+    );
+    s
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(cmd) = args.first().map(String::as_str) else {
+        eprint!("{}", usage());
+        return ExitCode::from(2);
+    };
+    let rest = &args[1..];
+    let result = match cmd {
+        "-h" | "--help" | "help" => {
+            print!("{}", usage());
+            return ExitCode::SUCCESS;
+        }
+        "setup" => env::prepare().map(|_| ()),
+        "env" => env::prepare().map(|e| print!("{}", e.shell_exports())),
+        "test" => run_tests(rest),
+        c if FORWARDED.iter().any(|(n, _)| *n == c) => run_fsp(&args),
+        other => {
+            eprintln!("error: unknown command `{other}`\n\n{}", usage());
+            return ExitCode::from(2);
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}
+
+fn status(mut cmd: Command, what: &str) -> Result<(), String> {
+    let st = cmd.status().map_err(|e| format!("{what}: could not start: {e}"))?;
+    if st.success() {
+        Ok(())
+    } else {
+        Err(format!("{what} failed ({st})"))
+    }
+}
+
+/// `cargo xtask test [--no-lint] [-- <cargo test args>]`
+fn run_tests(rest: &[String]) -> Result<(), String> {
+    if rest.iter().any(|a| a == "-h" || a == "--help") {
+        println!(
+            "cargo xtask test [--no-lint] [-- ARGS]\n\n\
+             Prepares libtorch and OpenCV, then runs `cargo fmt --check`, `cargo clippy --workspace\n\
+             --all-targets -D warnings` and `cargo test --workspace` (ARGS go to cargo test)."
+        );
+        return Ok(());
+    }
+    let lint = !rest.iter().any(|a| a == "--no-lint");
+    let extra: Vec<&String> = rest.iter().skip_while(|a| *a != "--").skip(1).collect();
+    let e = env::prepare()?;
+    if lint {
+        let mut fmt = cargo();
+        fmt.args(["fmt", "--all", "--", "--check"]);
+        status(fmt, "cargo fmt --check (run `cargo fmt --all` to fix)")?;
+        let mut clippy = cargo();
+        clippy.args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]);
+        e.apply(&mut clippy);
+        status(clippy, "cargo clippy")?;
+    }
+    let mut test = cargo();
+    test.args(["test", "--workspace"]);
+    test.args(extra);
+    e.apply(&mut test);
+    status(test, "cargo test")
+}
+
+/// Build the release `fsp` binary and run it with the given arguments.
+fn run_fsp(args: &[String]) -> Result<(), String> {
+    let e = env::prepare()?;
+    let mut build = cargo();
+    build.args(["build", "--release", "--quiet", "-p", "fsp-cli", "--bin", "fsp"]);
+    e.apply(&mut build);
+    status(build, "building the fsp binary")?;
+    let target = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| {
+        let root = env::workspace_root();
+        root.join("target").to_string_lossy().into_owned()
+    });
+    let bin = std::path::Path::new(&target).join("release").join("fsp");
+    let mut run = Command::new(&bin);
+    run.args(args);
+    e.apply(&mut run);
+    let st = run.status().map_err(|err| format!("could not start {}: {err}", bin.display()))?;
+    if st.success() {
+        Ok(())
+    } else {
+        // The binary already printed its own error; just propagate the exit code.
+        std::process::exit(st.code().unwrap_or(1));
+    }
+}
