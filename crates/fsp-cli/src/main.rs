@@ -1,1 +1,62 @@
-fn main() {}
+//! `fsp`: every command of the project. Normally started through `cargo xtask <command>`, which
+//! prepares libtorch and OpenCV first; the binary also runs directly (libtorch's path is baked in).
+
+mod camera_cmd;
+mod net_cmd;
+mod shapes_cmd;
+mod warp_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "fsp",
+    version,
+    about = "FisheyeSuperPoint: fisheye geometry, keypoints, training and benchmarks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Print size, principal point, theta_max, field of view and validity of a camera file.
+    CameraInfo(camera_cmd::CameraInfoArgs),
+    /// Fit the radial-polynomial model to a RobotCar SDK distortion LUT.
+    FitCamera(camera_cmd::FitCameraArgs),
+    /// Sample disjoint train/test warp banks and write their LUT files.
+    MakeLuts(warp_cmd::MakeLutsArgs),
+    /// Warp one image through one warp of a bank.
+    WarpImage(warp_cmd::WarpImageArgs),
+    /// Write the paper's Figure 3: original, warped, unwarped, |difference|.
+    WarpFigure(warp_cmd::WarpFigureArgs),
+    /// Detect keypoints and descriptors with SuperPoint weights.
+    Detect(net_cmd::DetectArgs),
+    /// Draw mutual-nearest-neighbour matches between two images.
+    Match(net_cmd::MatchArgs),
+    /// Generate the synthetic-shapes dataset.
+    Shapes(shapes_cmd::ShapesArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.cmd {
+        Cmd::CameraInfo(a) => camera_cmd::camera_info(a),
+        Cmd::FitCamera(a) => camera_cmd::fit_camera(a),
+        Cmd::MakeLuts(a) => warp_cmd::make_luts(a),
+        Cmd::WarpImage(a) => warp_cmd::warp_image(a),
+        Cmd::WarpFigure(a) => warp_cmd::warp_figure(a),
+        Cmd::Detect(a) => net_cmd::detect(a),
+        Cmd::Match(a) => net_cmd::match_images(a),
+        Cmd::Shapes(a) => shapes_cmd::shapes(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
