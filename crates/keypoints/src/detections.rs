@@ -1,4 +1,5 @@
 use anyhow::Result;
+use image::GrayImage;
 
 /// Descriptors of a set of keypoints, row `i` belonging to point `i`.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,13 +50,5 @@ pub trait Detector: Send + Sync {
     fn has_descriptors(&self) -> bool;
     /// Detect on an 8-bit grey image: box NMS of side `nms` px (SPEC §5), then at most `k` points,
     /// best first.
-    fn detect(&self, image: &GrayU8, nms: u32, k: usize) -> Result<Detections>;
-}
-
-/// An 8-bit grey image, row-major, `data.len() == width·height`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GrayU8 {
-    pub width: u32,
-    pub height: u32,
-    pub data: Vec<u8>,
+    fn detect(&self, image: &GrayImage, nms: u32, k: usize) -> Result<Detections>;
 }

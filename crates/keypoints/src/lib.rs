@@ -5,4 +5,4 @@
 
 mod detections;
 
-pub use detections::{Descriptors, Detections, Detector, GrayU8};
+pub use detections::{Descriptors, Detections, Detector};
