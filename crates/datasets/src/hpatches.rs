@@ -1,0 +1,237 @@
+//! HPatches, `hpatches-sequences-release` layout (SPEC §6): one folder per sequence, `i_*` for
+//! illumination and `v_*` for viewpoint changes, each holding `1.ppm … 6.ppm` and `H_1_2 … H_1_6`
+//! (3×3, whitespace separated) mapping pixels of image 1 to pixels of image n. Pairs are (1, n).
+//!
+//! Benchmarks resize both images of a pair to one target size (320×240 for repeatability, 640×480
+//! for H_c). Each image has its own scale factors, and the homography is adjusted for both with the
+//! SPEC §1 convention `x' = (x + 0.5)·s − 0.5`: `H' = S_n · H · S_1⁻¹` ([`resized_homography`]).
+
+use crate::{prep, Subset};
+use anyhow::{bail, Context, Result};
+use image::GrayImage;
+use nalgebra::Matrix3;
+use std::path::{Path, PathBuf};
+
+/// Number of images per sequence.
+pub const IMAGES_PER_SEQUENCE: usize = 6;
+
+/// One HPatches sequence, checked on load: its six images exist and its five homographies parse.
+#[derive(Clone, Debug)]
+pub struct Sequence {
+    /// Folder name, e.g. `i_ajuntament`.
+    pub name: String,
+    pub subset: Subset,
+    pub dir: PathBuf,
+    /// `homographies[n - 2]` = `H_1_n` (image 1 → image n, pixels), n = 2..=6.
+    pub homographies: [Matrix3<f64>; IMAGES_PER_SEQUENCE - 1],
+}
+
+impl Sequence {
+    /// Path of image `n` (1-based, 1..=6).
+    pub fn image_path(&self, n: usize) -> PathBuf {
+        self.dir.join(format!("{n}.ppm"))
+    }
+
+    /// `H_1_n` for n = 2..=6.
+    pub fn homography(&self, n: usize) -> Result<Matrix3<f64>> {
+        if !(2..=IMAGES_PER_SEQUENCE).contains(&n) {
+            bail!("sequence {}: no homography H_1_{n} (pairs are (1, n), n = 2..=6)", self.name);
+        }
+        Ok(self.homographies[n - 2])
+    }
+}
+
+/// A resized image pair (1, n) of a sequence, as the benchmarks use it.
+#[derive(Clone, Debug)]
+pub struct Pair {
+    /// Sequence name.
+    pub sequence: String,
+    pub subset: Subset,
+    /// The second image's index n (2..=6).
+    pub index: usize,
+    /// Image 1, 8-bit grey (SPEC §9 grey conversion, area resize, `floor(v + 0.5)`).
+    pub image_a: GrayImage,
+    /// Image n, likewise.
+    pub image_b: GrayImage,
+    /// Ground truth mapping pixels of `image_a` to pixels of `image_b` at the resized sizes.
+    pub h: Matrix3<f64>,
+}
+
+impl Pair {
+    /// `"<sequence>/1_<n>"`, unique within a data set.
+    pub fn name(&self) -> String {
+        format!("{}/1_{}", self.sequence, self.index)
+    }
+}
+
+/// Read every sequence under `root` (folders whose names start with `i_` or `v_`; anything else is
+/// ignored), sorted by name. Errors name the missing image or the malformed homography file; a root
+/// with no sequence at all is an error too.
+pub fn load_sequences(root: &Path) -> Result<Vec<Sequence>> {
+    let entries =
+        std::fs::read_dir(root).with_context(|| format!("reading HPatches folder {}", root.display()))?;
+    let mut seqs = Vec::new();
+    for entry in entries {
+        let entry = entry.with_context(|| format!("reading HPatches folder {}", root.display()))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let subset = if name.starts_with("i_") {
+            Subset::Illumination
+        } else if name.starts_with("v_") {
+            Subset::Viewpoint
+        } else {
+            continue;
+        };
+        if !entry.path().is_dir() {
+            continue;
+        }
+        seqs.push(load_sequence(&entry.path(), name, subset)?);
+    }
+    if seqs.is_empty() {
+        bail!("{}: no HPatches sequence folders (i_* or v_*) found", root.display());
+    }
+    seqs.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(seqs)
+}
+
+fn load_sequence(dir: &Path, name: String, subset: Subset) -> Result<Sequence> {
+    for n in 1..=IMAGES_PER_SEQUENCE {
+        let p = dir.join(format!("{n}.ppm"));
+        if !p.is_file() {
+            bail!("HPatches sequence {name}: missing image {}", p.display());
+        }
+    }
+    let mut homographies = [Matrix3::identity(); IMAGES_PER_SEQUENCE - 1];
+    for (i, h) in homographies.iter_mut().enumerate() {
+        let p = dir.join(format!("H_1_{}", i + 2));
+        if !p.is_file() {
+            bail!("HPatches sequence {name}: missing homography file {}", p.display());
+        }
+        *h = read_homography(&p)?;
+    }
+    Ok(Sequence { name, subset, dir: dir.to_path_buf(), homographies })
+}
+
+/// Parse a 3×3 homography file: nine whitespace-separated finite numbers, row-major, invertible.
+pub fn read_homography(path: &Path) -> Result<Matrix3<f64>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    parse_homography(&text).with_context(|| format!("homography file {}", path.display()))
+}
+
+fn parse_homography(text: &str) -> Result<Matrix3<f64>> {
+    let vals: Vec<&str> = text.split_whitespace().collect();
+    if vals.len() != 9 {
+        bail!("expected 9 numbers (3×3, whitespace separated), found {}", vals.len());
+    }
+    let mut m = [0.0; 9];
+    for (i, (v, s)) in m.iter_mut().zip(&vals).enumerate() {
+        *v = s
+            .parse::<f64>()
+            .with_context(|| format!("entry ({}, {}) `{s}` is not a number", i / 3, i % 3))?;
+        if !v.is_finite() {
+            bail!("entry ({}, {}) is not finite ({s})", i / 3, i % 3);
+        }
+    }
+    let h = Matrix3::from_row_slice(&m);
+    let scale = h.abs().max();
+    if !(h.determinant().abs() > 1e-12 * scale.powi(3)) {
+        bail!("the matrix is singular (determinant {})", h.determinant());
+    }
+    Ok(h)
+}
+
+/// Write `h` in the HPatches text format (three lines of three numbers), atomically.
+pub fn write_homography(path: &Path, h: &Matrix3<f64>) -> Result<()> {
+    let mut s = String::new();
+    for r in 0..3 {
+        let row: Vec<String> = (0..3).map(|c| format!("{:.12e}", h[(r, c)])).collect();
+        s.push_str(&row.join(" "));
+        s.push('\n');
+    }
+    atomic_file::write_bytes(path, s.as_bytes())
+}
+
+/// The matrix of resizing an image from `from` to `to` pixels (`[w, h]`), SPEC §1 per axis:
+/// `x' = (x + 0.5)·sx − 0.5`, `y' = (y + 0.5)·sy − 0.5`, i.e. `[[sx, 0, 0.5sx − 0.5], [0, sy, 0.5sy − 0.5], [0, 0, 1]]`.
+pub fn resize_matrix(from: [u32; 2], to: [u32; 2]) -> Matrix3<f64> {
+    let sx = to[0] as f64 / from[0] as f64;
+    let sy = to[1] as f64 / from[1] as f64;
+    Matrix3::new(sx, 0.0, 0.5 * sx - 0.5, 0.0, sy, 0.5 * sy - 0.5, 0.0, 0.0, 1.0)
+}
+
+/// `H' = S_b · H · S_a⁻¹`: the homography between image A resized `size_a → target_a` and image B
+/// resized `size_b → target_b`, given `h` between the originals (A → B, pixels).
+pub fn resized_homography(
+    h: &Matrix3<f64>,
+    size_a: [u32; 2],
+    target_a: [u32; 2],
+    size_b: [u32; 2],
+    target_b: [u32; 2],
+) -> Matrix3<f64> {
+    let sa = resize_matrix(size_a, target_a);
+    let sb = resize_matrix(size_b, target_b);
+    // S_a is diagonal-plus-translation with positive scales: always invertible.
+    let sa_inv = sa.try_inverse().expect("resize matrix is invertible");
+    sb * h * sa_inv
+}
+
+/// Apply a homography to a pixel; `None` where the point maps to infinity.
+pub fn apply_homography(h: &Matrix3<f64>, p: [f64; 2]) -> Option<[f64; 2]> {
+    let v = h * nalgebra::Vector3::new(p[0], p[1], 1.0);
+    if v[2].abs() < 1e-300 || !v[2].is_finite() {
+        return None;
+    }
+    Some([v[0] / v[2], v[1] / v[2]])
+}
+
+/// Load pair (1, n) of `seq`, both images converted to grey and resized to `target` (`[w, h]`), with
+/// the homography adjusted to the resized images.
+pub fn load_pair(seq: &Sequence, n: usize, target: [u32; 2]) -> Result<Pair> {
+    let h = seq.homography(n)?;
+    let (image_a, size_a) = load_resized(&seq.image_path(1), target)?;
+    let (image_b, size_b) = load_resized(&seq.image_path(n), target)?;
+    let h = resized_homography(&h, size_a, target, size_b, target);
+    Ok(Pair { sequence: seq.name.clone(), subset: seq.subset, index: n, image_a, image_b, h })
+}
+
+/// All pairs (1, 2) … (1, 6) of every sequence, in sequence order.
+pub fn load_pairs(seqs: &[Sequence], target: [u32; 2]) -> Result<Vec<Pair>> {
+    use rayon::prelude::*;
+    let jobs: Vec<(usize, usize)> =
+        (0..seqs.len()).flat_map(|s| (2..=IMAGES_PER_SEQUENCE).map(move |n| (s, n))).collect();
+    jobs.par_iter().map(|&(s, n)| load_pair(&seqs[s], n, target)).collect()
+}
+
+/// Read an image, convert to grey and resize to `target`; returns it with its original size.
+fn load_resized(path: &Path, target: [u32; 2]) -> Result<(GrayImage, [u32; 2])> {
+    let img = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
+    let size = [img.width(), img.height()];
+    let grey = prep::grey(&img);
+    Ok((prep::to_u8(&prep::resize_area(&grey, target)), size))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resize_matrix_matches_the_pixel_convention() {
+        // 640 → 320: pixel 0 and 1 of the original straddle pixel 0 of the half-size image.
+        let s = resize_matrix([640, 480], [320, 240]);
+        let p = apply_homography(&s, [0.5, 0.5]).unwrap();
+        assert!((p[0] - 0.0).abs() < 1e-12 && (p[1] - 0.0).abs() < 1e-12);
+        // The image corners of the area [-0.5, W-0.5) map to the corners of the new area.
+        let c = apply_homography(&s, [639.5, 479.5]).unwrap();
+        assert!((c[0] - 319.5).abs() < 1e-12 && (c[1] - 239.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn parse_rejects_bad_matrices() {
+        assert!(parse_homography("1 0 0 0 1 0 0 0").unwrap_err().to_string().contains("9 numbers"));
+        assert!(parse_homography("1 0 0 0 1 0 0 0 x").unwrap_err().to_string().contains("`x`"));
+        assert!(parse_homography("1 0 0 0 1 0 0 0 nan").unwrap_err().to_string().contains("not finite"));
+        assert!(parse_homography("1 2 3 2 4 6 0 0 1").unwrap_err().to_string().contains("singular"));
+        let h = parse_homography("0.9 0.01 12\n-0.02 1.1 -3\n1e-5 2e-5 1\n").unwrap();
+        assert_eq!(h[(0, 2)], 12.0);
+        assert_eq!(h[(2, 0)], 1e-5);
+    }
+}

@@ -1,0 +1,1 @@
+//! Fisheye test pairs (SPEC §6, §9).

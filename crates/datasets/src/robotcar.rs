@@ -1,0 +1,183 @@
+//! Fisheye image folders: Oxford RobotCar (raw Bayer `RGGB` PNGs named `<timestamp>.png`, SPEC §3)
+//! and any folder of ordinary fisheye images (jpg/png).
+//!
+//! Every image goes through the SPEC §9 test-image pipeline: (demosaic,) grey
+//! `0.299R + 0.587G + 0.114B` in float, centre crop to a square with offset `floor((W − H)/2)`,
+//! area-averaging resize to `side × side`, rounding with `floor(v + 0.5)`. The camera model follows
+//! with `FisheyeCamera::square_resized(side)`.
+
+use crate::{bayer, prep};
+use anyhow::{bail, Context, Result};
+use image::{DynamicImage, GrayImage};
+use std::path::{Path, PathBuf};
+
+/// How the files of a folder store their pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageKind {
+    /// 8-bit single-channel PNG holding an `RGGB` Bayer mosaic (RobotCar mono cameras).
+    BayerRggb,
+    /// An ordinary grey or colour image.
+    Plain,
+}
+
+/// Image files (`png`, `jpg`, `jpeg`, any case) directly in `dir`, sorted by timestamp: names whose
+/// stem is an integer sort numerically, before any other names, which sort lexicographically.
+pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries =
+        std::fs::read_dir(dir).with_context(|| format!("reading image folder {}", dir.display()))?;
+    let mut files = Vec::new();
+    for e in entries {
+        let p = e.with_context(|| format!("reading image folder {}", dir.display()))?.path();
+        let ext = p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        if p.is_file() && matches!(ext.as_deref(), Some("png" | "jpg" | "jpeg")) {
+            files.push(p);
+        }
+    }
+    if files.is_empty() {
+        bail!("{}: no images (png, jpg) found", dir.display());
+    }
+    files.sort_by_cached_key(|p| {
+        let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let n = stem.parse::<u64>().ok();
+        (n.is_none(), n, stem, p.clone())
+    });
+    Ok(files)
+}
+
+/// Every `n`-th item starting with the first (training subsampling). `n = 0` is treated as 1.
+pub fn every_nth<T: Clone>(items: &[T], n: usize) -> Vec<T> {
+    items.iter().step_by(n.max(1)).cloned().collect()
+}
+
+/// `count` items spread evenly over the list (item `⌊i·len/count⌋` for `i < count`), in order; with
+/// `count ≥ len` every item is used once.
+pub fn even_sample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
+    if count >= items.len() {
+        return items.to_vec();
+    }
+    (0..count).map(|i| items[i * items.len() / count].clone()).collect()
+}
+
+/// Read one image file as the grey float image of SPEC §9 (demosaicing Bayer mosaics first).
+pub fn read_grey(path: &Path, kind: ImageKind) -> Result<prep::GreyF32> {
+    let img = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
+    match kind {
+        ImageKind::Plain => Ok(prep::grey(&img)),
+        ImageKind::BayerRggb => match img {
+            DynamicImage::ImageLuma8(raw) => {
+                Ok(prep::grey(&DynamicImage::ImageRgb8(bayer::demosaic_rggb(&raw))))
+            }
+            other => bail!(
+                "{}: not a raw Bayer image (expected an 8-bit single-channel PNG, found {:?})",
+                path.display(),
+                other.color()
+            ),
+        },
+    }
+}
+
+/// Centre-crop, resize to each of `sides` and round to 8 bits (SPEC §9).
+pub fn square_images(grey: &prep::GreyF32, sides: &[u32]) -> Vec<GrayImage> {
+    let sq = prep::centre_crop(grey);
+    sides.iter().map(|&s| prep::to_u8(&prep::resize_area(&sq, [s, s]))).collect()
+}
+
+/// A base image of a fisheye test set at one or more square sizes.
+#[derive(Clone, Debug)]
+pub struct BaseImage {
+    /// File stem (RobotCar: the timestamp).
+    pub name: String,
+    /// Original `[width, height]` before cropping.
+    pub original_size: [u32; 2],
+    /// One image per requested side, in the order requested.
+    pub images: Vec<GrayImage>,
+}
+
+/// Load `paths` as base images at the given square sides (in parallel). All unreadable images are
+/// reported together, by name; a size different from `expected_size` (when given) is an error too.
+pub fn load_base_images(
+    paths: &[PathBuf],
+    kind: ImageKind,
+    sides: &[u32],
+    expected_size: Option<[u32; 2]>,
+) -> Result<Vec<BaseImage>> {
+    use rayon::prelude::*;
+    let results: Vec<Result<BaseImage>> = paths
+        .par_iter()
+        .map(|p| {
+            let grey = read_grey(p, kind)?;
+            let size = [grey.width(), grey.height()];
+            if let Some(want) = expected_size.filter(|&w| w != size) {
+                bail!(
+                    "{}: image is {}×{}, the camera is {}×{}",
+                    p.display(),
+                    size[0],
+                    size[1],
+                    want[0],
+                    want[1]
+                );
+            }
+            let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            Ok(BaseImage { name, original_size: size, images: square_images(&grey, sides) })
+        })
+        .collect();
+    let mut ok = Vec::with_capacity(results.len());
+    let mut bad = Vec::new();
+    for r in results {
+        match r {
+            Ok(b) => ok.push(b),
+            Err(e) => bad.push(format!("{e:#}")),
+        }
+    }
+    if !bad.is_empty() {
+        bail!("{} of {} images could not be used:\n  {}", bad.len(), paths.len(), bad.join("\n  "));
+    }
+    Ok(ok)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn even_sample_spreads_and_keeps_all_when_short() {
+        let v: Vec<u32> = (0..10).collect();
+        assert_eq!(even_sample(&v, 4), vec![0, 2, 5, 7]);
+        assert_eq!(even_sample(&v, 10), v);
+        assert_eq!(even_sample(&v, 300), v);
+        assert_eq!(every_nth(&v, 3), vec![0, 3, 6, 9]);
+    }
+
+    #[test]
+    fn listing_sorts_timestamps_numerically() {
+        let d = tempfile::tempdir().unwrap();
+        for n in ["1000.png", "999.png", "20000.PNG", "b.jpg", "a.jpeg", "notes.txt"] {
+            std::fs::write(d.path().join(n), b"x").unwrap();
+        }
+        let names: Vec<String> = list_images(d.path())
+            .unwrap()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["999.png", "1000.png", "20000.PNG", "a.jpeg", "b.jpg"]);
+    }
+
+    #[test]
+    fn bad_images_are_reported_by_name() {
+        let d = tempfile::tempdir().unwrap();
+        let good = d.path().join("1.png");
+        GrayImage::from_pixel(8, 6, image::Luma([100])).save(&good).unwrap();
+        let bad = d.path().join("2.png");
+        std::fs::write(&bad, b"not a png").unwrap();
+        let colour = d.path().join("3.png");
+        image::RgbImage::new(8, 6).save(&colour).unwrap();
+        let err = load_base_images(&[good.clone(), bad, colour], ImageKind::BayerRggb, &[4], None)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("2 of 3") && err.contains("2.png") && err.contains("3.png"), "{err}");
+        let ok = load_base_images(&[good], ImageKind::BayerRggb, &[4, 2], Some([8, 6])).unwrap();
+        assert_eq!(ok[0].images[0].dimensions(), (4, 4));
+        assert_eq!(ok[0].images[1].dimensions(), (2, 2));
+        assert_eq!(ok[0].images[1][(0, 0)][0], 100);
+    }
+}
