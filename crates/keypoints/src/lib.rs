@@ -4,5 +4,12 @@
 //! Points are `[x, y]` in pixels of the image the detector saw (SPEC §1: pixel centres at integers).
 
 mod detections;
+mod feature_file;
+mod nms;
+pub mod npz;
 
 pub use detections::{Descriptors, Detections, Detector};
+pub use nms::{
+    box_nms, dense_candidates, gather_descriptors, gather_detections, maxpool_nms, select_from_score_map,
+    select_points, NMS_IOU,
+};

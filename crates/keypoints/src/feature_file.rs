@@ -1,0 +1,157 @@
+//! Feature files: one `.npz` per image in the D2-Net HPatches layout (SPEC §6, "imported features").
+//!
+//! Arrays: `keypoints` (N×2 `[x, y]` pixels, SPEC §1; extra columns such as D2-Net's scale are
+//! ignored on reading), `scores` (N), and optionally `descriptors` (N×D, float32 → L2 descriptors,
+//! uint8 → packed binary descriptors compared by Hamming distance). Written as float32.
+
+use crate::npz::{read_npz, write_npz, NpyArray, NpyData};
+use crate::{Descriptors, Detections};
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+
+/// Elements of a float array as `f32` (float64 input is narrowed).
+fn as_f32(a: &NpyArray) -> Option<Vec<f32>> {
+    match &a.data {
+        NpyData::F32(v) => Some(v.clone()),
+        NpyData::F64(v) => Some(v.iter().map(|&x| x as f32).collect()),
+        _ => None,
+    }
+}
+
+impl Detections {
+    /// Write `keypoints`, `scores` and (if present) `descriptors` to `path` atomically (deflated).
+    pub fn write_npz(&self, path: &Path) -> Result<()> {
+        let n = self.len();
+        if self.scores.len() != n {
+            bail!("{}: {} points but {} scores", path.display(), n, self.scores.len());
+        }
+        let mut arrays = vec![
+            (
+                "keypoints",
+                NpyArray::new(vec![n, 2], NpyData::F32(self.points.iter().flatten().copied().collect()))?,
+            ),
+            ("scores", NpyArray::new(vec![n], NpyData::F32(self.scores.clone()))?),
+        ];
+        if let Some(d) = &self.descriptors {
+            if d.len() != n {
+                bail!("{}: {} points but {} descriptor rows", path.display(), n, d.len());
+            }
+            let arr = match d {
+                Descriptors::Float { dim, data } => NpyArray::new(vec![n, *dim], NpyData::F32(data.clone()))?,
+                Descriptors::Binary { bytes, data } => {
+                    NpyArray::new(vec![n, *bytes], NpyData::U8(data.clone()))?
+                }
+            };
+            arrays.push(("descriptors", arr));
+        }
+        write_npz(path, &arrays, true)
+    }
+
+    /// Read a feature file; errors name the file and the offending array.
+    pub fn read_npz(path: &Path) -> Result<Detections> {
+        let arrays = read_npz(path)?;
+        let get = |name: &str| arrays.iter().find(|(n, _)| n == name).map(|(_, a)| a);
+        let ctx = |name: &str| format!("{}: array '{name}'", path.display());
+
+        let kp =
+            get("keypoints").with_context(|| format!("{}: missing array 'keypoints'", path.display()))?;
+        if kp.shape.len() != 2 || kp.shape[1] < 2 {
+            bail!("{}: expected shape N×2, got {:?}", ctx("keypoints"), kp.shape);
+        }
+        let (n, cols) = (kp.shape[0], kp.shape[1]);
+        let kv = as_f32(kp)
+            .with_context(|| format!("{}: expected float, got {}", ctx("keypoints"), kp.data.dtype_name()))?;
+        let points: Vec<[f32; 2]> = kv.chunks_exact(cols).map(|r| [r[0], r[1]]).collect();
+        if points.iter().flatten().any(|v| !v.is_finite()) {
+            bail!("{}: non-finite coordinate", ctx("keypoints"));
+        }
+
+        let sc = get("scores").with_context(|| format!("{}: missing array 'scores'", path.display()))?;
+        let scores = as_f32(sc)
+            .with_context(|| format!("{}: expected float, got {}", ctx("scores"), sc.data.dtype_name()))?;
+        if scores.len() != n || sc.shape.len() > 2 || (sc.shape.len() == 2 && sc.shape[1] != 1) {
+            bail!("{}: expected shape ({n},) to match keypoints, got {:?}", ctx("scores"), sc.shape);
+        }
+        if scores.iter().any(|v| v.is_nan()) {
+            bail!("{}: NaN score", ctx("scores"));
+        }
+
+        let descriptors = match get("descriptors") {
+            None => None,
+            Some(d) => {
+                if d.shape.len() != 2 || d.shape[0] != n {
+                    bail!(
+                        "{}: expected shape {n}×D to match keypoints, got {:?}",
+                        ctx("descriptors"),
+                        d.shape
+                    );
+                }
+                let dim = d.shape[1];
+                Some(match &d.data {
+                    NpyData::U8(v) => Descriptors::Binary { bytes: dim, data: v.clone() },
+                    NpyData::F32(_) | NpyData::F64(_) => {
+                        let v = as_f32(d).unwrap();
+                        if v.iter().any(|x| !x.is_finite()) {
+                            bail!("{}: non-finite value", ctx("descriptors"));
+                        }
+                        Descriptors::Float { dim, data: v }
+                    }
+                    other => bail!(
+                        "{}: expected float32 or uint8, got {}",
+                        ctx("descriptors"),
+                        NpyData::dtype_name(other)
+                    ),
+                })
+            }
+        };
+        Ok(Detections { points, scores, descriptors })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_float_binary_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let base =
+            Detections { points: vec![[1.5, 2.0], [300.0, 0.25]], scores: vec![0.9, 0.1], descriptors: None };
+        let variants = [
+            base.clone(),
+            Detections {
+                descriptors: Some(Descriptors::Float { dim: 3, data: vec![1., 2., 3., 4., 5., 6.] }),
+                ..base.clone()
+            },
+            Detections {
+                descriptors: Some(Descriptors::Binary { bytes: 2, data: vec![1, 2, 255, 0] }),
+                ..base.clone()
+            },
+            Detections::default(),
+        ];
+        for (i, d) in variants.iter().enumerate() {
+            let p = dir.path().join(format!("{i}.npz"));
+            d.write_npz(&p).unwrap();
+            assert_eq!(&Detections::read_npz(&p).unwrap(), d);
+        }
+    }
+
+    #[test]
+    fn wrong_shapes_name_the_array() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("f.npz");
+        let kp = NpyArray::new(vec![2, 2], NpyData::F32(vec![0.0; 4])).unwrap();
+        let sc = NpyArray::new(vec![3], NpyData::F32(vec![0.0; 3])).unwrap();
+        write_npz(&p, &[("keypoints", kp.clone()), ("scores", sc)], false).unwrap();
+        let e = format!("{:#}", Detections::read_npz(&p).unwrap_err());
+        assert!(e.contains("f.npz") && e.contains("'scores'"), "{e}");
+        write_npz(&p, &[("keypoints", kp.clone())], false).unwrap();
+        let e = format!("{:#}", Detections::read_npz(&p).unwrap_err());
+        assert!(e.contains("missing array 'scores'"), "{e}");
+        let sc = NpyArray::new(vec![2], NpyData::F32(vec![0.0; 2])).unwrap();
+        let de = NpyArray::new(vec![2, 2], NpyData::I32(vec![0; 4])).unwrap();
+        write_npz(&p, &[("keypoints", kp), ("scores", sc), ("descriptors", de)], false).unwrap();
+        let e = format!("{:#}", Detections::read_npz(&p).unwrap_err());
+        assert!(e.contains("'descriptors'") && e.contains("int32"), "{e}");
+    }
+}
