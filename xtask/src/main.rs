@@ -107,7 +107,9 @@ fn run_tests(rest: &[String]) -> Result<(), String> {
         fmt.args(["fmt", "--all", "--", "--check"]);
         status(fmt, "cargo fmt --check (run `cargo fmt --all` to fix)")?;
         let mut clippy = cargo();
+        // NaN-aware comparisons such as `!(x > 0.0)` are deliberate in numeric code.
         clippy.args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]);
+        clippy.args(["-A", "clippy::neg_cmp_op_on_partial_ord"]);
         e.apply(&mut clippy);
         status(clippy, "cargo clippy")?;
     }
