@@ -50,6 +50,10 @@ impl FisheyeCamera {
     pub fn theta_max(&self) -> f64 {
         self.poly.theta_max()
     }
+    /// `p(θ_max)`: the largest radius (pixels, x-direction units) that can be unprojected.
+    pub fn rho_max(&self) -> f64 {
+        self.poly.rho_max()
+    }
     /// Full field of view the model can represent, `2·θ_max`, in degrees.
     pub fn fov_deg(&self) -> f64 {
         2.0 * self.theta_max().to_degrees()
@@ -85,6 +89,9 @@ impl FisheyeCamera {
 }
 
 impl Camera for FisheyeCamera {
+    /// SPEC §2 projection. `None` for a non-finite point, the origin, or `θ > θ_max`. On the optical
+    /// axis (`χ = 0`) the result is the principal point: in front of the camera always, behind it
+    /// (`θ = π`) only when the model reaches `θ_max = π`.
     #[inline]
     fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
         let [x, y, z] = p;
@@ -94,17 +101,21 @@ impl Camera for FisheyeCamera {
             return None;
         }
         if chi == 0.0 {
-            // On the optical axis: valid in front of the camera; behind it θ = π.
-            return if z > 0.0 || self.theta_max() >= std::f64::consts::PI { Some([cx, cy]) } else { None };
+            return if z > 0.0 || (z < 0.0 && self.theta_max() >= std::f64::consts::PI) {
+                Some([cx, cy])
+            } else {
+                None
+            };
         }
         let theta = chi.atan2(z);
         if theta > self.theta_max() {
             return None;
         }
-        let rho = self.poly.eval(theta);
-        Some([cx + rho * x / chi, cy + self.aspect_ratio * rho * y / chi])
+        let s = self.poly.eval(theta) / chi;
+        Some([cx + s * x, cy + self.aspect_ratio * s * y])
     }
 
+    /// SPEC §2 unprojection to a unit ray. `None` for a non-finite pixel or `ρ > p(θ_max)`.
     #[inline]
     fn unproject(&self, px: [f64; 2]) -> Option<[f64; 3]> {
         let x = px[0] - self.principal_point[0];
@@ -114,8 +125,9 @@ impl Camera for FisheyeCamera {
             return Some([0.0, 0.0, 1.0]);
         }
         let theta = self.poly.inverse(rho)?;
-        let s = theta.sin() / rho;
-        Some([s * x, s * y, theta.cos()])
+        let (sin, cos) = crate::trig::sin_cos_0_pi(theta);
+        let s = sin / rho;
+        Some([s * x, s * y, cos])
     }
 
     fn size(&self) -> [u32; 2] {

@@ -10,10 +10,15 @@
 
 mod camera;
 mod fisheye;
+pub mod fit;
+pub mod io;
 mod pinhole;
 mod poly;
+mod trig;
 
 pub use camera::{inside_image, Camera};
 pub use fisheye::FisheyeCamera;
 pub use pinhole::PinholeCamera;
-pub use poly::RadialPoly;
+pub use fit::{fit_lut, FitReport};
+pub use io::load_camera;
+pub use poly::{RadialPoly, INVERSE_REL_TOL, MAX_COEFFS};

@@ -1,19 +1,49 @@
 //! The radial polynomial `ρ = p(θ) = Σ_{i=1..n} k_i θ^i` (no constant term) and its exact inverse.
+//!
+//! The inverse `θ(ρ)` is the product's hot path (every pixel of every warp LUT goes through it), so it
+//! runs in two stages: a cubic Hermite table of `θ(ρ)` over `[0, ρ_max]` gives a guess accurate to
+//! ~1e-12 rad, one Newton step refines it, and a rigorous bound on the Newton residual decides whether
+//! the result meets the tolerance. Where it does not (near a flat end of `p`, where `p'(θ_max) = 0`),
+//! a bracketed, safeguarded Newton iteration takes over. The answer is never a guess.
 
 use anyhow::{bail, Result};
+use std::fmt;
 
 /// Maximum number of coefficients accepted (SPEC §2: n = 4 by default, up to 6).
 pub const MAX_COEFFS: usize = 6;
 
+/// Relative residual `|p(θ) − ρ| / ρ` that [`RadialPoly::inverse`] guarantees.
+///
+/// The product's contract is 1e-9 (SPEC §2 / issue); the solver aims three orders tighter.
+pub const INVERSE_REL_TOL: f64 = 1e-12;
+
+/// Number of intervals of the `θ(ρ)` interpolation table.
+const TABLE_INTERVALS: usize = 256;
+
 /// A radial polynomial with its invertible range `[0, θ_max]`.
 ///
 /// `θ` in radians, `ρ` in pixels (distance from the principal point, x-direction units).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct RadialPoly {
     /// `k1..kn`: `coeffs[i]` multiplies `θ^(i+1)`.
     coeffs: Vec<f64>,
+    /// The same coefficients padded with zeros to [`MAX_COEFFS`], for branch-free evaluation.
+    padded: [f64; MAX_COEFFS],
     theta_max: f64,
     rho_max: f64,
+    /// Upper bound of `|p''(θ)|` on `[0, θ_max]` (pixels / rad²), for the Newton residual bound.
+    d2_bound: f64,
+    table: InverseTable,
+}
+
+impl fmt::Debug for RadialPoly {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("RadialPoly")
+            .field("coeffs", &self.coeffs)
+            .field("theta_max", &self.theta_max)
+            .field("rho_max", &self.rho_max)
+            .finish_non_exhaustive()
+    }
 }
 
 impl RadialPoly {
@@ -29,14 +59,37 @@ impl RadialPoly {
             bail!("coefficient k{} is not finite ({})", i + 1, coeffs[i]);
         }
         if coeffs[0] <= 0.0 {
-            bail!("coefficient k1 = {} must be > 0: p(θ) is not increasing at θ = 0, so the model is not invertible", coeffs[0]);
+            bail!(
+                "coefficient k1 = {} must be > 0: p(θ) is not increasing at θ = 0, so the model is not invertible",
+                coeffs[0]
+            );
         }
-        let mut p = RadialPoly { coeffs: coeffs.to_vec(), theta_max: std::f64::consts::PI, rho_max: 0.0 };
+        let mut padded = [0.0; MAX_COEFFS];
+        padded[..coeffs.len()].copy_from_slice(coeffs);
+        let mut p = RadialPoly {
+            coeffs: coeffs.to_vec(),
+            padded,
+            theta_max: std::f64::consts::PI,
+            rho_max: 0.0,
+            d2_bound: 0.0,
+            table: InverseTable::default(),
+        };
         p.theta_max = p.first_derivative_zero();
         p.rho_max = p.eval(p.theta_max);
-        if !(p.rho_max > 0.0) {
-            bail!("p(θ_max) = {} is not positive: the model is not invertible", p.rho_max);
+        if !(p.rho_max > 0.0 && p.rho_max.is_finite()) {
+            bail!("p(θ_max) = {} is not positive and finite: the model is not invertible", p.rho_max);
         }
+        // |p''(θ)| ≤ Σ i(i−1)|k_i| θ_max^(i−2) on [0, θ_max].
+        p.d2_bound = coeffs
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(j, k)| {
+                let i = (j + 1) as f64;
+                i * (i - 1.0) * k.abs() * p.theta_max.powi(j as i32 - 1)
+            })
+            .sum();
+        p.table = InverseTable::build(&p);
         Ok(p)
     }
 
@@ -58,7 +111,7 @@ impl RadialPoly {
     #[inline]
     pub fn eval(&self, theta: f64) -> f64 {
         let mut acc = 0.0;
-        for &k in self.coeffs.iter().rev() {
+        for &k in self.padded.iter().rev() {
             acc = acc * theta + k;
         }
         acc * theta
@@ -67,11 +120,7 @@ impl RadialPoly {
     /// `p'(θ)`.
     #[inline]
     pub fn deriv(&self, theta: f64) -> f64 {
-        let mut acc = 0.0;
-        for (i, &k) in self.coeffs.iter().enumerate().rev() {
-            acc = acc * theta + (i + 1) as f64 * k;
-        }
-        acc
+        self.eval_with_deriv(theta).1
     }
 
     /// `(p(θ), p'(θ))` in one pass.
@@ -80,7 +129,7 @@ impl RadialPoly {
         // p(θ) = θ q(θ), q = Σ k_i θ^(i-1); p' = q + θ q'.
         let mut q = 0.0;
         let mut dq = 0.0;
-        for &k in self.coeffs.iter().rev() {
+        for &k in self.padded.iter().rev() {
             dq = dq * theta + q;
             q = q * theta + k;
         }
@@ -116,8 +165,9 @@ impl RadialPoly {
 
     /// The smallest `θ ∈ [0, θ_max]` with `p(θ) = ρ`, or `None` when `ρ > p(θ_max)` or `ρ` is not finite.
     ///
-    /// Safeguarded Newton iteration on the bracket `[0, θ_max]` (p is strictly increasing there), to
-    /// `|p(θ) − ρ| ≤ 1e-12·ρ` or machine precision.
+    /// `p` is strictly increasing on `[0, θ_max]`, so the root is unique there. The result satisfies
+    /// `|p(θ) − ρ| ≤` [`INVERSE_REL_TOL`]`·ρ` (or is the closest double where `p` is flat).
+    #[inline]
     pub fn inverse(&self, rho: f64) -> Option<f64> {
         if !(rho >= 0.0) || rho > self.rho_max {
             return None;
@@ -125,13 +175,29 @@ impl RadialPoly {
         if rho == 0.0 {
             return Some(0.0);
         }
+        let guess = self.table.guess(rho);
+        let (f, df) = self.eval_with_deriv(guess);
+        let step = (f - rho) / df;
+        let theta = guess - step;
+        // Taylor: p(θ) − ρ = ½ p''(ξ) step², so this bounds the residual after the step.
+        if 0.5 * self.d2_bound * step * step <= INVERSE_REL_TOL * rho && theta >= 0.0 && theta <= self.theta_max
+        {
+            return Some(theta);
+        }
+        Some(self.inverse_bracketed(rho, guess))
+    }
+
+    /// The bracketed solver: Newton's iteration on `[0, θ_max]` with bisection whenever a step leaves
+    /// the bracket, to `|p(θ) − ρ| ≤ 1e-13·ρ` or machine precision. `start` is any initial guess.
+    /// Requires `0 < ρ ≤ ρ_max`.
+    pub fn inverse_bracketed(&self, rho: f64, start: f64) -> f64 {
         let (mut lo, mut hi) = (0.0, self.theta_max);
-        let mut t = (rho / self.coeffs[0]).min(self.theta_max);
-        for _ in 0..100 {
+        let mut t = if start > lo && start < hi { start } else { (rho / self.coeffs[0]).min(hi) };
+        for _ in 0..200 {
             let (f, df) = self.eval_with_deriv(t);
             let r = f - rho;
             if r.abs() <= 1e-13 * rho {
-                return Some(t);
+                return t;
             }
             if r > 0.0 {
                 hi = t;
@@ -139,14 +205,130 @@ impl RadialPoly {
                 lo = t;
             }
             let mut next = t - r / df;
-            if !(next > lo && next < hi) || !next.is_finite() {
+            if !(next > lo && next < hi) {
                 next = 0.5 * (lo + hi);
             }
             if (next - t).abs() <= 1e-16 * t.max(1e-300) {
-                return Some(next);
+                return next;
             }
             t = next;
         }
-        Some(t)
+        t
+    }
+}
+
+/// Piecewise-cubic (Hermite) interpolant of `θ(ρ)` on `TABLE_INTERVALS` uniform intervals of
+/// `[0, ρ_max]`: per interval, the coefficients of `θ(ρ_i + s·h)` as a cubic in `s ∈ [0, 1]`.
+#[derive(Clone, Default, PartialEq)]
+struct InverseTable {
+    /// `1 / h`, the reciprocal interval width (1 / pixels).
+    inv_h: f64,
+    cubics: Vec<[f64; 4]>,
+}
+
+impl InverseTable {
+    fn build(p: &RadialPoly) -> Self {
+        let n = TABLE_INTERVALS;
+        let h = p.rho_max / n as f64;
+        // Node values θ_i (exact) and scaled slopes h·dθ/dρ = h / p'(θ_i).
+        let nodes: Vec<(f64, f64)> = (0..=n)
+            .map(|i| {
+                let theta = if i == 0 {
+                    0.0
+                } else if i == n {
+                    p.theta_max
+                } else {
+                    p.inverse_bracketed(h * i as f64, f64::NAN)
+                };
+                (theta, h / p.deriv(theta))
+            })
+            .collect();
+        let cubics = nodes
+            .windows(2)
+            .map(|w| {
+                let ((t0, m0), (t1, m1)) = (w[0], w[1]);
+                // Hermite basis rewritten in powers of s.
+                [t0, m0, 3.0 * (t1 - t0) - 2.0 * m0 - m1, 2.0 * (t0 - t1) + m0 + m1]
+            })
+            .collect();
+        InverseTable { inv_h: 1.0 / h, cubics }
+    }
+
+    /// Interpolated `θ(ρ)` for `0 ≤ ρ ≤ ρ_max` (may be NaN in an interval touching a flat end of `p`).
+    #[inline]
+    fn guess(&self, rho: f64) -> f64 {
+        let x = rho * self.inv_h;
+        let i = (x as usize).min(self.cubics.len() - 1);
+        let s = x - i as f64;
+        let c = &self.cubics[i];
+        c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A polynomial whose derivative vanishes inside (0, π): p' = 1 − θ²  → θ_max = 1, ρ_max = 2/3.
+    fn flat_end() -> RadialPoly {
+        RadialPoly::new(&[300.0, 0.0, -100.0]).unwrap()
+    }
+
+    #[test]
+    fn theta_max_is_first_zero_of_derivative() {
+        let p = flat_end();
+        assert!((p.theta_max() - 1.0).abs() < 1e-12, "{}", p.theta_max());
+        assert!((p.rho_max() - 200.0).abs() < 1e-9);
+        let mono = RadialPoly::new(&[300.0, -10.0, 20.0]).unwrap();
+        assert_eq!(mono.theta_max(), std::f64::consts::PI);
+    }
+
+    #[test]
+    fn rejects_non_invertible() {
+        assert!(RadialPoly::new(&[0.0, 1.0]).is_err());
+        assert!(RadialPoly::new(&[-3.0, 1.0]).is_err());
+        assert!(RadialPoly::new(&[]).is_err());
+        assert!(RadialPoly::new(&[1.0; 7]).is_err());
+        let e = RadialPoly::new(&[1.0, f64::NAN]).unwrap_err().to_string();
+        assert!(e.contains("k2"), "{e}");
+    }
+
+    #[test]
+    fn inverse_meets_tolerance_everywhere_including_flat_end() {
+        for p in [flat_end(), RadialPoly::new(&[330.0, -25.0, 40.0, -6.0]).unwrap()] {
+            let n = 200_000;
+            for i in 0..=n {
+                let rho = p.rho_max() * i as f64 / n as f64;
+                let t = p.inverse(rho).unwrap();
+                assert!((0.0..=p.theta_max()).contains(&t));
+                let r = (p.eval(t) - rho).abs();
+                assert!(r <= 1e-9 * rho.max(1e-300) || rho == 0.0, "rho {rho}: residual {r}");
+            }
+            assert_eq!(p.inverse(p.rho_max() * (1.0 + 1e-12)), None);
+            assert_eq!(p.inverse(f64::NAN), None);
+            assert_eq!(p.inverse(-1.0), None);
+        }
+    }
+
+    #[test]
+    fn inverse_matches_hand_computed_linear_and_cubic() {
+        // p(θ) = 2θ  → θ = ρ/2.
+        let lin = RadialPoly::new(&[2.0]).unwrap();
+        assert!((lin.inverse(1.5).unwrap() - 0.75).abs() < 1e-15);
+        // p(θ) = θ + θ³: p(1) = 2, p(0.5) = 0.625.
+        let cub = RadialPoly::new(&[1.0, 0.0, 1.0]).unwrap();
+        assert!((cub.inverse(2.0).unwrap() - 1.0).abs() < 1e-13);
+        assert!((cub.inverse(0.625).unwrap() - 0.5).abs() < 1e-13);
+    }
+
+    #[test]
+    fn derivative_matches_finite_difference() {
+        let p = RadialPoly::new(&[330.0, -25.0, 40.0, -6.0, 0.5, -0.1]).unwrap();
+        for &t in &[0.1, 0.7, 1.3, 2.9] {
+            let fd = (p.eval(t + 1e-6) - p.eval(t - 1e-6)) / 2e-6;
+            let (f, d) = p.eval_with_deriv(t);
+            assert!((d - fd).abs() < 1e-5, "{d} vs {fd}");
+            assert_eq!(f, p.eval(t));
+        }
     }
 }

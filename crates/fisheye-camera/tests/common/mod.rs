@@ -1,0 +1,37 @@
+//! Cameras and paths shared by the integration tests.
+#![allow(dead_code)]
+
+use fisheye_camera::FisheyeCamera;
+use std::path::PathBuf;
+
+/// Made-up WoodScape-like calibration (our own numbers): 1280×966, θ_max = π, all pixels valid.
+/// `(k1..k4, cx_offset, cy_offset)`.
+pub const WOODSCAPE_LIKE: ([f64; 4], f64, f64) = ([331.5, -24.0, 41.0, -6.5], 2.75, -4.125);
+
+pub fn woodscape_like() -> FisheyeCamera {
+    let (k, ox, oy) = WOODSCAPE_LIKE;
+    FisheyeCamera::new(&k, [640.0 + ox - 0.5, 483.0 + oy - 0.5], 1.0, [1280, 966]).unwrap()
+}
+
+/// A camera whose derivative vanishes inside the image (θ_max ≈ 2.56 rad, ρ_max ≈ 676 px), so its
+/// corners are invalid; aspect ratio ≠ 1.
+pub fn flat_end() -> FisheyeCamera {
+    FisheyeCamera::new(&[320.0, -20.0, 30.0, -12.0], [639.3, 482.6], 1.02, [1280, 966]).unwrap()
+}
+
+/// The sibling `shared` folder of the checkout (`<workspace>/../shared`), when present.
+pub fn shared_dir() -> Option<PathBuf> {
+    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared");
+    d.is_dir().then_some(d)
+}
+
+/// A fixture file under `shared/fixtures`, or `None` after printing why the test is skipped.
+pub fn fixture(rel: &str) -> Option<PathBuf> {
+    match shared_dir() {
+        Some(d) if d.join("fixtures").join(rel).is_file() => Some(d.join("fixtures").join(rel)),
+        _ => {
+            eprintln!("skipped: ../shared not found (fixture {rel})");
+            None
+        }
+    }
+}
