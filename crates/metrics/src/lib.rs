@@ -1,1 +1,31 @@
-//! See the crate description in Cargo.toml.
+//! Evaluation metrics of SPEC §6 for any detector and any known mapping: repeatability, H_c
+//! (homography estimation correctness), M_c (matching score) and RMSE.
+//!
+//! Inputs are plain [`keypoints::Detections`] (pixels of the image each was detected in) and a
+//! ground truth [`warp_lut::ImageMapping`] from image A to image B. Every metric returns a per-pair
+//! record (serialisable) and has an aggregation helper over pairs. Distances are pixels of image B;
+//! "inside an image" is SPEC §1's `[−0.5, W−0.5) × [−0.5, H−0.5)`.
+
+mod homography_accuracy;
+pub mod matching;
+mod matching_score;
+pub mod ransac;
+pub mod region;
+mod repeatability;
+mod spatial;
+#[cfg(test)]
+mod test_mapping;
+
+pub use homography_accuracy::{corners, homography_accuracy, homography_accuracy_rate, HomographyPair};
+pub use matching_score::{matching_score, mean_matching_score, rmse, MatchingPair};
+pub use ransac::{find_homography, HomographyEstimate, RansacParams};
+pub use repeatability::{mean_repeatability, repeatability, RepeatabilityPair};
+
+/// Default correctness / repeatability distance ε, pixels (SPEC §6).
+pub const DEFAULT_EPS: f64 = 3.0;
+
+/// Arithmetic mean; `None` for an empty sequence.
+fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (s, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    (n > 0).then(|| s / n as f64)
+}

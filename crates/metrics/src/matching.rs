@@ -1,0 +1,229 @@
+//! Descriptor matching: nearest neighbours by L2 (float descriptors) or Hamming distance (binary),
+//! one-directional or mutual (cross-checked, as OpenCV's `BFMatcher(crossCheck=true)`).
+//! Ties go to the lowest index. Rows are processed in parallel (rayon).
+
+use anyhow::{bail, Result};
+use keypoints::Descriptors;
+use rayon::prelude::*;
+
+/// Rows of one descriptor set, borrowed, with their distance.
+#[derive(Clone, Copy)]
+enum Rows<'a> {
+    Float { dim: usize, data: &'a [f32] },
+    Binary { bytes: usize, data: &'a [u8] },
+}
+
+impl<'a> Rows<'a> {
+    fn n(&self) -> usize {
+        match *self {
+            Rows::Float { dim, data } => data.len().checked_div(dim).unwrap_or(0),
+            Rows::Binary { bytes, data } => data.len().checked_div(bytes).unwrap_or(0),
+        }
+    }
+}
+
+/// Squared L2 distance, eight independent accumulators so the loop vectorises.
+#[inline]
+fn l2_sq(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for j in 0..8 {
+            let d = x[j] - y[j];
+            acc[j] += d * d;
+        }
+    }
+    let mut s: f32 = acc.iter().sum();
+    for (x, y) in ra.iter().zip(rb) {
+        s += (x - y) * (x - y);
+    }
+    s
+}
+
+/// Number of differing bits.
+#[inline]
+fn hamming(a: &[u8], b: &[u8]) -> u32 {
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut s: u32 = ca
+        .zip(cb)
+        .map(|(x, y)| {
+            (u64::from_le_bytes(x.try_into().unwrap()) ^ u64::from_le_bytes(y.try_into().unwrap()))
+                .count_ones()
+        })
+        .sum();
+    for (x, y) in ra.iter().zip(rb) {
+        s += (x ^ y).count_ones();
+    }
+    s
+}
+
+fn rows<'a>(a: &'a Descriptors, b: &'a Descriptors) -> Result<(Rows<'a>, Rows<'a>)> {
+    Ok(match (a, b) {
+        (Descriptors::Float { dim: da, data: xa }, Descriptors::Float { dim: db, data: xb }) => {
+            if da != db {
+                bail!("descriptor dimensions differ: {da} vs {db}");
+            }
+            (Rows::Float { dim: *da, data: xa }, Rows::Float { dim: *db, data: xb })
+        }
+        (Descriptors::Binary { bytes: da, data: xa }, Descriptors::Binary { bytes: db, data: xb }) => {
+            if da != db {
+                bail!("binary descriptor lengths differ: {da} vs {db} bytes");
+            }
+            (Rows::Binary { bytes: *da, data: xa }, Rows::Binary { bytes: *db, data: xb })
+        }
+        _ => bail!("cannot match float descriptors against binary ones"),
+    })
+}
+
+/// Distance of row `i` of `a` to row `j` of `b`: L2 distance for floats, Hamming bits for binary.
+fn distance(a: Rows, i: usize, b: Rows, j: usize) -> f32 {
+    match (a, b) {
+        (Rows::Float { dim, data: x }, Rows::Float { data: y, .. }) => {
+            l2_sq(&x[i * dim..(i + 1) * dim], &y[j * dim..(j + 1) * dim]).sqrt()
+        }
+        (Rows::Binary { bytes, data: x }, Rows::Binary { data: y, .. }) => {
+            hamming(&x[i * bytes..(i + 1) * bytes], &y[j * bytes..(j + 1) * bytes]) as f32
+        }
+        _ => unreachable!("checked by rows()"),
+    }
+}
+
+/// Full distance matrix `n_a × n_b`, row-major.
+fn distance_matrix(a: Rows, b: Rows) -> Vec<f32> {
+    let (na, nb) = (a.n(), b.n());
+    let mut d = vec![0f32; na * nb];
+    if nb == 0 {
+        return d;
+    }
+    d.par_chunks_mut(nb).enumerate().for_each(|(i, row)| {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = match (a, b) {
+                // Squared distance is enough for ranking; the root is taken by the callers.
+                (Rows::Float { dim, data: x }, Rows::Float { data: y, .. }) => {
+                    l2_sq(&x[i * dim..(i + 1) * dim], &y[j * dim..(j + 1) * dim])
+                }
+                _ => distance(a, i, b, j),
+            };
+        }
+    });
+    d
+}
+
+/// Index of the smallest value (first on ties).
+fn argmin(v: impl Iterator<Item = f32>) -> Option<(usize, f32)> {
+    v.enumerate().fold(None, |best, (j, x)| match best {
+        Some((_, bx)) if bx <= x => best,
+        _ => Some((j, x)),
+    })
+}
+
+/// A descriptor match: row `a` of the first set, row `b` of the second, descriptor `distance`
+/// (L2 for floats, bits for binary).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Match {
+    pub a: usize,
+    pub b: usize,
+    pub distance: f32,
+}
+
+/// For every row of `a`, its nearest row of `b` (none when `b` is empty).
+pub fn nearest_neighbours(a: &Descriptors, b: &Descriptors) -> Result<Vec<Match>> {
+    let (ra, rb) = rows(a, b)?;
+    if rb.n() == 0 {
+        return Ok(Vec::new());
+    }
+    Ok((0..ra.n())
+        .into_par_iter()
+        .map(|i| {
+            let (j, _) = argmin((0..rb.n()).map(|j| distance(ra, i, rb, j))).unwrap();
+            Match { a: i, b: j, distance: distance(ra, i, rb, j) }
+        })
+        .collect())
+}
+
+/// Mutual nearest neighbours: `(i, j)` with `j` the nearest of `i` in `b` and `i` the nearest of `j`
+/// in `a`. Ordered by `a`.
+pub fn mutual_matches(a: &Descriptors, b: &Descriptors) -> Result<Vec<Match>> {
+    let (ra, rb) = rows(a, b)?;
+    let (na, nb) = (ra.n(), rb.n());
+    if na == 0 || nb == 0 {
+        return Ok(Vec::new());
+    }
+    let d = distance_matrix(ra, rb);
+    let row_best: Vec<usize> =
+        (0..na).into_par_iter().map(|i| argmin(d[i * nb..(i + 1) * nb].iter().copied()).unwrap().0).collect();
+    let col_best: Vec<usize> =
+        (0..nb).into_par_iter().map(|j| argmin((0..na).map(|i| d[i * nb + j])).unwrap().0).collect();
+    Ok((0..na)
+        .filter(|&i| col_best[row_best[i]] == i)
+        .map(|i| Match { a: i, b: row_best[i], distance: distance(ra, i, rb, row_best[i]) })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn float(dim: usize, data: Vec<f32>) -> Descriptors {
+        Descriptors::Float { dim, data }
+    }
+
+    #[test]
+    fn hand_made_float_matches() {
+        let a = float(2, vec![0.0, 0.0, 10.0, 0.0, 10.0, 1.0]);
+        let b = float(2, vec![10.0, 0.5, 0.0, 1.0]);
+        let nn = nearest_neighbours(&a, &b).unwrap();
+        assert_eq!(nn.iter().map(|m| m.b).collect::<Vec<_>>(), vec![1, 0, 0]);
+        assert!((nn[0].distance - 1.0).abs() < 1e-6);
+        // b0's nearest is a1 (tie 0.5 with a2: lowest index), so a2 → b0 is not mutual.
+        let mm = mutual_matches(&a, &b).unwrap();
+        assert_eq!(mm.iter().map(|m| (m.a, m.b)).collect::<Vec<_>>(), vec![(0, 1), (1, 0)]);
+    }
+
+    #[test]
+    fn hamming_counts_bits() {
+        assert_eq!(hamming(&[0xff; 9], &[0x00; 9]), 72);
+        assert_eq!(
+            hamming(&[0b1010_0001, 0, 0, 0, 0, 0, 0, 0, 1], &[0b0010_0000, 0, 0, 0, 0, 0, 0, 0, 0]),
+            3
+        );
+        let a = Descriptors::Binary { bytes: 1, data: vec![0b1111_0000, 0b0000_0001] };
+        let b = Descriptors::Binary { bytes: 1, data: vec![0b0000_0011, 0b1110_0000] };
+        let mm = mutual_matches(&a, &b).unwrap();
+        assert_eq!(
+            mm.iter().map(|m| (m.a, m.b, m.distance)).collect::<Vec<_>>(),
+            vec![(0, 1, 1.0), (1, 0, 1.0)]
+        );
+    }
+
+    #[test]
+    fn mutual_equals_brute_force_on_random_sets() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..20 {
+            let (na, nb, dim) = (rng.random_range(1..60), rng.random_range(1..60), rng.random_range(1..20));
+            let a: Vec<f32> = (0..na * dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let b: Vec<f32> = (0..nb * dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let d = |i: usize, j: usize| -> f64 {
+                (0..dim).map(|t| (a[i * dim + t] as f64 - b[j * dim + t] as f64).powi(2)).sum()
+            };
+            let best_b = |i: usize| (0..nb).min_by(|&x, &y| d(i, x).total_cmp(&d(i, y))).unwrap();
+            let best_a = |j: usize| (0..na).min_by(|&x, &y| d(x, j).total_cmp(&d(y, j))).unwrap();
+            let want: Vec<(usize, usize)> =
+                (0..na).filter(|&i| best_a(best_b(i)) == i).map(|i| (i, best_b(i))).collect();
+            let got = mutual_matches(&float(dim, a.clone()), &float(dim, b.clone())).unwrap();
+            assert_eq!(got.iter().map(|m| (m.a, m.b)).collect::<Vec<_>>(), want);
+        }
+    }
+
+    #[test]
+    fn mismatched_kinds_are_errors() {
+        let a = float(2, vec![0.0, 0.0]);
+        let b = Descriptors::Binary { bytes: 2, data: vec![0, 0] };
+        assert!(mutual_matches(&a, &b).is_err());
+        assert!(nearest_neighbours(&a, &float(3, vec![0.0; 3])).is_err());
+    }
+}

@@ -1,0 +1,118 @@
+//! Repeatability (SPEC §6; rpautrat/SuperPoint `compute_repeatability`).
+
+use crate::region::{shared_in_a, shared_in_b, to_f64};
+use crate::spatial::count_within;
+use keypoints::Detections;
+use serde::Serialize;
+use warp_lut::ImageMapping;
+
+/// Repeatability of one image pair.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RepeatabilityPair {
+    /// First-image points that map inside the second image, after top-k.
+    pub n1: usize,
+    /// Second-image points that map back inside the first image, after top-k.
+    pub n2: usize,
+    /// Mapped first-image points with a second-image point within ε.
+    pub count1: usize,
+    /// Second-image points with a mapped first-image point within ε.
+    pub count2: usize,
+    /// `(count1 + count2) / (n1 + n2)`; `None` when `n1 + n2 = 0` (the pair is skipped).
+    pub repeatability: Option<f64>,
+}
+
+/// Repeatability of detections `det_a` (pixels of image A) and `det_b` (pixels of B) under the
+/// ground truth `mapping` (A → B): B's points whose inverse falls inside A and A's points whose
+/// forward image falls inside B, top `k` of each by score, distances measured in B, a point repeats
+/// when its nearest neighbour is at distance `≤ eps` pixels.
+pub fn repeatability(
+    det_a: &Detections,
+    det_b: &Detections,
+    mapping: &dyn ImageMapping,
+    k: usize,
+    eps: f64,
+) -> RepeatabilityPair {
+    let mapped_a: Vec<[f64; 2]> = shared_in_a(det_a, mapping, k).into_iter().map(|(_, q)| q).collect();
+    let pts_b: Vec<[f64; 2]> =
+        shared_in_b(det_b, mapping, k).into_iter().map(|(i, _)| to_f64(det_b.points[i])).collect();
+    let (n1, n2) = (mapped_a.len(), pts_b.len());
+    let count1 = count_within(&mapped_a, &pts_b, eps);
+    let count2 = count_within(&pts_b, &mapped_a, eps);
+    let repeatability = (n1 + n2 > 0).then(|| (count1 + count2) as f64 / (n1 + n2) as f64);
+    RepeatabilityPair { n1, n2, count1, count2, repeatability }
+}
+
+/// Mean repeatability over the pairs that were not skipped; `None` when all were.
+pub fn mean_repeatability(pairs: &[RepeatabilityPair]) -> Option<f64> {
+    crate::mean(pairs.iter().filter_map(|p| p.repeatability))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_mapping::Affine;
+
+    fn det(points: Vec<[f32; 2]>) -> Detections {
+        let n = points.len();
+        Detections { points, scores: (0..n).map(|i| 1.0 - i as f32 / 100.0).collect(), descriptors: None }
+    }
+
+    #[test]
+    fn seven_of_ten_repeat() {
+        // Shift (5, 2). Points 0..7 reappear within 3 px (offsets up to exactly 3 px), 7..10 are 4+ px off.
+        let m = Affine::translation([5.0, 2.0], [100, 100], [100, 100]);
+        let a: Vec<[f32; 2]> = (0..10).map(|i| [10.0 + 8.0 * i as f32, 20.0 + 7.0 * i as f32]).collect();
+        let offsets = [
+            [0.0, 0.0],
+            [1.0, 1.0],
+            [3.0, 0.0],
+            [0.0, -3.0],
+            [1.5, 2.0],
+            [-2.0, 0.5],
+            [0.1, 0.1],
+            [4.0, 0.0],
+            [3.0, 3.0],
+            [0.0, -3.5],
+        ];
+        let b: Vec<[f32; 2]> =
+            a.iter().zip(offsets).map(|(p, o)| [p[0] + 5.0 + o[0], p[1] + 2.0 + o[1]]).collect();
+        let r = repeatability(&det(a), &det(b), &m, 300, 3.0);
+        assert_eq!((r.n1, r.n2, r.count1, r.count2), (10, 10, 7, 7));
+        assert!((r.repeatability.unwrap() - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn eps_boundary_inclusive_and_outside_points_dropped() {
+        // A 20×20 → B 20×20, shift +10 in x: A points with x ≥ 9.5 and B points with x < 9.5 leave.
+        let m = Affine::translation([10.0, 0.0], [20, 20], [20, 20]);
+        let a = det(vec![[0.0, 5.0], [15.0, 5.0]]); // second leaves B
+        let b = det(vec![[13.0, 5.0], [2.0, 5.0]]); // 3 px from the mapped (10, 5); second leaves A
+        let r = repeatability(&a, &b, &m, 300, 3.0);
+        assert_eq!((r.n1, r.n2, r.count1, r.count2), (1, 1, 1, 1));
+        assert_eq!(r.repeatability, Some(1.0));
+        let r = repeatability(&a, &b, &m, 300, 2.999);
+        assert_eq!(r.repeatability, Some(0.0));
+    }
+
+    #[test]
+    fn top_k_by_score_and_empty_pairs_skipped() {
+        let m = Affine::translation([0.0, 0.0], [50, 50], [50, 50]);
+        // A: best point at (10,10) matches; worse one at (30,30) does not. B: (10,10) only.
+        let a = Detections {
+            points: vec![[30.0, 30.0], [10.0, 10.0]],
+            scores: vec![0.2, 0.9],
+            descriptors: None,
+        };
+        let b = det(vec![[10.0, 10.0]]);
+        let r = repeatability(&a, &b, &m, 1, 3.0);
+        assert_eq!((r.n1, r.n2, r.count1, r.count2), (1, 1, 1, 1));
+        let r = repeatability(&a, &b, &m, 2, 3.0);
+        assert!((r.repeatability.unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        let empty = repeatability(&det(vec![]), &det(vec![]), &m, 300, 3.0);
+        assert_eq!(empty.repeatability, None);
+        // One side empty: rep 0, not skipped.
+        assert_eq!(repeatability(&a, &det(vec![]), &m, 300, 3.0).repeatability, Some(0.0));
+        let pairs = [empty.clone(), r.clone(), empty];
+        assert_eq!(mean_repeatability(&pairs), r.repeatability);
+    }
+}
