@@ -160,7 +160,8 @@ fn initial_coeffs(samples: &[Sample], cd: [f64; 2], cu: [f64; 2], f: [f64; 2]) -
             }
         }
     }
-    let sol = ata.lu().solve(&atb).ok_or_else(|| anyhow!("initial linear fit is singular (too few distinct θ)"))?;
+    let sol =
+        ata.lu().solve(&atb).ok_or_else(|| anyhow!("initial linear fit is singular (too few distinct θ)"))?;
     Ok(sol.iter().copied().collect())
 }
 
@@ -182,9 +183,11 @@ pub fn fit_lut(model: &RobotCarModel) -> Result<(FisheyeCamera, FitReport)> {
         bail!("LUT of `{}`: only {} finite entries, too few to fit", model.name, samples.len());
     }
     let cu0 = model.pinhole.principal_point;
-    let cd0 = lut.interpolate(cu0).ok_or_else(|| {
-        anyhow!("LUT of `{}`: cannot interpolate at the principal point {cu0:?} (outside or not finite)", model.name)
-    })?;
+    // The SPEC's start: the LUT interpolated at the principal point, else the nearest finite entry.
+    let cd0 = lut.interpolate(cu0).unwrap_or_else(|| {
+        let d2 = |s: &Sample| (s.u[0] - cu0[0]).powi(2) + (s.u[1] - cu0[1]).powi(2);
+        samples.iter().min_by(|a, b| d2(a).total_cmp(&d2(b))).expect("samples is not empty").d
+    });
     let k0 = initial_coeffs(&samples, cd0, cu0, f)?;
     let mut params = Params([0.0; NP]);
     params.0[..FIT_COEFFS].copy_from_slice(&k0);

@@ -18,7 +18,7 @@ mod trig;
 
 pub use camera::{inside_image, Camera};
 pub use fisheye::FisheyeCamera;
-pub use pinhole::PinholeCamera;
 pub use fit::{fit_lut, FitReport};
 pub use io::load_camera;
+pub use pinhole::PinholeCamera;
 pub use poly::{RadialPoly, INVERSE_REL_TOL, MAX_COEFFS};

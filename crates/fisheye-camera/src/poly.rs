@@ -180,7 +180,9 @@ impl RadialPoly {
         let step = (f - rho) / df;
         let theta = guess - step;
         // Taylor: p(θ) − ρ = ½ p''(ξ) step², so this bounds the residual after the step.
-        if 0.5 * self.d2_bound * step * step <= INVERSE_REL_TOL * rho && theta >= 0.0 && theta <= self.theta_max
+        if 0.5 * self.d2_bound * step * step <= INVERSE_REL_TOL * rho
+            && theta >= 0.0
+            && theta <= self.theta_max
         {
             return Some(theta);
         }

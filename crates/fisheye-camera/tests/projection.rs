@@ -12,7 +12,10 @@ fn woodscape_formula(k: [f64; 4], off: [f64; 2], aspect: f64, size: [f64; 2], p:
     let chi = p[0].hypot(p[1]);
     let theta = chi.atan2(p[2]);
     let rho: f64 = k.iter().enumerate().map(|(i, ki)| ki * theta.powi(i as i32 + 1)).sum();
-    [rho * p[0] / chi + size[0] / 2.0 + off[0] - 0.5, aspect * rho * p[1] / chi + size[1] / 2.0 + off[1] - 0.5]
+    [
+        rho * p[0] / chi + size[0] / 2.0 + off[0] - 0.5,
+        aspect * rho * p[1] / chi + size[1] / 2.0 + off[1] - 0.5,
+    ]
 }
 
 fn random_points(n: usize, seed: u64) -> Vec<[f64; 3]> {
@@ -20,7 +23,11 @@ fn random_points(n: usize, seed: u64) -> Vec<[f64; 3]> {
     (0..n)
         .map(|_| {
             let s = rng.random_range(0.01..100.0);
-            [rng.random_range(-1.0..1.0) * s, rng.random_range(-1.0..1.0) * s, rng.random_range(-1.0..1.0) * s]
+            [
+                rng.random_range(-1.0..1.0) * s,
+                rng.random_range(-1.0..1.0) * s,
+                rng.random_range(-1.0..1.0) * s,
+            ]
         })
         .collect()
 }
@@ -32,7 +39,10 @@ fn projection_matches_independent_woodscape_formula() {
     for p in random_points(20_000, 1) {
         let want = woodscape_formula(k, [ox, oy], 1.0, [1280.0, 966.0], p);
         let got = cam.project(p).expect("θ_max = π: every point but the origin projects");
-        assert!((got[0] - want[0]).abs() <= 1e-9 && (got[1] - want[1]).abs() <= 1e-9, "{p:?}: {got:?} vs {want:?}");
+        assert!(
+            (got[0] - want[0]).abs() <= 1e-9 && (got[1] - want[1]).abs() <= 1e-9,
+            "{p:?}: {got:?} vs {want:?}"
+        );
     }
 }
 

@@ -7,7 +7,8 @@ use serde_json::Value;
 pub fn field<'a>(doc: &'a Value, path: &str) -> Result<&'a Value> {
     let mut v = doc;
     for key in path.split('.') {
-        let obj = v.as_object().ok_or_else(|| anyhow!("field `{path}`: `{key}`'s parent is not an object"))?;
+        let obj =
+            v.as_object().ok_or_else(|| anyhow!("field `{path}`: `{key}`'s parent is not an object"))?;
         v = obj.get(key).ok_or_else(|| anyhow!("field `{path}`: missing"))?;
     }
     Ok(v)

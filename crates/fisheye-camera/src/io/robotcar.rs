@@ -98,12 +98,17 @@ pub fn read_models(dir: &Path, camera: &str, size: Option<[u32; 2]>) -> Result<R
 pub fn read_intrinsics(path: &Path, size: [u32; 2]) -> Result<PinholeCamera> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let ctx = || format!("intrinsics file {}", path.display());
-    let line = text.lines().next().ok_or_else(|| anyhow!("line 1 (`fx fy cx cy`): file is empty")).with_context(ctx)?;
+    let line = text
+        .lines()
+        .next()
+        .ok_or_else(|| anyhow!("line 1 (`fx fy cx cy`): file is empty"))
+        .with_context(ctx)?;
     let vals = line
         .split_whitespace()
         .zip(["fx", "fy", "cx", "cy"])
         .map(|(tok, name)| {
-            let v: f64 = tok.parse().map_err(|_| anyhow!("line 1, field `{name}`: `{tok}` is not a number"))?;
+            let v: f64 =
+                tok.parse().map_err(|_| anyhow!("line 1, field `{name}`: `{tok}` is not a number"))?;
             if !v.is_finite() {
                 bail!("line 1, field `{name}`: {v} is not finite");
             }
@@ -161,7 +166,11 @@ pub fn synthesize_lut(fisheye: &FisheyeCamera, pinhole: &PinholeCamera) -> Resul
         let w = size[0] as usize;
         bail!("undistorted pixel ({}, {}) is beyond the fisheye model's θ_max", i % w, i / w);
     }
-    Ok(DistortionLut { size, x: distorted.iter().map(|d| d[0]).collect(), y: distorted.iter().map(|d| d[1]).collect() })
+    Ok(DistortionLut {
+        size,
+        x: distorted.iter().map(|d| d[0]).collect(),
+        y: distorted.iter().map(|d| d[1]).collect(),
+    })
 }
 
 /// Write a LUT in the SDK's binary format, atomically.
@@ -190,8 +199,14 @@ pub fn write_intrinsics(path: &Path, pinhole: &PinholeCamera) -> Result<()> {
 
 /// Write `DIR/<camera>.txt` and `DIR/<camera>_distortion_lut.bin` for a known fisheye model seen
 /// through `pinhole`'s undistorted image (see [`synthesize_lut`]).
-pub fn write_models(dir: &Path, camera: &str, fisheye: &FisheyeCamera, pinhole: &PinholeCamera) -> Result<()> {
-    let lut = synthesize_lut(fisheye, pinhole).with_context(|| format!("synthesising the LUT of `{camera}`"))?;
+pub fn write_models(
+    dir: &Path,
+    camera: &str,
+    fisheye: &FisheyeCamera,
+    pinhole: &PinholeCamera,
+) -> Result<()> {
+    let lut =
+        synthesize_lut(fisheye, pinhole).with_context(|| format!("synthesising the LUT of `{camera}`"))?;
     write_intrinsics(&intrinsics_path(dir, camera), pinhole)?;
     write_distortion_lut(&lut_path(dir, camera), &lut)
 }
