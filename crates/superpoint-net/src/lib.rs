@@ -1,1 +1,39 @@
-//! See the crate description in Cargo.toml.
+//! SuperPoint / MagicPoint (SPEC §7) on libtorch through `tch`.
+//!
+//! - [`arch`]: the layer list and state_dict names of both public layouts (MagicLeap
+//!   `superpoint_v1`, rpautrat's PyTorch port), MagicPoint = detector head only.
+//! - [`SuperPointNet`] ([`model`]): the trainable network; [`weights`]: safetensors loading with one
+//!   error listing every missing / unexpected / mis-shaped tensor, pickles refused, atomic saving.
+//! - [`InferenceNet`] ([`infer`]): batch-norm folded, channels-last, no autograd.
+//! - [`dense`], [`decode`]: probability map (`c = dy·8 + dx`), NMS, top-k, descriptor sampling
+//!   (`grid_sample(align_corners=False)` conventions on the 1/8 grid, see [`decode`]).
+//! - [`SuperPointDetector`]: the [`keypoints::Detector`] implementation; any image size (padded or
+//!   cropped to a multiple of 8), keypoints in input-image pixels (SPEC §1).
+//! - [`loss`], [`train`]: detector / descriptor losses (both weightings), Adam step.
+//!
+//! Weights are safetensors with PyTorch state_dict names. Convert a `.pth` state_dict once with
+//!
+//! ```text
+//! python -c "import torch,safetensors.torch as s; s.save_file({k:v.contiguous() for k,v in torch.load('in.pth',map_location='cpu',weights_only=True).items()}, 'out.safetensors')"
+//! ```
+
+pub mod arch;
+pub mod decode;
+pub mod dense;
+pub mod detector;
+pub mod device;
+pub mod infer;
+pub mod loss;
+pub mod model;
+pub mod train;
+pub mod weights;
+
+pub use arch::{Arch, Layout};
+pub use decode::DecodeConfig;
+pub use detector::{SizeMode, SuperPointDetector};
+pub use device::DeviceChoice;
+pub use infer::{Dense, InferenceNet};
+pub use loss::LossConfig;
+pub use model::SuperPointNet;
+pub use train::{StepLosses, TrainBatch, Trainer};
+pub use weights::LayoutChoice;

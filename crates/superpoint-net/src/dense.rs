@@ -1,0 +1,73 @@
+//! Dense decoding shared by training and inference: logits → probability map (softmax over the 65
+//! classes, dustbin dropped, depth-to-space) and L2 normalisation of descriptor maps.
+
+use crate::arch::CELL;
+use tch::{Kind, Tensor};
+
+/// `[N, 65, Hc, Wc]` logits → `[N, 8·Hc, 8·Wc]` keypoint probabilities. Class `c < 64` of cell
+/// `(i, j)` is pixel `(x, y) = (8·j + c % 8, 8·i + c / 8)`, i.e. `c = dy·8 + dx` (the reference order,
+/// TensorFlow's `depth_to_space`, PyTorch's `pixel_shuffle`).
+pub fn logits_to_prob(logits: &Tensor) -> Tensor {
+    let (n, _, hc, wc) = logits.size4().expect("logits must be [N, 65, Hc, Wc]");
+    // NHWC view: contiguous when the logits are channels-last, so the softmax runs on the last dim.
+    let p = logits.permute([0, 2, 3, 1]).softmax(-1, Kind::Float);
+    depth_to_space(&p.narrow(3, 0, CELL * CELL), n, hc, wc)
+}
+
+/// `[N, Hc, Wc, 64]` (cell-major, `c = dy·8 + dx`) → `[N, 8·Hc, 8·Wc]`.
+fn depth_to_space(p: &Tensor, n: i64, hc: i64, wc: i64) -> Tensor {
+    p.reshape([n, hc, wc, CELL, CELL]).permute([0, 1, 3, 2, 4]).reshape([n, hc * CELL, wc * CELL])
+}
+
+/// L2-normalise along dim 1 (`x / max(‖x‖, 1e-12)`, as `torch.nn.functional.normalize`).
+pub fn l2_normalize(x: &Tensor, dim: i64) -> Tensor {
+    x / x.norm_scalaropt_dim(2, [dim], true).clamp_min(1e-12)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Device;
+
+    #[test]
+    fn depth_to_space_order_matches_hand_built_input() {
+        // Cell (i, j) of a 2×3 grid puts a huge logit on class c = (i·3 + j) % 64 … except one cell
+        // on the dustbin: the probability map must be ~1 exactly at (8j + c%8, 8i + c/8).
+        let (hc, wc) = (2i64, 3i64);
+        let mut l = vec![0f32; (65 * hc * wc) as usize];
+        let mut expect = Vec::new();
+        for i in 0..hc {
+            for j in 0..wc {
+                let c = if (i, j) == (1, 2) { 64 } else { (i * 29 + j * 11 + 5) % 64 };
+                l[((c * hc + i) * wc + j) as usize] = 50.0;
+                if c < 64 {
+                    expect.push((8 * i + c / 8, 8 * j + c % 8));
+                }
+            }
+        }
+        let t = Tensor::from_slice(&l).view([1, 65, hc, wc]);
+        let p = logits_to_prob(&t);
+        assert_eq!(p.size(), vec![1, 16, 24]);
+        let v: Vec<f32> = Vec::try_from(p.view([-1])).unwrap();
+        for y in 0..16 {
+            for x in 0..24 {
+                let want = expect.contains(&(y, x));
+                let got = v[(y * 24 + x) as usize];
+                assert!(if want { got > 0.99 } else { got < 1e-6 }, "({x},{y}) = {got}");
+            }
+        }
+        // pixel_shuffle is an independent implementation of the same order
+        let ps = t.softmax(1, Kind::Float).narrow(1, 0, 64).pixel_shuffle(8).squeeze_dim(1);
+        assert!(ps.allclose(&p, 1e-6, 1e-7, false));
+        // channels-last input gives the same map
+        let cl = t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2]);
+        assert!(logits_to_prob(&cl).equal(&p));
+    }
+
+    #[test]
+    fn normalize_gives_unit_rows() {
+        let x = Tensor::randn([2, 7, 3, 4], (Kind::Float, Device::Cpu));
+        let n = l2_normalize(&x, 1).norm_scalaropt_dim(2, [1], false);
+        assert!(n.allclose(&Tensor::ones([2, 3, 4], (Kind::Float, Device::Cpu)), 1e-5, 1e-6, false));
+    }
+}

@@ -1,0 +1,180 @@
+//! SuperPoint as a [`keypoints::Detector`]: 8-bit grey image → `[0, 1]` floats (÷255) → pad (or crop)
+//! to a multiple of 8 → folded network → decoding. Keypoints come back in the input image's pixels.
+
+use crate::decode::{sample_descriptors, select, DecodeConfig};
+use crate::infer::InferenceNet;
+use anyhow::{bail, Result};
+use image::GrayImage;
+use keypoints::{Descriptors, Detections, Detector};
+use serde::{Deserialize, Serialize};
+use std::sync::Mutex;
+use tch::{Device, Kind, Tensor};
+
+/// How an image whose sides are not multiples of 8 is fitted to the network.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SizeMode {
+    /// Zero-pad on the right and bottom; the probability map is cut back to the input size, so
+    /// no keypoint lies in the padding.
+    #[default]
+    Pad,
+    /// Drop the last `W mod 8` columns and `H mod 8` rows; keypoints lie in the kept part.
+    Crop,
+}
+
+/// Grey image as a `[1, 1, H', W']` float tensor in `[0, 1]`, fitted to a multiple of 8, and the
+/// size `(w, h)` of the region whose pixels are real input pixels.
+pub fn image_tensor(img: &GrayImage, mode: SizeMode, device: Device) -> Result<(Tensor, usize, usize)> {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    if w < 8 || h < 8 {
+        bail!("image is {w}×{h} px; SuperPoint needs at least 8×8");
+    }
+    let t = Tensor::from_slice(img.as_raw()).view([1, 1, h, w]).to_kind(Kind::Float) / 255.0;
+    let (t, vw, vh) = match mode {
+        SizeMode::Pad => {
+            let (pw, ph) = ((8 - w % 8) % 8, (8 - h % 8) % 8);
+            (if pw + ph > 0 { t.constant_pad_nd([0, pw, 0, ph]) } else { t }, w, h)
+        }
+        SizeMode::Crop => {
+            let (cw, ch) = (w - w % 8, h - h % 8);
+            (t.narrow(2, 0, ch).narrow(3, 0, cw), cw, ch)
+        }
+    };
+    Ok((t.to_device(device), vw as usize, vh as usize))
+}
+
+/// Dense results on one image, restricted to its real pixels.
+#[derive(Debug)]
+pub struct DenseResult {
+    /// `[H, W]` probability map (row-major), `W × H` = the input size (pad) or the cropped size.
+    pub prob: Vec<f32>,
+    pub width: usize,
+    pub height: usize,
+    /// `[256, H'/8, W'/8]` normalised descriptors of the padded / cropped image (CPU).
+    pub desc: Option<Tensor>,
+}
+
+/// A SuperPoint / MagicPoint detector for benchmarks and the CLI.
+#[derive(Debug)]
+pub struct SuperPointDetector {
+    name: String,
+    net: Mutex<InferenceNet>,
+    pub decode: DecodeConfig,
+    pub size_mode: SizeMode,
+}
+
+impl SuperPointDetector {
+    /// `name` is what reports call the method, e.g. `fisheye-superpoint`.
+    pub fn new(name: impl Into<String>, net: InferenceNet) -> Self {
+        SuperPointDetector {
+            name: name.into(),
+            net: Mutex::new(net),
+            decode: DecodeConfig::default(),
+            size_mode: SizeMode::Pad,
+        }
+    }
+
+    /// Run the network on one image.
+    pub fn dense(&self, img: &GrayImage) -> Result<DenseResult> {
+        let net = self.net.lock().map_err(|_| anyhow::anyhow!("detector lock poisoned"))?;
+        let (x, width, height) = image_tensor(img, self.size_mode, net.device())?;
+        let d = net.forward(&x);
+        let prob =
+            d.prob.get(0).narrow(0, 0, height as i64).narrow(1, 0, width as i64).to_device(Device::Cpu);
+        let prob: Vec<f32> = Vec::try_from(prob.contiguous().view([-1]))?;
+        let desc = d.desc.map(|t| t.get(0).to_device(Device::Cpu).contiguous());
+        Ok(DenseResult { prob, width, height, desc })
+    }
+
+    /// Detections from dense results: decoding, then descriptors sampled at the kept points.
+    pub fn decode(&self, dense: &DenseResult, nms: u32, k: usize) -> Result<Detections> {
+        let mut det = select(&dense.prob, dense.width, dense.height, nms, k, &self.decode);
+        if let Some(desc) = &dense.desc {
+            let s = sample_descriptors(desc, &det.points);
+            let dim = s.size()[1] as usize;
+            det.descriptors =
+                Some(Descriptors::Float { dim, data: Vec::try_from(s.contiguous().view([-1]))? });
+        }
+        Ok(det)
+    }
+}
+
+impl Detector for SuperPointDetector {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn has_descriptors(&self) -> bool {
+        self.net.lock().map(|n| n.arch.descriptor).unwrap_or(false)
+    }
+    fn detect(&self, image: &GrayImage, nms: u32, k: usize) -> Result<Detections> {
+        let dense = self.dense(image)?;
+        self.decode(&dense, nms, k)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arch::{Arch, Layout};
+    use crate::SuperPointNet;
+
+    fn detector() -> SuperPointDetector {
+        tch::manual_seed(3);
+        let net = SuperPointNet::new(Arch::superpoint(Layout::MagicLeap), Device::Cpu);
+        let mut d = SuperPointDetector::new("fisheye-superpoint", InferenceNet::new(&net, true));
+        d.decode.threshold = 0.0;
+        d
+    }
+
+    fn noise(w: u32, h: u32) -> GrayImage {
+        GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 37 + y * 91 + x * y * 13) % 251) as u8]))
+    }
+
+    #[test]
+    fn non_multiple_of_8_keeps_input_pixels() {
+        let det = detector();
+        let img = noise(45, 29);
+        let dense = det.dense(&img).unwrap();
+        assert_eq!((dense.width, dense.height, dense.prob.len()), (45, 29, 45 * 29));
+        assert_eq!(dense.desc.as_ref().unwrap().size(), vec![256, 4, 6]);
+        let d = det.detect(&img, 4, 50).unwrap();
+        assert!(!d.is_empty());
+        assert_eq!(det.name(), "fisheye-superpoint");
+        assert!(det.has_descriptors());
+        // every point is inside the input image (and off the 4-px border), scores equal the map
+        for (p, s) in d.points.iter().zip(&d.scores) {
+            assert!(p[0] >= 4.0 && p[0] < 41.0 && p[1] >= 4.0 && p[1] < 25.0, "{p:?}");
+            assert_eq!(dense.prob[p[1] as usize * 45 + p[0] as usize], *s);
+        }
+        let Descriptors::Float { dim, data } = d.descriptors.as_ref().unwrap() else { panic!() };
+        assert_eq!((*dim, data.len()), (256, 256 * d.len()));
+        // crop mode keeps the first 40×24 pixels
+        let mut c = detector();
+        c.size_mode = SizeMode::Crop;
+        let dc = c.dense(&img).unwrap();
+        assert_eq!((dc.width, dc.height), (40, 24));
+        assert!(c.detect(&img, 4, 50).unwrap().points.iter().all(|p| p[0] < 36.0 && p[1] < 20.0));
+        assert!(det.detect(&noise(7, 30), 4, 5).unwrap_err().to_string().contains("7×30"));
+    }
+
+    #[test]
+    fn padded_prob_map_matches_unpadded_where_padding_is_invisible() {
+        // an image that is already a multiple of 8 padded by zeros to the right equals a zero
+        // image region → compare the map of a 48×32 image with the map of its 44×32 crop + zero pad
+        let det = detector();
+        let mut img = noise(48, 32);
+        for y in 0..32 {
+            for x in 44..48 {
+                img.put_pixel(x, y, image::Luma([0]));
+            }
+        }
+        let full = det.dense(&img).unwrap();
+        let cut = image::imageops::crop_imm(&img, 0, 0, 44, 32).to_image();
+        let part = det.dense(&cut).unwrap();
+        for y in 0..32 {
+            for x in 0..44 {
+                assert_eq!(full.prob[y * 48 + x], part.prob[y * 44 + x]);
+            }
+        }
+    }
+}

@@ -1,0 +1,292 @@
+//! Inference network: batch-norm folded into the convolutions, channels-last memory, no autograd.
+//!
+//! rpautrat's blocks are conv → ReLU → BN, so BN sits *after* the non-linearity. With
+//! `a = γ/√(σ²+ε)`, `t = β − μ·a` the block output is `a·relu(z) + t`. Folding, exactly:
+//! - `a > 0`: `a·relu(z) = relu(a·z)`, so the scale goes into this convolution's weights and bias;
+//!   channels with `a ≤ 0` keep their scale as a remainder `r`.
+//! - The remainder `r·u + t` passes through the 2×2 max-pool when `r ≥ 0` (`max(r·u + t) = r·max(u) + t`)
+//!   and folds into every consumer convolution: `W' = W·r` over input channels and
+//!   `b' = b + Σ W·t`. With zero padding the outside ring contributes `0`, not `t`, so a
+//!   size-dependent correction is added to the output's outer `padding` rows and columns only.
+//! - Layers without ReLU (the 1×1 head outputs) fold BN directly: `W' = a·W`, `b' = a·b + t`.
+//! - If a remainder has a negative scale before a max-pool, it stays an explicit affine step.
+//!
+//! Results equal the unfolded network to float rounding (tested ≤ 1e-5).
+
+use crate::arch::{Arch, LayerSpec, Part};
+use crate::dense::{l2_normalize, logits_to_prob};
+use crate::model::{SuperPointNet, BN_EPS};
+use std::cell::RefCell;
+use std::collections::HashMap;
+use tch::{Device, Kind, Tensor};
+
+/// Dense outputs of one forward pass.
+#[derive(Debug)]
+pub struct Dense {
+    /// Keypoint probability `[N, H, W]` (softmax, dustbin dropped, depth-to-space), before NMS.
+    pub prob: Tensor,
+    /// L2-normalised descriptors `[N, 256, H/8, W/8]` (channels-last memory); `None` for MagicPoint.
+    pub desc: Option<Tensor>,
+}
+
+#[derive(Debug)]
+struct FoldedConv {
+    spec: LayerSpec,
+    w: Tensor,
+    b: Tensor,
+    /// `[O, 1, k, k]` = Σ_i W[o, i]·t_i of a shift folded in from the previous layer (for the border fix).
+    shift_kernel: Option<Tensor>,
+    /// Explicit `(scale, shift)` `[1, C, 1, 1]` after ReLU, for batch-norms that could not be folded.
+    post: Option<(Tensor, Tensor)>,
+}
+
+/// The folded network. Not `Sync` (libtorch tensors); wrap in a `Mutex` to share.
+#[derive(Debug)]
+pub struct InferenceNet {
+    pub arch: Arch,
+    device: Device,
+    layers: Vec<FoldedConv>,
+    /// `(layer, h, w)` → border correction `[1, O, h, w]` (zero inside the padding ring).
+    border: RefCell<HashMap<(usize, i64, i64), Tensor>>,
+}
+
+fn channels_last(t: &Tensor) -> Tensor {
+    t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
+}
+
+fn col(t: &Tensor) -> Tensor {
+    t.view([1, -1, 1, 1])
+}
+
+/// Indices of the layers reading layer `i`'s output.
+fn consumers(specs: &[LayerSpec], i: usize) -> Vec<usize> {
+    let part = specs[i].part;
+    let next_same = (i + 1 < specs.len() && specs[i + 1].part == part).then_some(i + 1);
+    match (part, next_same) {
+        (_, Some(j)) => vec![j],
+        (Part::Encoder, None) => [Part::Detector, Part::Descriptor]
+            .iter()
+            .filter_map(|p| specs.iter().position(|s| s.part == *p))
+            .collect(),
+        _ => vec![],
+    }
+}
+
+impl InferenceNet {
+    /// Fold a network's current weights (batch-norm in eval mode). `fold = false` keeps every
+    /// batch-norm as an explicit affine step (the reference for tests).
+    pub fn new(net: &SuperPointNet, fold: bool) -> InferenceNet {
+        tch::no_grad(|| Self::build(net, fold))
+    }
+
+    fn build(net: &SuperPointNet, fold: bool) -> InferenceNet {
+        let specs: Vec<LayerSpec> = net.blocks.iter().map(|b| b.spec.clone()).collect();
+        let mut layers: Vec<FoldedConv> = net
+            .blocks
+            .iter()
+            .map(|b| FoldedConv {
+                spec: b.spec.clone(),
+                w: b.conv.ws.detach().copy(),
+                b: b.conv.bs.as_ref().expect("conv bias").detach().copy(),
+                shift_kernel: None,
+                post: None,
+            })
+            .collect();
+        for (i, block) in net.blocks.iter().enumerate() {
+            let Some(bn) = &block.bn else { continue };
+            let a = bn.ws.as_ref().expect("bn weight") / (&bn.running_var + BN_EPS).sqrt();
+            let t = bn.bs.as_ref().expect("bn bias") - &bn.running_mean * &a;
+            let l = &mut layers[i];
+            if !fold {
+                l.post = Some((col(&a), col(&t)));
+                continue;
+            }
+            if !l.spec.relu {
+                l.w = &l.w * a.view([-1, 1, 1, 1]);
+                l.b = &l.b * &a + &t;
+                l.shift_kernel = l.shift_kernel.as_ref().map(|k| k * a.view([-1, 1, 1, 1]));
+                continue;
+            }
+            let pos = a.gt(0.0);
+            let f = a.where_self(&pos, &a.ones_like());
+            let r = a.ones_like().where_self(&pos, &a);
+            l.w = &l.w * f.view([-1, 1, 1, 1]);
+            l.b = &l.b * &f;
+            l.shift_kernel = l.shift_kernel.as_ref().map(|k| k * f.view([-1, 1, 1, 1]));
+            let r_negative = r.lt(0.0).any().int64_value(&[]) != 0;
+            if l.spec.pool_after && r_negative {
+                l.post = Some((col(&r), col(&t)));
+                continue;
+            }
+            for c in consumers(&specs, i) {
+                let lc = &mut layers[c];
+                let k = (&lc.w * col(&t)).sum_dim_intlist([1i64].as_slice(), true, Kind::Float);
+                lc.b = &lc.b + k.sum_dim_intlist([1i64, 2, 3].as_slice(), false, Kind::Float);
+                lc.w = &lc.w * col(&r);
+                if lc.spec.k > 1 {
+                    lc.shift_kernel = Some(k);
+                }
+            }
+        }
+        for l in &mut layers {
+            l.w = channels_last(&l.w);
+        }
+        InferenceNet { arch: net.arch, device: net.device(), layers, border: RefCell::new(HashMap::new()) }
+    }
+
+    /// Load a weights file and fold it.
+    pub fn load(
+        path: &std::path::Path,
+        choice: crate::LayoutChoice,
+        device: Device,
+    ) -> anyhow::Result<InferenceNet> {
+        Ok(InferenceNet::new(&SuperPointNet::load(path, choice, device)?, true))
+    }
+
+    pub fn device(&self) -> Device {
+        self.device
+    }
+
+    /// Add the zero-padding correction of layer `i` to the outer ring of `y` `[N, O, h, w]`.
+    fn fix_border(&self, i: usize, y: &mut Tensor) {
+        let l = &self.layers[i];
+        let Some(k) = &l.shift_kernel else { return };
+        let p = l.spec.k / 2;
+        let (_, _, h, w) = y.size4().unwrap();
+        let mut cache = self.border.borrow_mut();
+        let corr = cache.entry((i, h, w)).or_insert_with(|| {
+            let ones = Tensor::ones([1, 1, h, w], (Kind::Float, self.device));
+            ones.conv2d(k, None::<Tensor>, [1, 1], [p, p], [1, 1], 1)
+                - k.sum_dim_intlist([1i64, 2, 3].as_slice(), false, Kind::Float).view([1, -1, 1, 1])
+        });
+        if h <= 2 * p || w <= 2 * p {
+            *y += &*corr;
+            return;
+        }
+        for (r0, len) in [(0, p), (h - p, p)] {
+            let mut v = y.narrow(2, r0, len);
+            v += corr.narrow(2, r0, len);
+        }
+        for (c0, len) in [(0, p), (w - p, p)] {
+            let mut v = y.narrow(2, p, h - 2 * p).narrow(3, c0, len);
+            v += corr.narrow(2, p, h - 2 * p).narrow(3, c0, len);
+        }
+    }
+
+    fn layer(&self, i: usize, x: &Tensor) -> Tensor {
+        let l = &self.layers[i];
+        let p = l.spec.k / 2;
+        let mut y = x.conv2d(&l.w, Some(&l.b), [1, 1], [p, p], [1, 1], 1);
+        self.fix_border(i, &mut y);
+        if l.spec.relu {
+            y = y.relu_();
+        }
+        if let Some((s, t)) = &l.post {
+            y = y * s + t;
+        }
+        if l.spec.pool_after {
+            y = y.max_pool2d([2, 2], [2, 2], [0, 0], [1, 1], false);
+        }
+        y
+    }
+
+    fn run(&self, part: Part, x: &Tensor) -> Tensor {
+        (0..self.layers.len())
+            .filter(|&i| self.layers[i].spec.part == part)
+            .fold(x.shallow_clone(), |y, i| self.layer(i, &y))
+    }
+
+    /// Raw outputs `(logits [N,65,Hc,Wc], descriptors before normalisation)` for `[N, 1, H, W]`
+    /// images in `[0, 1]` with `H`, `W` multiples of 8.
+    pub fn forward_raw(&self, x: &Tensor) -> (Tensor, Option<Tensor>) {
+        tch::no_grad(|| {
+            let x = channels_last(&x.to_device(self.device).to_kind(Kind::Float));
+            let f = self.run(Part::Encoder, &x);
+            let logits = self.run(Part::Detector, &f);
+            let desc = self.arch.descriptor.then(|| self.run(Part::Descriptor, &f));
+            (logits, desc)
+        })
+    }
+
+    /// Probability map and normalised descriptors for `[N, 1, H, W]` images in `[0, 1]`, `H` and
+    /// `W` multiples of 8.
+    pub fn forward(&self, x: &Tensor) -> Dense {
+        let (logits, desc) = self.forward_raw(x);
+        tch::no_grad(|| Dense { prob: logits_to_prob(&logits), desc: desc.map(|d| l2_normalize(&d, 1)) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arch::Layout;
+
+    /// Randomise batch-norm statistics and affine parameters (including negative scales).
+    fn randomise_bn(net: &SuperPointNet, negative: bool) {
+        tch::manual_seed(7);
+        tch::no_grad(|| {
+            for (name, mut v) in net.vs.variables() {
+                let n = v.size()[0];
+                let opts = (Kind::Float, Device::Cpu);
+                let r = Tensor::rand([n], opts);
+                if name.ends_with("bn.running_var") {
+                    v.copy_(&(r * 1.5 + 0.3));
+                } else if name.ends_with("bn.running_mean") || name.ends_with("bn.bias") {
+                    v.copy_(&(r - 0.5));
+                } else if name.ends_with("bn.weight") {
+                    let lo = if negative { -0.8 } else { 0.4 };
+                    v.copy_(&(r * (1.6 - lo) + lo));
+                }
+            }
+        });
+    }
+
+    fn max_diff(a: &Tensor, b: &Tensor) -> f64 {
+        (a - b).abs().max().double_value(&[])
+    }
+
+    #[test]
+    fn folded_equals_unfolded() {
+        for negative in [false, true] {
+            let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
+            randomise_bn(&net, negative);
+            let x = Tensor::rand([2, 1, 40, 48], (Kind::Float, Device::Cpu));
+            let folded = InferenceNet::new(&net, true).forward(&x);
+            let plain = InferenceNet::new(&net, false).forward(&x);
+            // the trainable module in eval mode is a third, independent implementation
+            let reference = tch::no_grad(|| net.forward_t(&x, false));
+            let ref_prob = logits_to_prob(&reference.logits);
+            let ref_desc = l2_normalize(&reference.desc_raw.unwrap(), 1);
+            for (name, d) in [
+                ("prob folded", max_diff(&folded.prob, &ref_prob)),
+                ("prob plain", max_diff(&plain.prob, &ref_prob)),
+                ("desc folded", max_diff(folded.desc.as_ref().unwrap(), &ref_desc)),
+                ("desc plain", max_diff(plain.desc.as_ref().unwrap(), &ref_desc)),
+            ] {
+                assert!(d <= 1e-5, "{name} (negative scales {negative}): {d}");
+            }
+            // the border ring is where a naive fold would go wrong: the test must see real shifts
+            assert!(ref_prob.std(false).double_value(&[]) > 1e-4);
+        }
+    }
+
+    #[test]
+    fn outputs_shapes_and_ranges() {
+        let net = SuperPointNet::new(Arch::superpoint(Layout::MagicLeap), Device::Cpu);
+        let inf = InferenceNet::new(&net, true);
+        let d = inf.forward(&Tensor::rand([1, 1, 32, 56], (Kind::Float, Device::Cpu)));
+        assert_eq!(d.prob.size(), vec![1, 32, 56]);
+        let (lo, hi) = (d.prob.min().double_value(&[]), d.prob.max().double_value(&[]));
+        assert!((0.0..=1.0).contains(&lo) && hi <= 1.0 && hi > 0.0);
+        // per cell, 64 probabilities + dustbin sum to 1 → the 64 sum to less than 1
+        let cell = d.prob.view([1, 4, 8, 7, 8]).sum_dim_intlist([2i64, 4].as_slice(), false, Kind::Float);
+        assert!(cell.max().double_value(&[]) < 1.0);
+        let desc = d.desc.unwrap();
+        assert_eq!(desc.size(), vec![1, 256, 4, 7]);
+        let norms = desc.norm_scalaropt_dim(2, [1], false);
+        assert!((norms - 1.0).abs().max().double_value(&[]) < 1e-5);
+        let mp =
+            InferenceNet::new(&SuperPointNet::new(Arch::magicpoint(Layout::Rpautrat), Device::Cpu), true);
+        assert!(mp.forward(&Tensor::zeros([1, 1, 16, 16], (Kind::Float, Device::Cpu))).desc.is_none());
+    }
+}

@@ -1,0 +1,126 @@
+//! The trainable network on a [`tch::nn::VarStore`], with variables named exactly as the PyTorch
+//! state_dict of the chosen layout (so checkpoints load in PyTorch too). Inference goes through
+//! [`crate::InferenceNet`], which folds batch-norm; this module is the reference (unfolded) path.
+
+use crate::arch::{Arch, LayerSpec, Layout, Part};
+use tch::nn::{self, Module, ModuleT};
+use tch::{Device, Tensor};
+
+/// rpautrat's `BatchNorm2d(eps=0.001)`.
+pub const BN_EPS: f64 = 1e-3;
+
+/// One block: conv → [ReLU] → [BatchNorm] → [2×2 max-pool].
+#[derive(Debug)]
+pub(crate) struct Block {
+    pub(crate) spec: LayerSpec,
+    pub(crate) conv: nn::Conv2D,
+    pub(crate) bn: Option<nn::BatchNorm>,
+}
+
+impl Block {
+    fn new(root: &nn::Path, layout: Layout, spec: &LayerSpec) -> Block {
+        let sub = |prefix: &str| prefix.split('.').fold(root.clone(), |p, c| p.sub(c));
+        let cfg = nn::ConvConfig { padding: spec.k / 2, ..Default::default() };
+        let conv = nn::conv2d(sub(&spec.conv_prefix(layout)), spec.cin, spec.cout, spec.k, cfg);
+        let bn = spec.bn.then(|| {
+            let cfg = nn::BatchNormConfig { eps: BN_EPS, ..Default::default() };
+            nn::batch_norm2d(sub(&spec.bn_prefix()), spec.cout, cfg)
+        });
+        Block { spec: spec.clone(), conv, bn }
+    }
+
+    fn forward_t(&self, x: &Tensor, train: bool) -> Tensor {
+        let mut y = self.conv.forward(x);
+        if self.spec.relu {
+            y = y.relu();
+        }
+        if let Some(bn) = &self.bn {
+            y = bn.forward_t(&y, train);
+        }
+        if self.spec.pool_after {
+            y = y.max_pool2d([2, 2], [2, 2], [0, 0], [1, 1], false);
+        }
+        y
+    }
+}
+
+/// Raw network outputs on the 1/8 grid (`Hc = H/8`, `Wc = W/8`).
+#[derive(Debug)]
+pub struct NetOutput {
+    /// Detector logits `[N, 65, Hc, Wc]`, channel `c < 64` = pixel `(8·j + c % 8, 8·i + c / 8)` of
+    /// cell `(i, j)`, channel 64 = dustbin.
+    pub logits: Tensor,
+    /// Descriptors `[N, 256, Hc, Wc]` before L2 normalisation; `None` for MagicPoint.
+    pub desc_raw: Option<Tensor>,
+}
+
+/// SuperPoint / MagicPoint with its variables.
+#[derive(Debug)]
+pub struct SuperPointNet {
+    pub arch: Arch,
+    pub vs: nn::VarStore,
+    pub(crate) blocks: Vec<Block>,
+}
+
+impl SuperPointNet {
+    /// A freshly initialised network (PyTorch-like Kaiming-uniform convolutions, unit batch-norm).
+    pub fn new(arch: Arch, device: Device) -> SuperPointNet {
+        crate::device::cuda_link_anchor();
+        let vs = nn::VarStore::new(device);
+        let blocks = arch.layers().iter().map(|s| Block::new(&vs.root(), arch.layout, s)).collect();
+        SuperPointNet { arch, vs, blocks }
+    }
+
+    pub fn device(&self) -> Device {
+        self.vs.device()
+    }
+
+    fn run(&self, part: Part, x: &Tensor, train: bool) -> Tensor {
+        self.blocks
+            .iter()
+            .filter(|b| b.spec.part == part)
+            .fold(x.shallow_clone(), |y, b| b.forward_t(&y, train))
+    }
+
+    /// Forward pass on `[N, 1, H, W]` grey images in `[0, 1]`, `H` and `W` multiples of 8.
+    /// `train` selects batch statistics (and updates the running ones) for batch-norm layers.
+    pub fn forward_t(&self, x: &Tensor, train: bool) -> NetOutput {
+        let f = self.run(Part::Encoder, x, train);
+        let logits = self.run(Part::Detector, &f, train);
+        let desc_raw = self.arch.descriptor.then(|| self.run(Part::Descriptor, &f, train));
+        NetOutput { logits, desc_raw }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arch::Layout;
+
+    #[test]
+    fn variables_have_state_dict_names_and_shapes() {
+        for arch in [
+            Arch::superpoint(Layout::MagicLeap),
+            Arch::superpoint(Layout::Rpautrat),
+            Arch { logits_bn: false, ..Arch::magicpoint(Layout::Rpautrat) },
+        ] {
+            let net = SuperPointNet::new(arch, Device::Cpu);
+            let vars = net.vs.variables();
+            let expected: Vec<_> = arch.tensors().into_iter().filter(|t| !t.optional).collect();
+            assert_eq!(vars.len(), expected.len(), "{arch:?}");
+            for t in expected {
+                let v = vars.get(&t.name).unwrap_or_else(|| panic!("{} missing", t.name));
+                assert_eq!(v.size(), t.shape, "{}", t.name);
+            }
+        }
+    }
+
+    #[test]
+    fn output_shapes() {
+        let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
+        let x = Tensor::rand([2, 1, 24, 40], (tch::Kind::Float, Device::Cpu));
+        let out = net.forward_t(&x, false);
+        assert_eq!(out.logits.size(), vec![2, 65, 3, 5]);
+        assert_eq!(out.desc_raw.unwrap().size(), vec![2, 256, 3, 5]);
+    }
+}

@@ -1,0 +1,141 @@
+//! One optimisation step: forward on both images, both detector losses, the descriptor loss,
+//! backward, Adam (`tch::nn::Adam`). MagicPoint uses the detector loss of image A only.
+
+use crate::loss::{descriptor_loss, detector_loss, LossConfig};
+use crate::model::SuperPointNet;
+use anyhow::{ensure, Result};
+use tch::nn::{self, OptimizerConfig};
+use tch::{Kind, Tensor};
+
+/// One image batch with its detector targets.
+#[derive(Debug)]
+pub struct DetTargets {
+    /// `[N, 1, H, W]` grey images in `[0, 1]`.
+    pub image: Tensor,
+    /// `[N, Hc, Wc]` int64 cell classes ([`crate::loss::cell_labels`]).
+    pub labels: Tensor,
+    /// `[N, Hc, Wc]` cell validity ([`crate::loss::cell_valid`]).
+    pub valid: Tensor,
+}
+
+/// A training batch: image A, and for SuperPoint the warped image B with its correspondences.
+#[derive(Debug)]
+pub struct TrainBatch {
+    pub a: DetTargets,
+    pub b: Option<DetTargets>,
+    /// `[N, P, Q]` positive cell pairs ([`crate::loss::cell_correspondence`]).
+    pub positive: Option<Tensor>,
+    /// `[N, P, Q]` pair mask ([`crate::loss::pair_mask`]).
+    pub pair_mask: Option<Tensor>,
+}
+
+/// Loss values of one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepLosses {
+    pub total: f64,
+    pub det_a: f64,
+    pub det_b: f64,
+    /// Descriptor loss before the weight `λ`.
+    pub desc: f64,
+}
+
+/// A network with its Adam optimiser.
+pub struct Trainer {
+    pub net: SuperPointNet,
+    pub opt: nn::Optimizer,
+    pub loss: LossConfig,
+}
+
+impl Trainer {
+    /// Adam (β = 0.9, 0.999, no weight decay) with learning rate `lr` (rpautrat: 1e-3 MagicPoint, 1e-4 SuperPoint).
+    pub fn new(net: SuperPointNet, lr: f64, loss: LossConfig) -> Result<Trainer> {
+        let opt = nn::Adam::default().build(&net.vs, lr)?;
+        Ok(Trainer { net, opt, loss })
+    }
+
+    /// Losses of a batch in training mode (batch-norm uses batch statistics), with gradients.
+    pub fn losses(&self, batch: &TrainBatch) -> Result<(Tensor, StepLosses)> {
+        let dev = self.net.device();
+        let out_a = self.net.forward_t(&batch.a.image.to_device(dev), true);
+        let det_a =
+            detector_loss(&out_a.logits, &batch.a.labels.to_device(dev), &batch.a.valid.to_device(dev));
+        let mut total = det_a.shallow_clone();
+        let mut v = StepLosses { det_a: det_a.double_value(&[]), ..Default::default() };
+        if self.net.arch.descriptor {
+            let b = batch
+                .b
+                .as_ref()
+                .map(Ok)
+                .unwrap_or_else(|| Err(anyhow::anyhow!("SuperPoint step needs image B")))?;
+            let (Some(pos), Some(mask)) = (&batch.positive, &batch.pair_mask) else {
+                anyhow::bail!("SuperPoint step needs positive pairs and a pair mask")
+            };
+            let out_b = self.net.forward_t(&b.image.to_device(dev), true);
+            let det_b = detector_loss(&out_b.logits, &b.labels.to_device(dev), &b.valid.to_device(dev));
+            let (da, db) = (out_a.desc_raw.as_ref().unwrap(), out_b.desc_raw.as_ref().unwrap());
+            let p = da.size()[2] * da.size()[3];
+            let q = db.size()[2] * db.size()[3];
+            ensure!(
+                pos.size()[1..] == [p, q] && mask.size() == pos.size(),
+                "positive/mask shapes {:?}/{:?} do not match the {p}×{q} cell pairs",
+                pos.size(),
+                mask.size()
+            );
+            let desc = descriptor_loss(da, db, &pos.to_device(dev), &mask.to_device(dev), &self.loss);
+            v.det_b = det_b.double_value(&[]);
+            v.desc = desc.double_value(&[]);
+            total = total + det_b + desc * self.loss.lambda;
+        }
+        v.total = total.double_value(&[]);
+        Ok((total, v))
+    }
+
+    /// Forward, losses, backward and one Adam step.
+    pub fn step(&mut self, batch: &TrainBatch) -> Result<StepLosses> {
+        let (total, v) = self.losses(batch)?;
+        ensure!(v.total.is_finite(), "non-finite loss {v:?}");
+        self.opt.zero_grad();
+        total.backward();
+        self.opt.step();
+        Ok(v)
+    }
+}
+
+/// A synthetic batch of `n` random `h × w` image pairs related by the identity (keypoints at random,
+/// everything valid) — for benchmarks and smoke tests.
+pub fn synthetic_batch(n: i64, h: i64, w: i64, device: tch::Device) -> TrainBatch {
+    let opts = (Kind::Float, device);
+    let (hc, wc) = (h / 8, w / 8);
+    let det = || DetTargets {
+        image: Tensor::rand([n, 1, h, w], opts),
+        labels: Tensor::randint(65, [n, hc, wc], (Kind::Int64, device)),
+        valid: Tensor::ones([n, hc, wc], opts),
+    };
+    let p = hc * wc;
+    let positive = Tensor::eye(p, opts).unsqueeze(0).repeat([n, 1, 1]);
+    TrainBatch { a: det(), b: Some(det()), pair_mask: Some(positive.ones_like()), positive: Some(positive) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arch::{Arch, Layout};
+    use tch::Device;
+
+    #[test]
+    fn steps_reduce_the_loss_on_a_fixed_batch() {
+        tch::manual_seed(0);
+        for arch in [Arch::superpoint(Layout::Rpautrat), Arch::magicpoint(Layout::MagicLeap)] {
+            let mut t =
+                Trainer::new(SuperPointNet::new(arch, Device::Cpu), 1e-3, LossConfig::default()).unwrap();
+            let batch = synthetic_batch(2, 16, 24, Device::Cpu);
+            let first = t.step(&batch).unwrap();
+            let mut last = first;
+            for _ in 0..5 {
+                last = t.step(&batch).unwrap();
+            }
+            assert!(last.total < first.total, "{arch:?}: {first:?} → {last:?}");
+            assert_eq!(first.desc > 0.0, arch.descriptor);
+        }
+    }
+}
