@@ -6,11 +6,12 @@
 //! for H_c). Each image has its own scale factors, and the homography is adjusted for both with the
 //! SPEC §1 convention `x' = (x + 0.5)·s − 0.5`: `H' = S_n · H · S_1⁻¹` ([`resized_homography`]).
 
-use crate::{prep, Subset};
+use crate::Subset;
 use anyhow::{bail, Context, Result};
 use image::GrayImage;
 use nalgebra::Matrix3;
 use std::path::{Path, PathBuf};
+use warp_lut::{preprocess, GrayF32, PixelMapBuf};
 
 /// Number of images per sequence.
 pub const IMAGES_PER_SEQUENCE: usize = 6;
@@ -133,7 +134,7 @@ fn parse_homography(text: &str) -> Result<Matrix3<f64>> {
     }
     let h = Matrix3::from_row_slice(&m);
     let scale = h.abs().max();
-    if !(h.determinant().abs() > 1e-12 * scale.powi(3)) {
+    if h.determinant().abs() <= 1e-12 * scale.powi(3) {
         bail!("the matrix is singular (determinant {})", h.determinant());
     }
     Ok(h)
@@ -205,8 +206,25 @@ pub fn load_pairs(seqs: &[Sequence], target: [u32; 2]) -> Result<Vec<Pair>> {
 fn load_resized(path: &Path, target: [u32; 2]) -> Result<(GrayImage, [u32; 2])> {
     let img = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
     let size = [img.width(), img.height()];
-    let grey = prep::grey(&img);
-    Ok((prep::to_u8(&prep::resize_area(&grey, target)), size))
+    let grey = resize_grey(&preprocess::grey_f32(&img), target);
+    Ok((preprocess::round_to_u8(&grey), size))
+}
+
+/// Resize as OpenCV's `INTER_AREA` does: area averaging when both axes shrink, otherwise bilinear
+/// interpolation at `x = (x' + 0.5)/s − 0.5` (the SPEC §1 mapping, clamped to the image so the
+/// border does not blend with black).
+pub fn resize_grey(img: &GrayF32, target: [u32; 2]) -> GrayF32 {
+    let size = [img.width(), img.height()];
+    if target[0] <= size[0] && target[1] <= size[1] {
+        return preprocess::resize_area(img, target).expect("both axes shrink");
+    }
+    let inv = resize_matrix(target, size);
+    let max = [size[0] as f64 - 1.0, size[1] as f64 - 1.0];
+    let map = PixelMapBuf::from_fn(target, |p| {
+        let q = apply_homography(&inv, p)?;
+        Some([q[0].clamp(0.0, max[0]), q[1].clamp(0.0, max[1])])
+    });
+    warp_lut::remap_f32(img, map.view())
 }
 
 #[cfg(test)]

@@ -1,1 +1,348 @@
-//! Fisheye test pairs (SPEC §6, §9).
+//! The fisheye test set of SPEC §6/§9 (RobotCar-style): from base images, illumination pairs
+//! (`I_γ = round(255·(I/255)^γ)`, `γ ~ U[0.1, 2]`, identity ground truth) and viewpoint pairs (one
+//! test-bank warp per base image, `I' = round(bilinear(I, F⁻¹(x')))` with a zero border, not
+//! multiplied by the mask), at every requested square size; and the export of such a set
+//! (`pairs.json` plus PNGs) and its reader.
+
+use crate::robotcar::BaseImage;
+use crate::Subset;
+use anyhow::{bail, ensure, Context, Result};
+use fisheye_camera::FisheyeCamera;
+use image::GrayImage;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use warp_lut::{FisheyeWarp, Identity, ImageMapping, PixelMapBuf, WarpBank, WarpParams};
+
+/// Range of the illumination pairs' gamma (SPEC §6).
+pub const GAMMA_RANGE: (f64, f64) = (0.1, 2.0);
+
+/// The random choices for one base image: its gamma and its warp.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairPlan {
+    /// Index of the base image.
+    pub base: usize,
+    pub gamma: f64,
+    pub warp: WarpParams,
+}
+
+/// One plan per base image: `gamma` drawn from `ChaCha8Rng::seed_from_u64(seed)` (one draw per base
+/// image, in order), `warp` = test-bank warp `i` for base image `i` (cycling when the bank is shorter).
+pub fn plan(n_base: usize, test_bank: &WarpBank, seed: u64) -> Result<Vec<PairPlan>> {
+    if test_bank.is_empty() {
+        bail!("the test warp bank is empty");
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n_base)
+        .map(|i| {
+            let gamma = rng.random_range(GAMMA_RANGE.0..=GAMMA_RANGE.1);
+            Ok(PairPlan { base: i, gamma, warp: test_bank.get(i % test_bank.len())? })
+        })
+        .collect()
+}
+
+/// One generated (or imported) test pair at one size.
+#[derive(Clone, Debug)]
+pub struct TestPair {
+    /// Unique name: `<base index, 4 digits>_<base name>_<kind>_<side>`.
+    pub name: String,
+    pub kind: Subset,
+    /// Name of the base image (file stem).
+    pub base: String,
+    /// The camera of both images (square, `side × side`).
+    pub camera: FisheyeCamera,
+    /// The warp of a viewpoint pair, `None` for illumination pairs.
+    pub warp: Option<WarpParams>,
+    /// The gamma of an illumination pair, `None` for viewpoint pairs.
+    pub gamma: Option<f64>,
+    pub image_a: GrayImage,
+    pub image_b: GrayImage,
+}
+
+impl TestPair {
+    /// `[width, height]` of both images.
+    pub fn size(&self) -> [u32; 2] {
+        [self.image_a.width(), self.image_a.height()]
+    }
+
+    /// The ground truth A → B: the identity for illumination pairs, `F` for viewpoint pairs.
+    pub fn mapping(&self) -> Result<Box<dyn ImageMapping>> {
+        Ok(match self.warp {
+            None => Box::new(Identity { size: self.size() }),
+            Some(w) => Box::new(FisheyeWarp::new(self.camera.clone(), w)?),
+        })
+    }
+
+    /// File names of the two images in an export: `<name>_a.png`, `<name>_b.png`.
+    pub fn file_names(&self) -> (String, String) {
+        (format!("{}_a.png", self.name), format!("{}_b.png", self.name))
+    }
+}
+
+/// `round(255·(I/255)^γ)` per pixel, rounding with `floor(v + 0.5)`.
+pub fn gamma_image(img: &GrayImage, gamma: f64) -> GrayImage {
+    let table: Vec<u8> = (0..=255u32)
+        .map(|v| (255.0 * (v as f64 / 255.0).powf(gamma) + 0.5).floor().clamp(0.0, 255.0) as u8)
+        .collect();
+    GrayImage::from_fn(img.width(), img.height(), |x, y| image::Luma([table[img[(x, y)][0] as usize]]))
+}
+
+/// Warp an image with `F` (SPEC §9): `I'(x') = round(bilinear(I, F⁻¹(x')))`, zero border.
+pub fn warp_image(img: &GrayImage, warp: &FisheyeWarp) -> GrayImage {
+    let map = PixelMapBuf::warp_map(warp);
+    warp_lut::remap_u8(img, map.view())
+}
+
+/// Build the pairs: for every base image, one illumination and one viewpoint pair per side
+/// (`base.images[j]` must be the image at `sides[j]`). `camera` is the camera of the original,
+/// uncropped images; each side gets `camera.square_resized(side)`. Ordered by side, then kind
+/// (illumination first), then base image.
+pub fn make_pairs(
+    bases: &[BaseImage],
+    sides: &[u32],
+    camera: &FisheyeCamera,
+    plans: &[PairPlan],
+) -> Result<Vec<TestPair>> {
+    use rayon::prelude::*;
+    let mut jobs = Vec::new();
+    for (j, &side) in sides.iter().enumerate() {
+        let cam = camera.square_resized(side).with_context(|| format!("camera at {side}×{side}"))?;
+        for kind in [Subset::Illumination, Subset::Viewpoint] {
+            for p in plans {
+                jobs.push((j, side, cam.clone(), kind, *p));
+            }
+        }
+    }
+    jobs.into_par_iter()
+        .map(|(j, side, cam, kind, p)| {
+            let base = bases.get(p.base).context("pair plan names a missing base image")?;
+            let img = base.images.get(j).context("base image lacks a requested size")?;
+            ensure!(img.dimensions() == (side, side), "base image {} is not {side}×{side}", base.name);
+            let name = format!("{:04}_{}_{}_{side}", p.base, base.name, kind.as_str());
+            let (image_b, warp, gamma) = match kind {
+                Subset::Illumination => (gamma_image(img, p.gamma), None, Some(p.gamma)),
+                Subset::Viewpoint => {
+                    let w = FisheyeWarp::new(cam.clone(), p.warp)?;
+                    (warp_image(img, &w), Some(p.warp), None)
+                }
+            };
+            Ok(TestPair {
+                name,
+                kind,
+                base: base.name.clone(),
+                camera: cam,
+                warp,
+                gamma,
+                image_a: img.clone(),
+                image_b,
+            })
+        })
+        .collect()
+}
+
+/// File name of the export's index.
+pub const PAIRS_JSON: &str = "pairs.json";
+
+/// One entry of `pairs.json` (SPEC §6). `base` is an extra field (the base image's name).
+#[derive(Serialize, Deserialize)]
+struct Entry {
+    name: String,
+    kind: Subset,
+    size: [u32; 2],
+    image_a: String,
+    image_b: String,
+    camera: serde_json::Value,
+    warp: Option<WarpParams>,
+    gamma: Option<f64>,
+    #[serde(default)]
+    base: String,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Index {
+    pairs: Vec<Entry>,
+}
+
+/// Write every pair's two PNGs and `DIR/pairs.json`, all or nothing (see [`crate::atomic_dir`]).
+pub fn export(dir: &Path, pairs: &[TestPair]) -> Result<()> {
+    crate::atomic_dir::replace_dir(dir, PAIRS_JSON, |tmp| {
+        use rayon::prelude::*;
+        pairs.par_iter().try_for_each(|p| -> Result<()> {
+            let (a, b) = p.file_names();
+            write_png(&tmp.join(a), &p.image_a)?;
+            write_png(&tmp.join(b), &p.image_b)
+        })?;
+        let entries = pairs
+            .iter()
+            .map(|p| {
+                let (image_a, image_b) = p.file_names();
+                Ok(Entry {
+                    name: p.name.clone(),
+                    kind: p.kind,
+                    size: p.size(),
+                    image_a,
+                    image_b,
+                    camera: fisheye_camera::io::camera_to_json(&p.camera, &Default::default())?,
+                    warp: p.warp,
+                    gamma: p.gamma,
+                    base: p.base.clone(),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut text = serde_json::to_string_pretty(&Index { pairs: entries })?;
+        text.push('\n');
+        atomic_file::write_bytes(&tmp.join(PAIRS_JSON), text.as_bytes())
+    })
+}
+
+/// Encode a grey image as PNG and write it atomically.
+pub fn write_png(path: &Path, img: &GrayImage) -> Result<()> {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut buf, image::ImageFormat::Png)
+        .with_context(|| format!("encoding {}", path.display()))?;
+    atomic_file::write_bytes(path, buf.get_ref())
+}
+
+/// A pair as listed in an export, images not yet read.
+#[derive(Clone, Debug)]
+pub struct ExportedPair {
+    pub name: String,
+    pub kind: Subset,
+    pub base: String,
+    pub size: [u32; 2],
+    pub image_a: PathBuf,
+    pub image_b: PathBuf,
+    pub camera: FisheyeCamera,
+    pub warp: Option<WarpParams>,
+    pub gamma: Option<f64>,
+}
+
+impl ExportedPair {
+    /// Read both images (8-bit grey, of the listed size) into a [`TestPair`].
+    pub fn load(&self) -> Result<TestPair> {
+        let read = |p: &Path| -> Result<GrayImage> {
+            let img = image::open(p).with_context(|| format!("reading pair image {}", p.display()))?;
+            let g = match img {
+                image::DynamicImage::ImageLuma8(g) => g,
+                other => bail!("{}: expected an 8-bit grey PNG, found {:?}", p.display(), other.color()),
+            };
+            ensure!(
+                [g.width(), g.height()] == self.size,
+                "{}: image is {}×{}, pairs.json says {:?}",
+                p.display(),
+                g.width(),
+                g.height(),
+                self.size
+            );
+            Ok(g)
+        };
+        Ok(TestPair {
+            name: self.name.clone(),
+            kind: self.kind,
+            base: self.base.clone(),
+            camera: self.camera.clone(),
+            warp: self.warp,
+            gamma: self.gamma,
+            image_a: read(&self.image_a)?,
+            image_b: read(&self.image_b)?,
+        })
+    }
+}
+
+/// Read and check `DIR/pairs.json`: every entry's fields, that illumination pairs carry a gamma and
+/// no warp (viewpoint pairs the converse), that the camera has the pair's size, that names are unique
+/// and that both image files exist. Errors name the file, the entry and the field.
+pub fn read_export(dir: &Path) -> Result<Vec<ExportedPair>> {
+    let path = dir.join(PAIRS_JSON);
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let index: Index = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let mut names = std::collections::HashSet::new();
+    index
+        .pairs
+        .into_iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let ctx = || format!("{} entry {i} (`{}`)", path.display(), e.name);
+            check_entry(dir, &e, &mut names).with_context(ctx)
+        })
+        .collect()
+}
+
+fn check_entry(dir: &Path, e: &Entry, names: &mut std::collections::HashSet<String>) -> Result<ExportedPair> {
+    ensure!(!e.name.is_empty(), "field `name` is empty");
+    ensure!(names.insert(e.name.clone()), "field `name`: duplicate pair name");
+    match e.kind {
+        Subset::Illumination => {
+            ensure!(e.warp.is_none(), "field `warp`: an illumination pair has no warp (must be null)");
+            let g = e.gamma.context("field `gamma`: an illumination pair needs a gamma")?;
+            ensure!(g.is_finite() && g > 0.0, "field `gamma`: {g} must be finite and > 0");
+        }
+        Subset::Viewpoint => {
+            ensure!(e.gamma.is_none(), "field `gamma`: a viewpoint pair has no gamma (must be null)");
+            e.warp
+                .context("field `warp`: a viewpoint pair needs a warp")?
+                .validate()
+                .context("field `warp`")?;
+        }
+    }
+    let camera = fisheye_camera::io::camera_from_json(&e.camera).context("field `camera`")?;
+    let cam_size = fisheye_camera::Camera::size(&camera);
+    ensure!(
+        cam_size == e.size,
+        "field `camera`: camera size {cam_size:?} differs from the pair's size {:?}",
+        e.size
+    );
+    let file = |f: &str, field: &str| -> Result<PathBuf> {
+        ensure!(
+            !f.is_empty() && Path::new(f).file_name() == Some(std::ffi::OsStr::new(f)),
+            "field `{field}`: `{f}` must be a plain file name"
+        );
+        let p = dir.join(f);
+        ensure!(p.is_file(), "field `{field}`: image {} is missing", p.display());
+        Ok(p)
+    };
+    Ok(ExportedPair {
+        name: e.name.clone(),
+        kind: e.kind,
+        base: e.base.clone(),
+        size: e.size,
+        image_a: file(&e.image_a, "image_a")?,
+        image_b: file(&e.image_b, "image_b")?,
+        camera,
+        warp: e.warp,
+        gamma: e.gamma,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gamma_matches_the_formula() {
+        let img = GrayImage::from_fn(16, 16, |x, y| image::Luma([(x + 16 * y) as u8]));
+        for g in [0.1, 0.5, 1.0, 1.7, 2.0] {
+            let out = gamma_image(&img, g);
+            for (p, q) in img.pixels().zip(out.pixels()) {
+                let want = (255.0 * (p[0] as f64 / 255.0).powf(g)).round();
+                assert_eq!(q[0] as f64, want, "gamma {g}, value {}", p[0]);
+            }
+        }
+        assert_eq!(gamma_image(&img, 1.0), img, "gamma 1 is the identity");
+    }
+
+    #[test]
+    fn plan_draws_gammas_in_range_and_cycles_the_bank() {
+        let bank = WarpBank::sample(3, 2, &Default::default()).unwrap();
+        let p = plan(5, &bank, 9).unwrap();
+        assert_eq!(p.len(), 5);
+        assert!(p.iter().all(|q| (GAMMA_RANGE.0..=GAMMA_RANGE.1).contains(&q.gamma)));
+        assert_eq!(p[2].warp, bank.warps[0]);
+        assert_eq!(p[3].warp, bank.warps[1]);
+        assert_ne!(p[0].gamma, p[1].gamma);
+        let q = plan(5, &bank, 9).unwrap();
+        assert_eq!(p, q, "same seed, same plan");
+        assert_ne!(plan(5, &bank, 10).unwrap()[0].gamma, p[0].gamma);
+    }
+}

@@ -6,10 +6,14 @@
 //! area-averaging resize to `side × side`, rounding with `floor(v + 0.5)`. The camera model follows
 //! with `FisheyeCamera::square_resized(side)`.
 
-use crate::{bayer, prep};
+use crate::bayer;
 use anyhow::{bail, Context, Result};
+use fisheye_camera::fit::FitReport;
+use fisheye_camera::FisheyeCamera;
 use image::{DynamicImage, GrayImage};
 use std::path::{Path, PathBuf};
+use warp_lut::preprocess::{centre_crop_square, grey_f32, resize_area, round_to_u8};
+use warp_lut::GrayF32;
 
 /// How the files of a folder store their pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,13 +63,13 @@ pub fn even_sample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
 }
 
 /// Read one image file as the grey float image of SPEC §9 (demosaicing Bayer mosaics first).
-pub fn read_grey(path: &Path, kind: ImageKind) -> Result<prep::GreyF32> {
+pub fn read_grey(path: &Path, kind: ImageKind) -> Result<GrayF32> {
     let img = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
     match kind {
-        ImageKind::Plain => Ok(prep::grey(&img)),
+        ImageKind::Plain => Ok(grey_f32(&img)),
         ImageKind::BayerRggb => match img {
             DynamicImage::ImageLuma8(raw) => {
-                Ok(prep::grey(&DynamicImage::ImageRgb8(bayer::demosaic_rggb(&raw))))
+                Ok(grey_f32(&DynamicImage::ImageRgb8(bayer::demosaic_rggb(&raw))))
             }
             other => bail!(
                 "{}: not a raw Bayer image (expected an 8-bit single-channel PNG, found {:?})",
@@ -76,10 +80,11 @@ pub fn read_grey(path: &Path, kind: ImageKind) -> Result<prep::GreyF32> {
     }
 }
 
-/// Centre-crop, resize to each of `sides` and round to 8 bits (SPEC §9).
-pub fn square_images(grey: &prep::GreyF32, sides: &[u32]) -> Vec<GrayImage> {
-    let sq = prep::centre_crop(grey);
-    sides.iter().map(|&s| prep::to_u8(&prep::resize_area(&sq, [s, s]))).collect()
+/// Centre-crop, resize to each of `sides` and round to 8 bits (SPEC §9). Errors when a side is
+/// larger than the crop (test images are only ever shrunk).
+pub fn square_images(grey: &GrayF32, sides: &[u32]) -> Result<Vec<GrayImage>> {
+    let sq = centre_crop_square(grey);
+    sides.iter().map(|&s| Ok(round_to_u8(&resize_area(&sq, [s, s])?))).collect()
 }
 
 /// A base image of a fisheye test set at one or more square sizes.
@@ -118,7 +123,8 @@ pub fn load_base_images(
                 );
             }
             let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-            Ok(BaseImage { name, original_size: size, images: square_images(&grey, sides) })
+            let images = square_images(&grey, sides).with_context(|| format!("{}", p.display()))?;
+            Ok(BaseImage { name, original_size: size, images })
         })
         .collect();
     let mut ok = Vec::with_capacity(results.len());
@@ -133,6 +139,45 @@ pub fn load_base_images(
         bail!("{} of {} images could not be used:\n  {}", bad.len(), paths.len(), bad.join("\n  "));
     }
     Ok(ok)
+}
+
+/// A folder of fisheye images with the camera that took them.
+#[derive(Clone, Debug)]
+pub struct FisheyeFolder {
+    /// Image files, sorted by timestamp ([`list_images`]).
+    pub images: Vec<PathBuf>,
+    pub kind: ImageKind,
+    /// The camera at the images' full size.
+    pub camera: FisheyeCamera,
+    /// For RobotCar: the fit of the camera to the SDK LUT.
+    pub fit: Option<FitReport>,
+}
+
+impl FisheyeFolder {
+    /// RobotCar: raw Bayer PNGs in `images_dir`; the camera fitted to `models_dir/<camera>.txt` and
+    /// `<camera>_distortion_lut.bin` (the LUT's size is taken from the first image).
+    pub fn robotcar(images_dir: &Path, models_dir: &Path, camera: &str) -> Result<Self> {
+        let images = list_images(images_dir)?;
+        let (w, h) = image::image_dimensions(&images[0])
+            .with_context(|| format!("reading image {}", images[0].display()))?;
+        let model = fisheye_camera::io::robotcar::read_models(models_dir, camera, Some([w, h]))?;
+        let (cam, fit) = fisheye_camera::fit::fit_lut(&model)
+            .with_context(|| format!("fitting camera `{camera}` of {}", models_dir.display()))?;
+        Ok(FisheyeFolder { images, kind: ImageKind::BayerRggb, camera: cam, fit: Some(fit) })
+    }
+
+    /// Any folder of fisheye images (jpg/png) with a camera file (ours or WoodScape's).
+    pub fn plain(images_dir: &Path, camera_file: &Path) -> Result<Self> {
+        let images = list_images(images_dir)?;
+        let camera = fisheye_camera::io::load_camera(camera_file)?;
+        Ok(FisheyeFolder { images, kind: ImageKind::Plain, camera, fit: None })
+    }
+
+    /// Load `paths` (a selection of [`Self::images`]) at the given square sides; every image must
+    /// have the camera's size.
+    pub fn load(&self, paths: &[PathBuf], sides: &[u32]) -> Result<Vec<BaseImage>> {
+        load_base_images(paths, self.kind, sides, Some(fisheye_camera::Camera::size(&self.camera)))
+    }
 }
 
 #[cfg(test)]

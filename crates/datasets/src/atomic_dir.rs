@@ -1,0 +1,94 @@
+//! All-or-nothing output folders: a folder is built as a temporary sibling and renamed into place, so a
+//! failure halfway leaves the old folder (or nothing), never a partial one.
+
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+fn sibling(dest: &Path, tag: &str) -> Result<PathBuf> {
+    let name = dest.file_name().with_context(|| format!("{}: not a folder name", dest.display()))?;
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    Ok(dest.with_file_name(format!(".{}.{tag}-{}-{n}", name.to_string_lossy(), std::process::id())))
+}
+
+/// Whether `dest` may be replaced: absent, an empty folder, or a folder holding `signature` (a file
+/// every build of this kind writes, e.g. `pairs.json`), so that an unrelated folder is never replaced.
+fn check_replaceable(dest: &Path, signature: &str) -> Result<()> {
+    if !dest.exists() {
+        return Ok(());
+    }
+    if !dest.is_dir() {
+        bail!("{} exists and is not a folder", dest.display());
+    }
+    let empty =
+        std::fs::read_dir(dest).with_context(|| format!("reading {}", dest.display()))?.next().is_none();
+    if !empty && !dest.join(signature).is_file() {
+        bail!("{} exists, is not empty and holds no {signature}: refusing to replace it", dest.display());
+    }
+    Ok(())
+}
+
+/// Fill a fresh temporary folder with `fill`, check that it wrote `signature`, and swap it in for
+/// `dest` (see [`check_replaceable`]). On any error the temporary folder is removed and `dest` is
+/// left as it was.
+pub fn replace_dir(dest: &Path, signature: &str, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    check_replaceable(dest, signature)?;
+    if let Some(parent) = dest.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let tmp = sibling(dest, "tmp")?;
+    std::fs::create_dir(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    let result = (|| -> Result<()> {
+        fill(&tmp)?;
+        if !tmp.join(signature).is_file() {
+            bail!("internal error: the build of {} wrote no {signature}", dest.display());
+        }
+        if dest.exists() {
+            let old = sibling(dest, "old")?;
+            std::fs::rename(dest, &old).with_context(|| format!("moving {} aside", dest.display()))?;
+            if let Err(e) = std::fs::rename(&tmp, dest) {
+                let _ = std::fs::rename(&old, dest);
+                return Err(e).with_context(|| format!("renaming into {}", dest.display()));
+            }
+            let _ = std::fs::remove_dir_all(&old);
+        } else {
+            std::fs::rename(&tmp, dest).with_context(|| format!("renaming into {}", dest.display()))?;
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replaces_previous_build_and_refuses_foreign_folders() {
+        let d = tempfile::tempdir().unwrap();
+        let dest = d.path().join("out");
+        replace_dir(&dest, "index", |t| Ok(std::fs::write(t.join("index"), "1")?)).unwrap();
+        replace_dir(&dest, "index", |t| Ok(std::fs::write(t.join("index"), "2")?)).unwrap();
+        assert_eq!(std::fs::read_to_string(dest.join("index")).unwrap(), "2");
+        // A failing build leaves the previous one and no temporary folder.
+        let r = replace_dir(&dest, "index", |t| {
+            std::fs::write(t.join("index"), "3")?;
+            bail!("boom")
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read_to_string(dest.join("index")).unwrap(), "2");
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);
+        // A folder with other content is never replaced.
+        let foreign = d.path().join("mine");
+        std::fs::create_dir(&foreign).unwrap();
+        std::fs::write(foreign.join("thesis.tex"), "x").unwrap();
+        let e = replace_dir(&foreign, "index", |t| Ok(std::fs::write(t.join("index"), "1")?)).unwrap_err();
+        assert!(e.to_string().contains("refusing"), "{e}");
+        assert!(foreign.join("thesis.tex").is_file());
+    }
+}

@@ -1,0 +1,169 @@
+//! The sample builders produce exactly the real layouts: the loaders read them back.
+
+use datasets::hpatches;
+use datasets::robotcar::FisheyeFolder;
+use datasets::samples::{self, robotcar_set, Outcome, SampleConfig, SamplePaths};
+use datasets::Subset;
+use fisheye_camera::Camera;
+use std::sync::OnceLock;
+use warp_lut::{Homography, ImageMapping, PixelMapBuf};
+
+/// One tiny sample set shared by the tests of this file (built once).
+fn tiny() -> &'static (tempfile::TempDir, SamplePaths) {
+    static SET: OnceLock<(tempfile::TempDir, SamplePaths)> = OnceLock::new();
+    SET.get_or_init(|| {
+        let d = tempfile::tempdir().unwrap();
+        let (paths, outcome) = samples::ensure(&d.path().join("samples"), &SampleConfig::tiny(7)).unwrap();
+        assert_eq!(outcome, Outcome::Built);
+        (d, paths)
+    })
+}
+
+#[test]
+fn hpatches_samples_load_with_six_images_and_five_homographies() {
+    let (_, paths) = tiny();
+    let seqs = hpatches::load_sequences(&paths.hpatches).unwrap();
+    let names: Vec<&str> = seqs.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["i_sample_0", "i_sample_1", "v_sample_0", "v_sample_1"]);
+    for s in &seqs {
+        for n in 1..=6 {
+            assert!(s.image_path(n).is_file());
+        }
+        assert_eq!(s.homographies.len(), 5);
+        if s.subset == Subset::Illumination {
+            assert!(s.homographies.iter().all(|h| (h - nalgebra::Matrix3::identity()).abs().max() < 1e-12));
+        } else {
+            assert!(s.homographies.iter().all(|h| (h - nalgebra::Matrix3::identity()).abs().max() > 1e-3));
+        }
+    }
+    let pairs = hpatches::load_pairs(&seqs, [40, 30]).unwrap();
+    assert_eq!(pairs.len(), 20);
+    assert!(pairs.iter().all(|p| p.image_a.dimensions() == (40, 30) && p.image_b.dimensions() == (40, 30)));
+}
+
+/// Mean |image_b − image_a warped by H| over the pixels whose preimage lies inside image_a.
+fn warp_error(p: &hpatches::Pair, h: &nalgebra::Matrix3<f64>) -> f64 {
+    let m: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| h[(i, j)]));
+    let hom =
+        Homography::new(m, [p.image_a.width(), p.image_a.height()], [p.image_b.width(), p.image_b.height()])
+            .unwrap();
+    let map = PixelMapBuf::warp_map(&hom);
+    let warped = warp_lut::remap_u8(&p.image_a, map.view());
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (x, y, q) in p.image_b.enumerate_pixels() {
+        let Some(a) = hom.inverse([x as f64, y as f64]) else { continue };
+        // Stay one pixel clear of the border, where bilinear blends with the zero outside.
+        if a[0] >= 1.0
+            && a[1] >= 1.0
+            && a[0] <= p.image_a.width() as f64 - 2.0
+            && a[1] <= p.image_a.height() as f64 - 2.0
+        {
+            sum += (q[0] as f64 - warped[(x, y)][0] as f64).abs();
+            n += 1;
+        }
+    }
+    assert!(n > 100, "too few overlapping pixels");
+    sum / n as f64
+}
+
+#[test]
+fn hpatches_sample_homographies_explain_the_images_after_resizing() {
+    let (_, paths) = tiny();
+    let seqs = hpatches::load_sequences(&paths.hpatches).unwrap();
+    for s in seqs.iter().filter(|s| s.subset == Subset::Viewpoint) {
+        for n in [2, 6] {
+            let p = hpatches::load_pair(s, n, [64, 48]).unwrap();
+            let good = warp_error(&p, &p.h);
+            let wrong = warp_error(&p, &nalgebra::Matrix3::identity());
+            assert!(
+                good < 6.0 && good * 2.0 < wrong,
+                "{} pair 1-{n}: error {good} with H, {wrong} without",
+                s.name
+            );
+        }
+    }
+}
+
+#[test]
+fn robotcar_samples_load_and_the_fit_recovers_the_rendering_camera() {
+    let (_, paths) = tiny();
+    let cfg = SampleConfig::tiny(7).robotcar;
+    let folder =
+        FisheyeFolder::robotcar(&paths.robotcar_images, &paths.robotcar_models, paths.robotcar_camera)
+            .unwrap();
+    assert_eq!(folder.images.len(), cfg.frames);
+    let names: Vec<String> =
+        folder.images.iter().map(|p| p.file_stem().unwrap().to_string_lossy().into()).collect();
+    assert!(names.windows(2).all(|w| w[0].parse::<u64>().unwrap() < w[1].parse::<u64>().unwrap()));
+    for p in &folder.images {
+        let img = image::open(p).unwrap();
+        assert_eq!(img.color(), image::ColorType::L8, "raw Bayer PNGs are 8-bit single-channel");
+        assert_eq!((img.width(), img.height()), (cfg.side, cfg.side));
+    }
+    // The fitted camera agrees with the rendering camera over the LUT's field (θ ≤ 55°).
+    let truth = robotcar_set::sample_camera(cfg.side).unwrap();
+    assert_eq!(folder.camera.size(), truth.size());
+    let fit = folder.fit.as_ref().unwrap();
+    assert!(fit.rms_px < 0.05, "fit RMS {} px", fit.rms_px);
+    for i in 0..=20 {
+        let theta = (55.0f64 * i as f64 / 20.0).to_radians();
+        for phi in [0.3f64, 2.0, 4.1] {
+            let ray = [theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()];
+            let (a, b) = (folder.camera.project(ray).unwrap(), truth.project(ray).unwrap());
+            assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 0.05, "θ = {theta}: fitted {a:?}, true {b:?}");
+        }
+    }
+    // The loader reads them at the requested sizes; the lens surround is black, the centre is not.
+    let bases = folder.load(&folder.images, &[64, 32]).unwrap();
+    assert_eq!(bases.len(), cfg.frames);
+    let img = &bases[0].images[0];
+    assert_eq!(img.dimensions(), (64, 64));
+    assert_eq!(img[(0, 0)][0], 0, "corner beyond the lens circle");
+    let centre: f64 =
+        (28..36).flat_map(|y| (28..36).map(move |x| (x, y))).map(|(x, y)| img[(x, y)][0] as f64).sum();
+    assert!(centre > 64.0 * 10.0, "the scene is visible in the centre");
+    // The camera file beside it is the rendering camera.
+    let cam = fisheye_camera::io::load_camera(&paths.camera).unwrap();
+    assert_eq!(cam, truth);
+}
+
+#[test]
+fn built_once_rebuilt_when_seed_changes_and_deterministic() {
+    let d = tempfile::tempdir().unwrap();
+    let root = d.path().join("s");
+    let mut cfg = SampleConfig::tiny(3);
+    cfg.robotcar.frames = 2;
+    assert_eq!(samples::ensure(&root, &cfg).unwrap().1, Outcome::Built);
+    assert_eq!(samples::ensure(&root, &cfg).unwrap().1, Outcome::Reused);
+    let frame = |root: &std::path::Path| {
+        let p = SamplePaths::at(root);
+        let first = datasets::robotcar::list_images(&p.robotcar_images).unwrap().remove(0);
+        (std::fs::read(first).unwrap(), std::fs::read(p.hpatches.join("v_sample_1/H_1_4")).unwrap())
+    };
+    let before = frame(&root);
+    // Same seed elsewhere: identical bytes.
+    let other = d.path().join("t");
+    samples::ensure(&other, &cfg).unwrap();
+    assert_eq!(frame(&other), before);
+    // Another seed: rebuilt, different content, no leftovers beside the root.
+    cfg.seed = 4;
+    assert_eq!(samples::ensure(&root, &cfg).unwrap().1, Outcome::Built);
+    assert_ne!(frame(&root), before);
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 2);
+    // A stale marker (other builder version) triggers a rebuild.
+    let marker = root.join(samples::MARKER);
+    let text = std::fs::read_to_string(&marker)
+        .unwrap()
+        .replace("\"builder_version\": ", "\"builder_version\": 1000");
+    std::fs::write(&marker, text).unwrap();
+    assert_eq!(samples::ensure(&root, &cfg).unwrap().1, Outcome::Built);
+}
+
+#[test]
+fn sample_data_is_recognised() {
+    let (d, paths) = tiny();
+    assert!(samples::is_sample_data(&paths.hpatches));
+    assert!(samples::is_sample_data(&paths.robotcar_images));
+    assert!(samples::is_sample_data(&paths.robotcar_images.join("1.png")));
+    assert!(!samples::is_sample_data(d.path()));
+}
