@@ -1,18 +1,157 @@
 //! camera-info, fit-camera.
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
+use fisheye_camera::io::{load_camera_with_format, robotcar, write_camera_json, CameraFormat};
+use fisheye_camera::{fit_lut, Camera, FisheyeCamera};
+use serde_json::{json, Map};
+use std::path::PathBuf;
 
 #[derive(Args)]
-pub struct CameraInfoArgs {}
+pub struct CameraInfoArgs {
+    /// Camera file: the project's camera JSON or a WoodScape calibration JSON (auto-detected).
+    #[arg(long)]
+    camera: PathBuf,
+}
 
-pub fn camera_info(_args: CameraInfoArgs) -> Result<()> {
-    bail!("not implemented yet")
+/// Print what a camera file describes: size, principal point, coefficients, θ_max, field of view,
+/// ρ_max and how much of the image the model can unproject.
+pub fn camera_info(args: CameraInfoArgs) -> Result<()> {
+    let (cam, format) = load_camera_with_format(&args.camera)?;
+    let kind = match format {
+        CameraFormat::Project => "camera file (radial_poly)",
+        CameraFormat::WoodScape => "WoodScape calibration",
+    };
+    println!("{}: {kind}", args.camera.display());
+    print_camera(&cam);
+    Ok(())
+}
+
+fn print_camera(cam: &FisheyeCamera) {
+    let [w, h] = cam.size();
+    let [cx, cy] = cam.principal_point();
+    println!("  size:             {w} x {h} px");
+    println!("  principal point:  ({cx:.4}, {cy:.4}) px");
+    println!("  aspect ratio:     {}", cam.aspect_ratio());
+    println!("  coefficients:     {:?} (px / rad^i, k1 first)", cam.coeffs());
+    println!("  theta_max:        {:.6} rad ({:.3} deg)", cam.theta_max(), cam.theta_max().to_degrees());
+    println!("  field of view:    {:.3} deg", cam.fov_deg());
+    println!("  rho_max:          {:.3} px", cam.rho_max());
+    println!("  valid pixels:     {:.4} %", 100.0 * cam.valid_pixel_fraction());
+    let corners =
+        [[0.0, 0.0], [w as f64 - 1.0, 0.0], [0.0, h as f64 - 1.0], [w as f64 - 1.0, h as f64 - 1.0]];
+    let valid: Vec<&str> =
+        corners.iter().map(|&c| if cam.unproject(c).is_some() { "valid" } else { "invalid" }).collect();
+    println!("  corner pixels:    {} (top-left, top-right, bottom-left, bottom-right)", valid.join(", "));
 }
 
 #[derive(Args)]
-pub struct FitCameraArgs {}
+pub struct FitCameraArgs {
+    /// RobotCar SDK `models/` folder holding `<camera>.txt` and `<camera>_distortion_lut.bin`.
+    #[arg(long)]
+    models: PathBuf,
+    /// Camera name in that folder, e.g. mono_left, mono_right, mono_rear.
+    #[arg(long)]
+    camera: String,
+    /// Output camera JSON (the project's format, with the fit report as an extra field).
+    #[arg(long)]
+    out: PathBuf,
+    /// Image size WIDTHxHEIGHT; default from the camera name (mono_*: 1024x1024, stereo_*: 1280x960).
+    #[arg(long, value_parser = parse_size)]
+    size: Option<[u32; 2]>,
+}
 
-pub fn fit_camera(_args: FitCameraArgs) -> Result<()> {
-    bail!("not implemented yet")
+fn parse_size(s: &str) -> Result<[u32; 2]> {
+    let parsed = s.split_once('x').and_then(|(a, b)| Some([a.parse().ok()?, b.parse().ok()?]));
+    match parsed {
+        Some([w, h]) if w > 0 && h > 0 => Ok([w, h]),
+        _ => bail!("expected WIDTHxHEIGHT with positive integers, e.g. 1024x1024, found `{s}`"),
+    }
+}
+
+/// Fit the radial polynomial to a RobotCar LUT, print the report and write the camera file.
+pub fn fit_camera(args: FitCameraArgs) -> Result<()> {
+    let model = robotcar::read_models(&args.models, &args.camera, args.size)?;
+    let (cam, report) = fit_lut(&model)?;
+    println!("fit of `{}` ({} LUT entries):", report.camera, report.entries_used);
+    println!("  residual:        RMS {:.4} px, max {:.4} px", report.rms_px, report.max_px);
+    println!(
+        "  theta covered:   [{:.4}, {:.4}] rad ([{:.2}, {:.2}] deg)",
+        report.theta_range_rad[0],
+        report.theta_range_rad[1],
+        report.theta_range_deg[0],
+        report.theta_range_deg[1]
+    );
+    let pt = |p: [f64; 2]| format!("({:.4}, {:.4})", p[0], p[1]);
+    println!(
+        "  distorted pp:    {} -> {} (moved {:.4} px)",
+        pt(report.distorted_principal_point_initial),
+        pt(report.distorted_principal_point),
+        report.distorted_principal_point_shift_px
+    );
+    println!(
+        "  undistorted pp:  {} -> {} (moved {:.4} px)",
+        pt(report.undistorted_principal_point_initial),
+        pt(report.undistorted_principal_point),
+        report.undistorted_principal_point_shift_px
+    );
+    println!("  iterations:      {}", report.iterations);
+    print_camera(&cam);
+    let mut extra = Map::new();
+    extra.insert("source".into(), json!(format!("RobotCar SDK LUT fit of {}", args.camera)));
+    extra.insert("fit_report".into(), serde_json::to_value(&report)?);
+    write_camera_json(&args.out, &cam, &extra).with_context(|| format!("writing {}", args.out.display()))?;
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fisheye_camera::io::read_camera_json;
+    use fisheye_camera::PinholeCamera;
+
+    fn args(models: &std::path::Path, out: &std::path::Path) -> FitCameraArgs {
+        FitCameraArgs {
+            models: models.to_path_buf(),
+            camera: "mono_left".into(),
+            out: out.to_path_buf(),
+            size: Some([256, 256]),
+        }
+    }
+
+    #[test]
+    fn fit_camera_writes_camera_file_with_report_and_camera_info_reads_it() {
+        let d = tempfile::tempdir().unwrap();
+        let truth = FisheyeCamera::new(&[88.0, -4.5, 6.75, -1.0], [128.6, 126.9], 1.0, [256, 256]).unwrap();
+        let pinhole = PinholeCamera::new([100.0, 100.0], [125.8, 126.6], [256, 256]).unwrap();
+        robotcar::write_models(d.path(), "mono_left", &truth, &pinhole).unwrap();
+        let out = d.path().join("out").join("cam.json");
+        fit_camera(args(d.path(), &out)).unwrap();
+        let cam = read_camera_json(&out).unwrap();
+        for (a, b) in cam.coeffs().iter().zip(truth.coeffs()) {
+            assert!((a - b).abs() < 1e-4 * b.abs().max(1.0), "{:?}", cam.coeffs());
+        }
+        let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        assert!(doc["fit_report"]["rms_px"].as_f64().unwrap() < 0.05);
+        camera_info(CameraInfoArgs { camera: out }).unwrap();
+    }
+
+    #[test]
+    fn fit_camera_bad_input_writes_nothing() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("cam.json");
+        let pinhole = PinholeCamera::new([100.0, 100.0], [125.8, 126.6], [256, 256]).unwrap();
+        robotcar::write_intrinsics(&robotcar::intrinsics_path(d.path(), "mono_left"), &pinhole).unwrap();
+        std::fs::write(robotcar::lut_path(d.path(), "mono_left"), [0u8; 100]).unwrap();
+        let e = format!("{:#}", fit_camera(args(d.path(), &out)).unwrap_err());
+        assert!(e.contains("mono_left_distortion_lut.bin") && e.contains("file size"), "{e}");
+        assert!(!out.exists());
+    }
+
+    #[test]
+    fn size_argument() {
+        assert_eq!(parse_size("1280x960").unwrap(), [1280, 960]);
+        assert!(parse_size("1280").is_err() && parse_size("0x5").is_err() && parse_size("ax5").is_err());
+    }
 }
