@@ -166,4 +166,14 @@ fn sample_data_is_recognised() {
     assert!(samples::is_sample_data(&paths.robotcar_images));
     assert!(samples::is_sample_data(&paths.robotcar_images.join("1.png")));
     assert!(!samples::is_sample_data(d.path()));
+    assert_eq!(samples::sample_sources(&paths.hpatches).as_deref(), Some("procedural"));
+    assert_eq!(samples::sample_root(&paths.camera).as_deref(), Some(paths.root.as_path()));
+    // Forcing a rebuild of a set in place works (the old set is replaced only at the end).
+    let e = tempfile::tempdir().unwrap();
+    let mut cfg = SampleConfig::tiny(1);
+    cfg.robotcar.frames = 1;
+    let root = e.path().join("s");
+    samples::build(&root, &cfg).unwrap();
+    samples::build(&root, &cfg).unwrap();
+    assert_eq!(samples::ensure(&root, &cfg).unwrap().1, Outcome::Reused);
 }

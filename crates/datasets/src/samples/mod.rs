@@ -123,29 +123,54 @@ pub enum Outcome {
 pub fn ensure(root: &Path, cfg: &SampleConfig) -> Result<(SamplePaths, Outcome)> {
     let pictures = sources::Pictures::resolve(&cfg.sources, cfg.seed)?;
     let want = marker_value(cfg, pictures.kind);
-    let have =
-        std::fs::read_to_string(root.join(MARKER)).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
+    let have = std::fs::read_to_string(root.join(MARKER)).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
     if have.as_ref() == Some(&want) {
         return Ok((SamplePaths::at(root), Outcome::Reused));
     }
+    build_with(root, cfg, &pictures, &want)?;
+    Ok((SamplePaths::at(root), Outcome::Built))
+}
+
+/// Build the sample set of `cfg` into `root` even if a matching one is there (all or nothing: a
+/// previous set stays until the new one is complete). `root` must be absent, empty or a sample set.
+pub fn build(root: &Path, cfg: &SampleConfig) -> Result<SamplePaths> {
+    let pictures = sources::Pictures::resolve(&cfg.sources, cfg.seed)?;
+    build_with(root, cfg, &pictures, &marker_value(cfg, pictures.kind))?;
+    Ok(SamplePaths::at(root))
+}
+
+fn build_with(root: &Path, cfg: &SampleConfig, pictures: &sources::Pictures, marker: &Value) -> Result<()> {
     crate::atomic_dir::replace_dir(root, MARKER, |tmp| {
         let paths = SamplePaths::at(tmp);
         std::fs::create_dir_all(&paths.hpatches)?;
-        hpatches_set::build(&paths.hpatches, &cfg.hpatches, &pictures, cfg.seed)
+        hpatches_set::build(&paths.hpatches, &cfg.hpatches, pictures, cfg.seed)
             .context("building the HPatches-layout samples")?;
-        robotcar_set::build(&tmp.join("robotcar"), &cfg.robotcar, &pictures, cfg.seed)
+        robotcar_set::build(&tmp.join("robotcar"), &cfg.robotcar, pictures, cfg.seed)
             .context("building the RobotCar-layout samples")?;
-        let mut text = serde_json::to_string_pretty(&want)?;
+        let mut text = serde_json::to_string_pretty(marker)?;
         text.push('\n');
         atomic_file::write_bytes(&tmp.join(MARKER), text.as_bytes())
     })
-    .with_context(|| format!("building sample data in {}", root.display()))?;
-    Ok((SamplePaths::at(root), Outcome::Built))
+    .with_context(|| format!("building sample data in {}", root.display()))
+}
+
+/// The source pictures a sample set was built from (`"skimage"` or `"procedural"`), read from the
+/// marker of the set containing `path`; `None` when `path` is not inside a sample set.
+pub fn sample_sources(path: &Path) -> Option<String> {
+    let root = sample_root(path)?;
+    let text = std::fs::read_to_string(root.join(MARKER)).ok()?;
+    let v: Value = serde_json::from_str(&text).ok()?;
+    v.get("sources")?.as_str().map(str::to_string)
+}
+
+/// The root of the sample set containing `path` (the nearest ancestor holding the marker).
+pub fn sample_root(path: &Path) -> Option<PathBuf> {
+    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    abs.ancestors().find(|p| p.join(MARKER).is_file()).map(Path::to_path_buf)
 }
 
 /// Whether `path` lies inside a sample set (it or one of its ancestors holds the marker): reports
 /// use this to say that they ran on sample data.
 pub fn is_sample_data(path: &Path) -> bool {
-    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
-    abs.ancestors().any(|p| p.join(MARKER).is_file())
+    sample_root(path).is_some()
 }

@@ -1,0 +1,57 @@
+//! make-samples: build the embedded HPatches- and RobotCar-layout sample sets.
+
+use anyhow::Result;
+use clap::Args;
+use datasets::samples::{self, Outcome, SampleConfig, Sources};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct MakeSamplesArgs {
+    /// Output folder [default: $FSP_CACHE_DIR/samples, where the benchmarks look for them]. It must be
+    /// absent, empty or an earlier sample set, which is replaced only once the new set is complete.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed of the photometric changes, homographies, camera path and exposure changes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Use procedural scenes even when scikit-image's photographs (found through $FSP_PYTHON) exist.
+    #[arg(long)]
+    pub procedural: bool,
+    /// Take the source photographs from this folder (scikit-image's `data` file names) instead.
+    #[arg(long, conflicts_with = "procedural")]
+    pub photos: Option<PathBuf>,
+    /// Rebuild even when a set built by this version with this seed is already there.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Build (or reuse) the sample sets and print where they are.
+pub fn make_samples(args: MakeSamplesArgs) -> Result<()> {
+    let root = args.out.unwrap_or_else(samples::default_root);
+    let mut cfg = SampleConfig::new(args.seed);
+    cfg.sources = match (args.procedural, args.photos) {
+        (true, _) => Sources::Procedural,
+        (false, Some(dir)) => Sources::PhotoDir(dir),
+        (false, None) => Sources::Auto,
+    };
+    let (paths, outcome) = if args.force {
+        (samples::build(&root, &cfg)?, Outcome::Built)
+    } else {
+        samples::ensure(&root, &cfg)?
+    };
+    let what = match outcome {
+        Outcome::Built => "built",
+        Outcome::Reused => "already up to date",
+    };
+    let sources = samples::sample_sources(&paths.root).unwrap_or_else(|| "unknown".into());
+    println!("sample data {what} in {} (seed {}, pictures: {sources})", paths.root.display(), args.seed);
+    println!("  HPatches layout:  --hpatches {}", paths.hpatches.display());
+    println!(
+        "  RobotCar layout:  --robotcar {} --models {} --camera {}",
+        paths.robotcar_images.display(),
+        paths.robotcar_models.display(),
+        paths.robotcar_camera
+    );
+    println!("  rendering camera: {}", paths.camera.display());
+    Ok(())
+}
