@@ -1,8 +1,13 @@
 //! `fsp`: every command of the project. Normally started through `cargo xtask <command>`, which
 //! prepares libtorch and OpenCV first; the binary also runs directly (libtorch's path is baked in).
 
+mod bench_cmd;
 mod camera_cmd;
+mod draw;
+mod methods;
 mod net_cmd;
+mod report;
+mod samples_cmd;
 mod shapes_cmd;
 mod warp_cmd;
 
@@ -38,6 +43,12 @@ enum Cmd {
     Match(net_cmd::MatchArgs),
     /// Generate the synthetic-shapes dataset.
     Shapes(shapes_cmd::ShapesArgs),
+    /// Repeatability and homography correctness on HPatches (the paper's Tables 1 and 2).
+    BenchHpatches(bench_cmd::BenchHpatchesArgs),
+    /// Repeatability, M_c and RMSE on fisheye pairs from RobotCar or any fisheye folder (Tables 1 and 2).
+    EvalRobotcar(bench_cmd::EvalRobotcarArgs),
+    /// Build (once, into the cache) the embedded HPatches- and RobotCar-layout sample sets.
+    MakeSamples(samples_cmd::MakeSamplesArgs),
 }
 
 fn main() -> ExitCode {
@@ -51,6 +62,9 @@ fn main() -> ExitCode {
         Cmd::Detect(a) => net_cmd::detect(a),
         Cmd::Match(a) => net_cmd::match_images(a),
         Cmd::Shapes(a) => shapes_cmd::shapes(a),
+        Cmd::BenchHpatches(a) => bench_cmd::bench_hpatches(a),
+        Cmd::EvalRobotcar(a) => bench_cmd::eval_robotcar(a),
+        Cmd::MakeSamples(a) => samples_cmd::make_samples(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

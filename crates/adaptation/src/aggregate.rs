@@ -1,0 +1,166 @@
+//! The adaptation loop: warp, detect in batches, mask, unwarp, aggregate, NMS.
+
+use crate::sources::{select_indices, MapPair, MapSource};
+use anyhow::{bail, ensure, Result};
+use keypoints::{select_from_score_map, Detections};
+use serde::{Deserialize, Serialize};
+use warp_lut::{remap_f32, GrayF32, Mask};
+
+/// Adaptation settings. Defaults follow SuperPoint/rpautrat label export (N = 100, erosion 3 px,
+/// threshold 0.015, NMS 4, no top-k).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AdaptationConfig {
+    /// Number of mappings per image, the identity included.
+    pub num: usize,
+    /// Radius (px) by which each mapping's validity masks are eroded before aggregation.
+    pub erosion_radius: u32,
+    /// Images per detector call.
+    pub batch: usize,
+    /// Pixels seen by fewer than this many mappings are set to 0 (`0` disables the filter).
+    pub min_count: u32,
+    /// Aggregated probabilities below this are no keypoint.
+    pub threshold: f32,
+    /// Box-NMS side (px) for the pseudo ground truth.
+    pub nms: u32,
+    /// Keep at most this many keypoints (`0`: all).
+    pub top_k: usize,
+    /// Seed of the per-image choice of mappings from a larger bank.
+    pub seed: u64,
+}
+
+impl Default for AdaptationConfig {
+    fn default() -> Self {
+        AdaptationConfig {
+            num: 100,
+            erosion_radius: 3,
+            batch: 8,
+            min_count: 0,
+            threshold: 0.015,
+            nms: 4,
+            top_k: 0,
+            seed: 0,
+        }
+    }
+}
+
+/// What adaptation produced for one image (all on A's grid).
+#[derive(Clone, Debug)]
+pub struct AdaptationResult {
+    /// Aggregated probability `P(x)` (0 where no mapping saw the pixel).
+    pub prob: GrayF32,
+    /// Number of mappings that saw each pixel (after erosion).
+    pub counts: GrayF32,
+    /// Pseudo ground-truth keypoints: threshold, box NMS, top-k on `prob`, best first.
+    pub keypoints: Detections,
+    /// Indices (in the map source) of the non-identity mappings used.
+    pub mapping_indices: Vec<usize>,
+}
+
+/// Adapt one image (A, grey `f32`, values as the detector expects them, e.g. `[0, 1]`).
+///
+/// `detector` maps a batch of images to one probability map each (same size as its input).
+/// `image_index` seeds which mappings of a larger source are used for this image.
+pub fn adapt<S, D>(
+    image: &GrayF32,
+    source: &S,
+    detector: &mut D,
+    config: &AdaptationConfig,
+    image_index: u64,
+) -> Result<AdaptationResult>
+where
+    S: MapSource + ?Sized,
+    D: FnMut(&[GrayF32]) -> Result<Vec<GrayF32>>,
+{
+    ensure!(config.num >= 1, "adaptation needs num ≥ 1 mapping (the identity)");
+    ensure!(config.batch >= 1, "adaptation batch must be ≥ 1");
+    let size_a = [image.width(), image.height()];
+    if !source.is_empty() && source.size_a() != size_a {
+        bail!("image is {:?} but the mappings are for {:?} images", size_a, source.size_a());
+    }
+    let indices = select_indices(source.len(), config.num, config.seed, image_index);
+    let n_pixels = image.as_raw().len();
+    let mut sum = vec![0f32; n_pixels];
+    let mut count = vec![0f32; n_pixels];
+
+    // Slot 0 is the identity; slots 1.. are source mappings.
+    let slots: Vec<Option<usize>> = std::iter::once(None).chain(indices.iter().copied().map(Some)).collect();
+    for chunk in slots.chunks(config.batch) {
+        let pairs: Vec<Option<MapPair<'_>>> = chunk.iter().map(|s| s.map(|i| source.pair(i))).collect();
+        let inputs: Vec<GrayF32> = pairs
+            .iter()
+            .map(|p| match p {
+                None => image.clone(),
+                Some(p) => remap_f32(image, p.warp),
+            })
+            .collect();
+        let probs = detector(&inputs)?;
+        ensure!(
+            probs.len() == inputs.len(),
+            "detector returned {} maps for {} images",
+            probs.len(),
+            inputs.len()
+        );
+        for ((pair, input), prob) in pairs.iter().zip(&inputs).zip(probs) {
+            ensure!(
+                prob.dimensions() == input.dimensions(),
+                "detector returned a {:?} map for a {:?} image",
+                prob.dimensions(),
+                input.dimensions()
+            );
+            match pair {
+                None => {
+                    for ((s, c), &p) in sum.iter_mut().zip(count.iter_mut()).zip(prob.as_raw()) {
+                        *s += p;
+                        *c += 1.0;
+                    }
+                }
+                Some(pair) => accumulate(&mut sum, &mut count, prob, pair, size_a, config.erosion_radius),
+            }
+        }
+    }
+
+    let mut prob = vec![0f32; n_pixels];
+    for i in 0..n_pixels {
+        if count[i] > 0.0 && count[i] >= config.min_count as f32 {
+            prob[i] = sum[i] / count[i];
+        }
+    }
+    let thresholded: Vec<f32> = prob.iter().map(|&p| if p >= config.threshold { p } else { 0.0 }).collect();
+    let k = if config.top_k == 0 { usize::MAX } else { config.top_k };
+    let keypoints =
+        select_from_score_map(&thresholded, size_a[0] as usize, size_a[1] as usize, config.nms, k, 0);
+    let to_image = |v: Vec<f32>| GrayF32::from_raw(size_a[0], size_a[1], v).expect("W·H values");
+    Ok(AdaptationResult {
+        prob: to_image(prob),
+        counts: to_image(count),
+        keypoints,
+        mapping_indices: indices,
+    })
+}
+
+/// Add one mapping's contribution: `sum += M·unwarp(M'·p)`, `count += M`.
+fn accumulate(
+    sum: &mut [f32],
+    count: &mut [f32],
+    mut prob: GrayF32,
+    pair: &MapPair<'_>,
+    size_a: [u32; 2],
+    erosion: u32,
+) {
+    let size_b = pair.warp.size();
+    let mask_b = Mask::from_map(pair.warp, size_a).eroded(erosion);
+    for (p, &m) in prob.iter_mut().zip(mask_b.as_slice()) {
+        if !m {
+            *p = 0.0;
+        }
+    }
+    let back = remap_f32(&prob, pair.unwarp);
+    let mask_a = Mask::from_map(pair.unwarp, size_b).eroded(erosion);
+    for (((s, c), &p), &m) in sum.iter_mut().zip(count.iter_mut()).zip(back.as_raw()).zip(mask_a.as_slice()) {
+        if m {
+            *s += p;
+            *c += 1.0;
+        }
+    }
+}

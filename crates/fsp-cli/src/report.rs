@@ -1,0 +1,242 @@
+//! Benchmark reports (SPEC §6): `report.json` (flat result records + per-pair values + configuration),
+//! `report.md` (the paper's Tables 1 and 2, best value in bold), `pairs.csv`, and figures.
+//!
+//! Everything is assembled in memory and written at the end, each file atomically, so a run that fails
+//! halfway leaves no partial report.
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+/// One cell of the paper's tables.
+#[derive(Clone, Debug, Serialize)]
+pub struct ResultRecord {
+    pub method: String,
+    pub dataset: String,
+    /// `illumination` or `viewpoint`.
+    pub subset: String,
+    /// `repeatability`, `H_c`, `M_c` or `RMSE`.
+    pub metric: String,
+    pub nms: u32,
+    pub k: usize,
+    /// `[width, height]` of the evaluated images.
+    pub size: [u32; 2],
+    /// Number of pairs the value averages (pairs skipped by the metric's rules excluded).
+    pub pairs: usize,
+    pub value: f64,
+}
+
+/// One pair's value of one metric.
+#[derive(Clone, Debug, Serialize)]
+pub struct PairRecord {
+    pub method: String,
+    pub dataset: String,
+    pub subset: String,
+    pub pair: String,
+    pub metric: String,
+    pub nms: u32,
+    pub k: usize,
+    /// `None` where the metric skips the pair (e.g. repeatability with N1 + N2 = 0).
+    pub value: Option<f64>,
+}
+
+/// A whole report.
+#[derive(Debug, Serialize)]
+pub struct Report {
+    pub command: String,
+    pub version: String,
+    /// True when the run used the embedded sample data rather than a real dataset.
+    pub sample_data: bool,
+    pub config: serde_json::Value,
+    pub results: Vec<ResultRecord>,
+    pub per_pair: Vec<PairRecord>,
+}
+
+/// A column of a Markdown table: which records it shows.
+pub struct Column {
+    pub header: String,
+    pub dataset: String,
+    pub subset: String,
+    pub metric: String,
+    pub nms: u32,
+}
+
+/// Lower is better for RMSE, higher for every other metric.
+fn higher_is_better(metric: &str) -> bool {
+    metric != "RMSE"
+}
+
+/// A Markdown table: one row per method (in first-seen order), one column per [`Column`], the best
+/// value of each column in bold, `–` where no record exists.
+pub fn markdown_table(title: &str, results: &[ResultRecord], columns: &[Column]) -> String {
+    let find = |m: &str, c: &Column| {
+        results
+            .iter()
+            .find(|r| {
+                r.method == m
+                    && r.dataset == c.dataset
+                    && r.subset == c.subset
+                    && r.metric == c.metric
+                    && r.nms == c.nms
+            })
+            .map(|r| r.value)
+    };
+    // Methods with at least one cell in this table, in first-seen order.
+    let mut methods: Vec<&str> = Vec::new();
+    for r in results {
+        if !methods.contains(&r.method.as_str()) && columns.iter().any(|c| find(&r.method, c).is_some()) {
+            methods.push(&r.method);
+        }
+    }
+    let mut s = format!("### {title}\n\n| method |");
+    for c in columns {
+        s.push_str(&format!(" {} |", c.header));
+    }
+    s.push_str("\n|---|");
+    s.push_str(&"---:|".repeat(columns.len()));
+    s.push('\n');
+    let best: Vec<Option<f64>> = columns
+        .iter()
+        .map(|c| {
+            let vals = methods.iter().filter_map(|m| find(m, c)).filter(|v| v.is_finite());
+            if higher_is_better(&c.metric) {
+                vals.fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))))
+            } else {
+                vals.fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.min(v))))
+            }
+        })
+        .collect();
+    for m in &methods {
+        s.push_str(&format!("| {m} |"));
+        for (c, b) in columns.iter().zip(&best) {
+            match find(m, c) {
+                Some(v) if Some(v) == *b => s.push_str(&format!(" **{}** |", fmt_value(v))),
+                Some(v) => s.push_str(&format!(" {} |", fmt_value(v))),
+                None => s.push_str(" – |"),
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn fmt_value(v: f64) -> String {
+    format!("{v:.3}")
+}
+
+/// `pairs.csv`: one line per pair record.
+pub fn pairs_csv(per_pair: &[PairRecord]) -> String {
+    let mut s = String::from("method,dataset,subset,pair,metric,nms,k,value\n");
+    for p in per_pair {
+        let v = p.value.map(|v| format!("{v}")).unwrap_or_default();
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{}\n",
+            csv_field(&p.method),
+            csv_field(&p.dataset),
+            p.subset,
+            csv_field(&p.pair),
+            p.metric,
+            p.nms,
+            p.k,
+            v
+        ));
+    }
+    s
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Write `report.json`, `report.md`, `pairs.csv`, `timing.json` (seconds spent in the methods' own
+/// detection vs. the evaluation machinery; kept out of `report.json` so that the same inputs and seed
+/// give an identical `report.json`) and the given PNG figures into `dir`, each atomically.
+pub fn write_report(
+    dir: &Path,
+    report: &Report,
+    markdown: &str,
+    timing: &BTreeMap<String, f64>,
+    figures: &[(String, image::RgbImage)],
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating report directory {}", dir.display()))?;
+    // Encode every figure first, so a failing encoder writes nothing.
+    let mut encoded = Vec::new();
+    for (name, img) in figures {
+        let mut bytes = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .with_context(|| format!("encoding figure {name}"))?;
+        encoded.push((name, bytes));
+    }
+    let json = serde_json::to_vec_pretty(report).context("serialising report.json")?;
+    atomic_file::write_bytes(&dir.join("report.json"), &json)?;
+    atomic_file::write_bytes(&dir.join("report.md"), markdown.as_bytes())?;
+    atomic_file::write_bytes(&dir.join("timing.json"), &serde_json::to_vec_pretty(timing)?)?;
+    atomic_file::write_with(&dir.join("pairs.csv"), |w| {
+        w.write_all(pairs_csv(&report.per_pair).as_bytes()).map_err(Into::into)
+    })?;
+    for (name, bytes) in encoded {
+        atomic_file::write_bytes(&dir.join(name), &bytes)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(method: &str, metric: &str, value: f64) -> ResultRecord {
+        ResultRecord {
+            method: method.into(),
+            dataset: "d".into(),
+            subset: "viewpoint".into(),
+            metric: metric.into(),
+            nms: 8,
+            k: 300,
+            size: [256, 256],
+            pairs: 3,
+            value,
+        }
+    }
+
+    fn col(metric: &str) -> Column {
+        Column {
+            header: metric.into(),
+            dataset: "d".into(),
+            subset: "viewpoint".into(),
+            metric: metric.into(),
+            nms: 8,
+        }
+    }
+
+    #[test]
+    fn best_value_is_bold_max_for_scores_min_for_rmse() {
+        let r =
+            vec![rec("a", "M_c", 0.5), rec("b", "M_c", 0.7), rec("a", "RMSE", 1.2), rec("b", "RMSE", 1.5)];
+        let md = markdown_table("T", &r, &[col("M_c"), col("RMSE")]);
+        assert!(md.contains("| a | 0.500 | **1.200** |"), "{md}");
+        assert!(md.contains("| b | **0.700** | 1.500 |"), "{md}");
+    }
+
+    #[test]
+    fn missing_cells_are_dashes_and_csv_quotes() {
+        let md = markdown_table("T", &[rec("a", "M_c", 0.5)], &[col("M_c"), col("H_c")]);
+        assert!(md.contains("| a | **0.500** | – |"), "{md}");
+        let csv = pairs_csv(&[PairRecord {
+            method: "x,y".into(),
+            dataset: "d".into(),
+            subset: "viewpoint".into(),
+            pair: "p".into(),
+            metric: "M_c".into(),
+            nms: 8,
+            k: 300,
+            value: None,
+        }]);
+        assert_eq!(csv.lines().nth(1).unwrap(), "\"x,y\",d,viewpoint,p,M_c,8,300,");
+    }
+}
