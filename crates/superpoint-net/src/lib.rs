@@ -35,5 +35,7 @@ pub use device::DeviceChoice;
 pub use infer::{Dense, InferenceNet};
 pub use loss::LossConfig;
 pub use model::SuperPointNet;
+/// The `tch` version this crate is built on (devices, tensors for callers).
+pub use tch;
 pub use train::{StepLosses, TrainBatch, Trainer};
 pub use weights::LayoutChoice;
