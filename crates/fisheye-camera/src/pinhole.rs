@@ -31,7 +31,7 @@ impl PinholeCamera {
 
 impl Camera for PinholeCamera {
     fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
-        if !(p[2] > 0.0) {
+        if p[2].is_nan() || p[2] <= 0.0 {
             return None;
         }
         Some([

@@ -169,7 +169,7 @@ impl RadialPoly {
     /// `|p(θ) − ρ| ≤` [`INVERSE_REL_TOL`]`·ρ` (or is the closest double where `p` is flat).
     #[inline]
     pub fn inverse(&self, rho: f64) -> Option<f64> {
-        if !(rho >= 0.0) || rho > self.rho_max {
+        if !(0.0..=self.rho_max).contains(&rho) {
             return None;
         }
         if rho == 0.0 {

@@ -83,7 +83,7 @@ impl Resample for DistortionLut {
     fn resample_every(mut self, step: usize) -> Self {
         let w = self.size[0] as usize;
         for i in 0..self.x.len() {
-            if (i % w) % step != 0 || (i / w) % step != 0 {
+            if !(i % w).is_multiple_of(step) || !(i / w).is_multiple_of(step) {
                 self.x[i] = f64::NAN;
                 self.y[i] = f64::NAN;
             }

@@ -57,7 +57,7 @@ pub fn camera_from_json(doc: &Value) -> Result<FisheyeCamera> {
         .filter(|a| a.len() == 2)
         .ok_or_else(|| anyhow!("field `size`: expected [width, height]"))?;
     let size = [dimension_value(&size[0], "size[0]")?, dimension_value(&size[1], "size[1]")?];
-    if !(aspect > 0.0) {
+    if aspect <= 0.0 {
         bail!("field `aspect_ratio`: {aspect} must be > 0");
     }
     FisheyeCamera::new(&coeffs, [pp[0], pp[1]], aspect, size).context("field `coefficients`")

@@ -26,7 +26,7 @@ pub fn camera_from_woodscape_json(doc: &Value) -> Result<FisheyeCamera> {
     };
     let (width, height) = (dim("width")?, dim("height")?);
     let aspect = number(doc, "intrinsic.aspect_ratio")?;
-    if !(aspect > 0.0) {
+    if aspect <= 0.0 {
         bail!("field `intrinsic.aspect_ratio`: {aspect} must be > 0");
     }
     let cx = width as f64 / 2.0 + number(doc, "intrinsic.cx_offset")? - 0.5;
