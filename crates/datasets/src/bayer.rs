@@ -8,7 +8,7 @@
 //! bright, and wrapping past 255), whereas this implementation divides by the kernel weight of the
 //! samples actually present. In the interior both give identical bytes.
 
-use image::{GrayImage, Rgb, RgbImage};
+use image::{GrayImage, RgbImage};
 
 /// Colour of the filter at pixel `(x, y)`: 0 = R, 1 = G, 2 = B.
 #[inline]
@@ -38,39 +38,66 @@ fn mirror(i: i64, n: i64) -> usize {
     j.clamp(0, n - 1) as usize
 }
 
-/// Bilinear demosaic of an RGGB mosaic (see the module documentation for the exact method).
-pub fn demosaic_rggb(raw: &GrayImage) -> RgbImage {
+/// One output pixel by the general rule: the kernels over the mirrored neighbourhood, divided by the
+/// kernel weight of the samples of each colour present (4 in the interior, as in the SDK).
+fn demosaic_pixel(raw: &GrayImage, x: i64, y: i64) -> [u8; 3] {
     const K_G: [[u32; 3]; 3] = [[0, 1, 0], [1, 4, 1], [0, 1, 0]];
     const K_RB: [[u32; 3]; 3] = [[1, 2, 1], [2, 4, 2], [1, 2, 1]];
     let (w, h) = (raw.width() as i64, raw.height() as i64);
-    let interior = |x: i64, y: i64| x >= 1 && y >= 1 && x + 1 < w && y + 1 < h;
-    let data = raw.as_raw();
-    RgbImage::from_fn(raw.width(), raw.height(), |x, y| {
-        let (x, y) = (x as i64, y as i64);
-        let mut sum = [0u32; 3];
-        let mut weight = [0u32; 3];
-        let inside = interior(x, y);
-        for dy in -1..=1i64 {
-            for dx in -1..=1i64 {
-                let (sx, sy) = if inside {
-                    ((x + dx) as usize, (y + dy) as usize)
-                } else {
-                    (mirror(x + dx, w), mirror(y + dy, h))
-                };
-                let c = rggb_channel(sx as u32, sy as u32);
-                let k = if c == 1 { K_G } else { K_RB }[(dy + 1) as usize][(dx + 1) as usize];
-                sum[c] += k * data[sy * w as usize + sx] as u32;
-                weight[c] += k;
-            }
+    let mut sum = [0u32; 3];
+    let mut weight = [0u32; 3];
+    for dy in -1..=1i64 {
+        for dx in -1..=1i64 {
+            let (sx, sy) = (mirror(x + dx, w), mirror(y + dy, h));
+            let c = rggb_channel(sx as u32, sy as u32);
+            let k = if c == 1 { K_G } else { K_RB }[(dy + 1) as usize][(dx + 1) as usize];
+            sum[c] += k * raw.as_raw()[sy * w as usize + sx] as u32;
+            weight[c] += k;
         }
-        // In the interior every channel's weight is exactly 4 (the SDK's divisor).
-        Rgb([0, 1, 2].map(|c| (sum[c] / weight[c].max(1)).min(255) as u8))
-    })
+    }
+    [0, 1, 2].map(|c| (sum[c] / weight[c].max(1)).min(255) as u8)
+}
+
+/// Bilinear demosaic of an RGGB mosaic (see the module documentation for the exact method).
+/// Interior pixels take a fast path equal to the general rule; rows run in parallel.
+pub fn demosaic_rggb(raw: &GrayImage) -> RgbImage {
+    use rayon::prelude::*;
+    let (w, h) = (raw.width() as usize, raw.height() as usize);
+    let data = raw.as_raw();
+    let mut out = vec![0u8; 3 * w * h];
+    out.par_chunks_mut(3 * w.max(1)).enumerate().for_each(|(y, row)| {
+        let general = |x: usize| demosaic_pixel(raw, x as i64, y as i64);
+        if y == 0 || y + 1 >= h || w < 3 {
+            for x in 0..w {
+                row[3 * x..3 * x + 3].copy_from_slice(&general(x));
+            }
+            return;
+        }
+        let (up, mid, dn) =
+            (&data[(y - 1) * w..y * w], &data[y * w..(y + 1) * w], &data[(y + 1) * w..(y + 2) * w]);
+        row[..3].copy_from_slice(&general(0));
+        row[3 * (w - 1)..].copy_from_slice(&general(w - 1));
+        for x in 1..w - 1 {
+            let c = mid[x] as u32;
+            let horiz = mid[x - 1] as u32 + mid[x + 1] as u32;
+            let vert = up[x] as u32 + dn[x] as u32;
+            let diag = up[x - 1] as u32 + up[x + 1] as u32 + dn[x - 1] as u32 + dn[x + 1] as u32;
+            let px = match (y % 2, x % 2) {
+                (0, 0) => [c, (horiz + vert) / 4, diag / 4],
+                (0, 1) => [horiz / 2, c, vert / 2],
+                (1, 0) => [vert / 2, c, horiz / 2],
+                _ => [diag / 4, (horiz + vert) / 4, c],
+            };
+            row[3 * x..3 * x + 3].copy_from_slice(&px.map(|v| v as u8));
+        }
+    });
+    RgbImage::from_raw(w as u32, h as u32, out).expect("3·w·h bytes")
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use image::Rgb;
 
     /// A smooth colour image: each channel a different affine ramp (exactly reproducible by
     /// bilinear interpolation), in even steps so the truncation is exact.
@@ -103,6 +130,19 @@ mod tests {
                 // the interpolation one-sided, off by at most one ramp step.
                 let tol = if x > 0 && y > 0 && x + 1 < 24 && y + 1 < 20 { 0 } else { 4 };
                 assert!(d <= tol, "pixel ({x}, {y}) channel {c}: got {}, want {}", p[c], want[c]);
+            }
+        }
+    }
+
+    #[test]
+    fn fast_path_equals_the_general_rule() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for (w, h) in [(17, 12), (2, 5), (3, 3), (8, 1)] {
+            let raw = GrayImage::from_fn(w, h, |_, _| image::Luma([rng.random::<u8>()]));
+            let out = demosaic_rggb(&raw);
+            for (x, y, p) in out.enumerate_pixels() {
+                assert_eq!(p.0, demosaic_pixel(&raw, x as i64, y as i64), "({x}, {y}) of {w}×{h}");
             }
         }
     }

@@ -123,7 +123,8 @@ pub enum Outcome {
 pub fn ensure(root: &Path, cfg: &SampleConfig) -> Result<(SamplePaths, Outcome)> {
     let pictures = sources::Pictures::resolve(&cfg.sources, cfg.seed)?;
     let want = marker_value(cfg, pictures.kind);
-    let have = std::fs::read_to_string(root.join(MARKER)).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
+    let have =
+        std::fs::read_to_string(root.join(MARKER)).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
     if have.as_ref() == Some(&want) {
         return Ok((SamplePaths::at(root), Outcome::Reused));
     }
