@@ -1,6 +1,7 @@
 //! `fsp`: every command of the project. Normally started through `cargo xtask <command>`, which
 //! prepares libtorch and OpenCV first; the binary also runs directly (libtorch's path is baked in).
 
+mod adapt_cmd;
 mod bench_cmd;
 mod camera_cmd;
 mod draw;
@@ -47,6 +48,8 @@ enum Cmd {
     BenchHpatches(bench_cmd::BenchHpatchesArgs),
     /// Repeatability, M_c and RMSE on fisheye pairs from RobotCar or any fisheye folder (Tables 1 and 2).
     EvalRobotcar(bench_cmd::EvalRobotcarArgs),
+    /// Fisheye or homographic adaptation: pseudo ground-truth keypoints for a folder of images.
+    Adapt(adapt_cmd::AdaptArgs),
     /// Build (once, into the cache) the embedded HPatches- and RobotCar-layout sample sets.
     MakeSamples(samples_cmd::MakeSamplesArgs),
 }
@@ -64,6 +67,7 @@ fn main() -> ExitCode {
         Cmd::Shapes(a) => shapes_cmd::shapes(a),
         Cmd::BenchHpatches(a) => bench_cmd::bench_hpatches(a),
         Cmd::EvalRobotcar(a) => bench_cmd::eval_robotcar(a),
+        Cmd::Adapt(a) => adapt_cmd::run_adapt(a),
         Cmd::MakeSamples(a) => samples_cmd::make_samples(a),
     };
     match result {
