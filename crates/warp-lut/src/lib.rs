@@ -1,9 +1,35 @@
 //! Known mappings between two images — the fisheye Euclidean warp `F(x) = π(R·π⁻¹(x) + t)` and the
-//! homography — behind one trait, [`ImageMapping`]; warp sampling and banks; LUT files; remapping.
+//! homography — behind one trait, [`ImageMapping`]; warp sampling and banks; LUT files; remapping;
+//! validity masks; test-image preprocessing.
 //!
 //! Pixel convention: SPEC §1 (`[x, y]`, pixel centres at integers). Image A is the original, image B
-//! the warped one: `forward` maps A → B, `inverse` maps B → A.
+//! the warped one: `forward` maps A → B, `inverse` maps B → A. Angles are degrees where a name says
+//! `_deg`, radians otherwise.
 
+mod bank;
+mod fingerprint;
+mod fisheye_warp;
+mod homography;
+pub mod lut;
 mod mapping;
+mod mask;
+mod pixel_map;
+mod points;
+pub mod preprocess;
+mod remap;
 
-pub use mapping::ImageMapping;
+#[cfg(test)]
+pub(crate) mod test_support;
+#[cfg(test)]
+mod warp_image_tests;
+
+pub use bank::{derive_seed, WarpBank, WarpSampling};
+pub use fingerprint::{camera_fingerprint, warps_fingerprint, Fnv64};
+pub use fisheye_warp::{FisheyeWarp, WarpParams};
+pub use homography::{sample_homography, Homography, HomographyConfig};
+pub use lut::{LutFile, LutHeader};
+pub use mapping::{Identity, ImageMapping};
+pub use mask::Mask;
+pub use pixel_map::{to_f32, PixelMap, PixelMapBuf, INVALID};
+pub use points::{unwarp_points, unwarp_points_inside, warp_points, warp_points_inside};
+pub use remap::{remap_f32, remap_into, remap_u8, GrayF32, Sample};

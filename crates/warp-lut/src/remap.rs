@@ -1,0 +1,189 @@
+//! Bilinear remapping of grey images through a [`PixelMap`], as `cv2.remap(src, map, INTER_LINEAR,
+//! BORDER_CONSTANT, 0)`: `out(p) = bilinear(src, map(p))`, taps outside the source count as 0 (so the
+//! half-pixel fringe blends with the zero border), undefined (NaN) entries give 0. `u8` output is
+//! `floor(v + 0.5)` of the exact bilinear value (SPEC §9). Output size = the map's size.
+
+use crate::PixelMap;
+use image::{GrayImage, ImageBuffer, Luma};
+use rayon::prelude::*;
+
+/// A grey `f32` image (any value range).
+pub type GrayF32 = ImageBuffer<Luma<f32>, Vec<f32>>;
+
+/// Outputs with at least this many pixels are remapped on several threads (row blocks).
+const PARALLEL_MIN_PIXELS: usize = 1 << 17;
+/// Rows per rayon task.
+const ROWS_PER_TASK: usize = 32;
+
+/// A pixel type that can be interpolated.
+pub trait Sample: Copy + Send + Sync + Default + 'static {
+    fn to_f32(self) -> f32;
+    /// From an interpolated value (for `u8`: `floor(v + 0.5)`, saturating).
+    fn from_f32(v: f32) -> Self;
+}
+
+impl Sample for u8 {
+    #[inline(always)]
+    fn to_f32(self) -> f32 {
+        self as f32
+    }
+    #[inline(always)]
+    fn from_f32(v: f32) -> Self {
+        (v + 0.5) as u8
+    }
+}
+
+impl Sample for f32 {
+    #[inline(always)]
+    fn to_f32(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn from_f32(v: f32) -> Self {
+        v
+    }
+}
+
+/// Remap a `u8` image. See the module doc for the exact semantics.
+pub fn remap_u8(src: &GrayImage, map: PixelMap<'_>) -> GrayImage {
+    let [w, h] = map.size();
+    let mut out = GrayImage::new(w, h);
+    remap_into(src.as_raw(), [src.width(), src.height()], map, &mut out);
+    out
+}
+
+/// Remap an `f32` image. See the module doc for the exact semantics.
+pub fn remap_f32(src: &GrayF32, map: PixelMap<'_>) -> GrayF32 {
+    let [w, h] = map.size();
+    let mut out = GrayF32::new(w, h);
+    remap_into(src.as_raw(), [src.width(), src.height()], map, &mut out);
+    out
+}
+
+/// Remap the row-major `src` (`src_size = [W, H]`) into `out` (length = the map's W·H).
+/// Large outputs run on rayon row blocks.
+pub fn remap_into<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>, out: &mut [T]) {
+    let [sw, sh] = src_size;
+    assert_eq!(src.len(), sw as usize * sh as usize, "remap: source length is not W·H");
+    let xy = map.as_slice();
+    assert_eq!(out.len(), xy.len(), "remap: output length differs from the map's");
+    let row = map.size()[0].max(1) as usize;
+    if xy.len() >= PARALLEL_MIN_PIXELS {
+        out.par_chunks_mut(row * ROWS_PER_TASK)
+            .zip(xy.par_chunks(row * ROWS_PER_TASK))
+            .for_each(|(o, m)| remap_run(src, sw as usize, sh as usize, m, o));
+    } else {
+        remap_run(src, sw as usize, sh as usize, xy, out);
+    }
+}
+
+/// The single-threaded kernel over a run of map entries.
+fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
+    if sw == 0 || sh == 0 {
+        out.fill(T::default());
+        return;
+    }
+    // Fast path: all four taps inside, i.e. 0 ≤ x < W−1 and 0 ≤ y < H−1 (NaN fails the tests).
+    let (xmax, ymax) = ((sw - 1) as f32, (sh - 1) as f32);
+    for (o, &[x, y]) in out.iter_mut().zip(map) {
+        if x >= 0.0 && y >= 0.0 && x < xmax && y < ymax {
+            let (x0, y0) = (x as usize, y as usize); // truncation = floor for x ≥ 0
+            let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+            let i = y0 * sw + x0;
+            debug_assert!(i + sw + 1 < src.len());
+            // SAFETY: x0 + 1 < W and y0 + 1 < H, so every index is below W·H = src.len().
+            let (a, b, c, d) = unsafe {
+                (
+                    src.get_unchecked(i).to_f32(),
+                    src.get_unchecked(i + 1).to_f32(),
+                    src.get_unchecked(i + sw).to_f32(),
+                    src.get_unchecked(i + sw + 1).to_f32(),
+                )
+            };
+            let top = a + (b - a) * fx;
+            let bottom = c + (d - c) * fx;
+            *o = T::from_f32(top + (bottom - top) * fy);
+        } else {
+            *o = border_sample(src, sw, sh, x, y);
+        }
+    }
+}
+
+/// Bilinear sample with zero outside the source (and for NaN positions).
+#[cold]
+fn border_sample<T: Sample>(src: &[T], sw: usize, sh: usize, x: f32, y: f32) -> T {
+    if !(x > -1.0 && y > -1.0 && x < sw as f32 && y < sh as f32) {
+        return T::default();
+    }
+    let (xf, yf) = (x.floor(), y.floor());
+    let (fx, fy) = (x - xf, y - yf);
+    let (x0, y0) = (xf as isize, yf as isize);
+    let tap = |xi: isize, yi: isize| -> f32 {
+        if xi >= 0 && yi >= 0 && (xi as usize) < sw && (yi as usize) < sh {
+            src[yi as usize * sw + xi as usize].to_f32()
+        } else {
+            0.0
+        }
+    };
+    let top = tap(x0, y0) + (tap(x0 + 1, y0) - tap(x0, y0)) * fx;
+    let bottom = tap(x0, y0 + 1) + (tap(x0 + 1, y0 + 1) - tap(x0, y0 + 1)) * fx;
+    T::from_f32(top + (bottom - top) * fy)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::PixelMapBuf;
+
+    fn ramp(w: u32, h: u32) -> GrayImage {
+        GrayImage::from_fn(w, h, |x, y| Luma([(x * 10 + y * 3) as u8]))
+    }
+
+    #[test]
+    fn identity_map_leaves_image_unchanged() {
+        for (w, h) in [(7, 5), (400, 400)] {
+            let img = ramp(w, h);
+            let map = PixelMapBuf::from_fn([w, h], Some);
+            assert_eq!(remap_u8(&img, map.view()), img);
+        }
+    }
+
+    /// Hand-computed bilinear values, the fringe blending with the zero border, NaN → 0.
+    #[test]
+    fn hand_computed_samples() {
+        // 2×2 image [[10, 20], [30, 40]].
+        let img = GrayImage::from_raw(2, 2, vec![10, 20, 30, 40]).unwrap();
+        let pts =
+            [[0.5f32, 0.5], [0.25, 0.0], [-0.5, 0.0], [1.0, 1.5], [-1.0, 0.0], [f32::NAN, 0.0], [0.3, 0.6]];
+        let map = PixelMapBuf::new([pts.len() as u32, 1], pts.to_vec());
+        let out = remap_u8(&img, map.view());
+        // (0.3, 0.6): top 10 + 10·0.3 = 13, bottom 30 + 3 = 33, 13 + 20·0.6 = 25.
+        assert_eq!(out.as_raw(), &[25, 13, 5, 20, 0, 0, 25]);
+        let imgf = GrayF32::from_raw(2, 2, vec![10.0, 20.0, 30.0, 40.0]).unwrap();
+        let outf = remap_f32(&imgf, map.view());
+        let expected = [25.0, 12.5, 5.0, 20.0, 0.0, 0.0, 25.0];
+        for (a, b) in outf.as_raw().iter().zip(expected) {
+            assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+        }
+    }
+
+    /// The parallel path agrees with the single-threaded kernel, and with the border sampler used
+    /// everywhere (an independent evaluation of the same formula).
+    #[test]
+    fn parallel_fast_and_border_paths_agree() {
+        let (w, h) = (600u32, 300u32);
+        let img = GrayF32::from_fn(w, h, |x, y| Luma([((x * 7 + y * 13) % 251) as f32]));
+        let map = PixelMapBuf::from_fn([w, h], |[x, y]| {
+            Some([x * 1.013 - 3.3 + 0.7 * (y / 40.0).sin(), y * 0.991 + 2.1 * (x / 70.0).cos() - 1.0])
+        });
+        let mut par = vec![0f32; (w * h) as usize];
+        remap_into(img.as_raw(), [w, h], map.view(), &mut par);
+        let mut seq = vec![0f32; (w * h) as usize];
+        remap_run(img.as_raw(), w as usize, h as usize, map.view().as_slice(), &mut seq);
+        assert_eq!(par, seq);
+        for (i, &[x, y]) in map.view().as_slice().iter().enumerate() {
+            let b: f32 = border_sample(img.as_raw(), w as usize, h as usize, x, y);
+            assert!((b - seq[i]).abs() < 1e-3, "pixel {i}: {b} vs {}", seq[i]);
+        }
+    }
+}
