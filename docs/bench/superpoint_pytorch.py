@@ -1,0 +1,138 @@
+"""PyTorch eager reference timings for the `superpoint-net` criterion benchmarks.
+
+Same cases as crates/superpoint-net/benches/forward.rs, same network (rpautrat's PyTorch layout:
+conv -> ReLU -> BatchNorm(eps 1e-3) blocks), same outputs and losses:
+
+  forward/cpu_240x320, forward/cpu_256x256, forward/cpu_480x640
+      one grey image, eval mode, torch.no_grad: probability map (softmax, dustbin dropped,
+      depth-to-space) and L2-normalised dense descriptors.
+  train_step/b8_120x160
+      batch of 8 image pairs: forward on A and B (train mode), detector cross-entropy on both,
+      descriptor hinge loss with rpautrat's dot-product normalisation (lambda_d 0.05, lambda 1e4),
+      backward, Adam step.
+
+Run:  $FSP_PYTHON docs/bench/superpoint_pytorch.py [--samples 10] [--channels-last]
+"""
+import argparse
+import statistics
+import time
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+
+def block(cin, cout, k, relu=True):
+    layers = [("conv", nn.Conv2d(cin, cout, k, padding=k // 2))]
+    layers.append(("activation", nn.ReLU(inplace=True) if relu else nn.Identity()))
+    layers.append(("bn", nn.BatchNorm2d(cout, eps=1e-3)))
+    return nn.Sequential(__import__("collections").OrderedDict(layers))
+
+
+class SuperPoint(nn.Module):
+    """State-dict compatible with rpautrat's PyTorch port (backbone.S.J, detector.I, descriptor.I)."""
+
+    def __init__(self):
+        super().__init__()
+        chans = [1, 64, 64, 128, 128]
+        stages = []
+        for s in range(4):
+            layers = [block(chans[s], chans[s + 1], 3), block(chans[s + 1], chans[s + 1], 3)]
+            if s < 3:
+                layers.append(nn.MaxPool2d(2, 2))
+            stages.append(nn.Sequential(*layers))
+        self.backbone = nn.Sequential(*stages)
+        self.detector = nn.Sequential(block(128, 256, 3), block(256, 65, 1, relu=False))
+        self.descriptor = nn.Sequential(block(128, 256, 3), block(256, 256, 1, relu=False))
+
+    def forward(self, x):
+        f = self.backbone(x)
+        return self.detector(f), self.descriptor(f)
+
+
+def dense(model, x):
+    logits, desc = model(x)
+    n, _, hc, wc = logits.shape
+    p = logits.softmax(1)[:, :64].permute(0, 2, 3, 1).reshape(n, hc, wc, 8, 8)
+    prob = p.permute(0, 1, 3, 2, 4).reshape(n, hc * 8, wc * 8)
+    return prob, F.normalize(desc, p=2, dim=1)
+
+
+def detector_loss(logits, labels, valid):
+    ce = F.cross_entropy(logits, labels, reduction="none")
+    return (ce * valid).sum() / valid.sum().clamp(min=1)
+
+
+def descriptor_loss(da, db, positive, mask, lambda_d=0.05, mp=1.0, mn=0.2):
+    a = F.normalize(da.flatten(2), dim=1)
+    b = F.normalize(db.flatten(2), dim=1)
+    dot = a.transpose(1, 2) @ b
+    dot = F.normalize(F.normalize(dot.relu(), dim=2), dim=1)
+    loss = lambda_d * positive * (mp - dot).relu() + (1 - positive) * (dot - mn).relu()
+    return (loss * mask).sum() / mask.sum().clamp(min=1)
+
+
+def timeit(fn, samples, warmup=2):
+    for _ in range(warmup):
+        fn()
+    ts = []
+    for _ in range(samples):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts), statistics.mean(ts)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--samples", type=int, default=10)
+    ap.add_argument("--channels-last", action="store_true", help="channels-last memory format")
+    ap.add_argument("--only", default="", help="comma-separated case names (default: all)")
+    args = ap.parse_args()
+    torch.manual_seed(0)
+    fmt = torch.channels_last if args.channels_last else torch.contiguous_format
+    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, format {fmt}")
+    only = set(filter(None, args.only.split(",")))
+    model = SuperPoint().eval().to(memory_format=fmt)
+    for h, w in [(240, 320), (256, 256), (480, 640)]:
+        name = f"forward/cpu_{h}x{w}"
+        if only and name not in only:
+            continue
+        x = torch.rand(1, 1, h, w).contiguous(memory_format=fmt)
+
+        def fwd():
+            with torch.no_grad():
+                dense(model, x)
+
+        med, mean = timeit(fwd, args.samples)
+        print(f"{name:24s} median {med * 1e3:8.1f} ms   mean {mean * 1e3:8.1f} ms")
+
+    name = "train_step/b8_120x160"
+    if only and name not in only:
+        return
+    net = SuperPoint().train().to(memory_format=fmt)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-4)
+    n, h, w = 8, 120, 160
+    hc, wc = h // 8, w // 8
+    ia = torch.rand(n, 1, h, w).contiguous(memory_format=fmt)
+    ib = torch.rand(n, 1, h, w).contiguous(memory_format=fmt)
+    la, lb = torch.randint(65, (n, hc, wc)), torch.randint(65, (n, hc, wc))
+    valid = torch.ones(n, hc, wc)
+    positive = torch.eye(hc * wc).expand(n, -1, -1).contiguous()
+    mask = torch.ones_like(positive)
+
+    def step():
+        la_, da = net(ia)
+        lb_, db = net(ib)
+        loss = detector_loss(la_, la, valid) + detector_loss(lb_, lb, valid)
+        loss = loss + 1e4 * descriptor_loss(da, db, positive, mask)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    med, mean = timeit(step, args.samples)
+    print(f"{name:24s} median {med * 1e3:8.1f} ms   mean {mean * 1e3:8.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
