@@ -13,6 +13,11 @@ use nalgebra::Matrix3;
 use std::path::{Path, PathBuf};
 use warp_lut::{preprocess, GrayF32, PixelMapBuf};
 
+/// `[width, height]` of the repeatability protocol (the paper's 240×320, H×W).
+pub const REPEATABILITY_SIZE: [u32; 2] = [320, 240];
+/// `[width, height]` of the homography-estimation (H_c) protocol (480×640, H×W).
+pub const HOMOGRAPHY_SIZE: [u32; 2] = [640, 480];
+
 /// Number of images per sequence.
 pub const IMAGES_PER_SEQUENCE: usize = 6;
 
@@ -210,9 +215,10 @@ fn load_resized(path: &Path, target: [u32; 2]) -> Result<(GrayImage, [u32; 2])> 
     Ok((preprocess::round_to_u8(&grey), size))
 }
 
-/// Resize as OpenCV's `INTER_AREA` does: area averaging when both axes shrink, otherwise bilinear
-/// interpolation at `x = (x' + 0.5)/s − 0.5` (the SPEC §1 mapping, clamped to the image so the
-/// border does not blend with black).
+/// Resize a grey image: area averaging (OpenCV `INTER_AREA`) when both axes shrink; when either axis
+/// grows, bilinear interpolation at `x = (x' + 0.5)/s − 0.5` (the SPEC §1 mapping, clamped to the
+/// image so the border does not blend with black) — OpenCV's `INTER_AREA` would use a sharper,
+/// nearly nearest-neighbour rule there. Both keep the SPEC §1 geometry that [`resize_matrix`] assumes.
 pub fn resize_grey(img: &GrayF32, target: [u32; 2]) -> GrayF32 {
     let size = [img.width(), img.height()];
     if target[0] <= size[0] && target[1] <= size[1] {

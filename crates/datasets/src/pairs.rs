@@ -15,6 +15,11 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use warp_lut::{FisheyeWarp, Identity, ImageMapping, PixelMapBuf, WarpBank, WarpParams};
 
+/// Side of the repeatability images (256×256).
+pub const REPEATABILITY_SIDE: u32 = 256;
+/// Side of the matching (M_c, RMSE) images (512×512).
+pub const MATCHING_SIDE: u32 = 512;
+
 /// Range of the illumination pairs' gamma (SPEC §6).
 pub const GAMMA_RANGE: (f64, f64) = (0.1, 2.0);
 
