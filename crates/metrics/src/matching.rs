@@ -4,6 +4,7 @@
 
 use anyhow::{bail, Result};
 use keypoints::Descriptors;
+use nalgebra::{DMatrix, DMatrixView};
 use rayon::prelude::*;
 
 /// Rows of one descriptor set, borrowed, with their distance.
@@ -90,22 +91,44 @@ fn distance(a: Rows, i: usize, b: Rows, j: usize) -> f32 {
     }
 }
 
-/// Full distance matrix `n_a × n_b`, row-major.
+/// Squared L2 distances of float rows, `n_a × n_b` row-major, by `|a|² + |b|² − 2·a·b` with the
+/// dot products as a matrix product (blocks of rows of `a` in parallel), clamped at 0.
+fn float_sq_distances(dim: usize, x: &[f32], y: &[f32]) -> Vec<f32> {
+    let (na, nb) = (x.len() / dim, y.len() / dim);
+    let a = DMatrixView::from_slice(x, dim, na);
+    let bt = DMatrixView::from_slice(y, dim, nb).transpose();
+    let sq =
+        |v: &[f32]| v.chunks_exact(dim).map(|r| r.iter().map(|t| t * t).sum::<f32>()).collect::<Vec<f32>>();
+    let (na2, nb2) = (sq(x), sq(y));
+    const BLOCK: usize = 64;
+    let mut d = vec![0f32; na * nb];
+    d.par_chunks_mut(BLOCK * nb).enumerate().for_each(|(blk, out)| {
+        let i0 = blk * BLOCK;
+        let rows = out.len() / nb;
+        // (nb × dim)·(dim × rows), column-major: entry (j, i) lands at i·nb + j, i.e. row-major d.
+        let g: DMatrix<f32> = &bt * a.columns(i0, rows);
+        for (k, (o, &gv)) in out.iter_mut().zip(g.as_slice()).enumerate() {
+            let (i, j) = (i0 + k / nb, k % nb);
+            *o = (na2[i] + nb2[j] - 2.0 * gv).max(0.0);
+        }
+    });
+    d
+}
+
+/// Full distance matrix `n_a × n_b`, row-major: squared L2 for floats (enough for ranking), Hamming
+/// bits for binary.
 fn distance_matrix(a: Rows, b: Rows) -> Vec<f32> {
     let (na, nb) = (a.n(), b.n());
+    if let (Rows::Float { dim, data: x }, Rows::Float { data: y, .. }) = (a, b) {
+        return float_sq_distances(dim, x, y);
+    }
     let mut d = vec![0f32; na * nb];
     if nb == 0 {
         return d;
     }
     d.par_chunks_mut(nb).enumerate().for_each(|(i, row)| {
         for (j, v) in row.iter_mut().enumerate() {
-            *v = match (a, b) {
-                // Squared distance is enough for ranking; the root is taken by the callers.
-                (Rows::Float { dim, data: x }, Rows::Float { data: y, .. }) => {
-                    l2_sq(&x[i * dim..(i + 1) * dim], &y[j * dim..(j + 1) * dim])
-                }
-                _ => distance(a, i, b, j),
-            };
+            *v = distance(a, i, b, j);
         }
     });
     d

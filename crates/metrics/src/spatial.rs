@@ -1,42 +1,87 @@
-//! "Is there a point within ε?" queries in `O(1)` per query: points bucketed in a grid of cell ε.
+//! "Is there a point within ε?" queries in `O(1)` per query: points bucketed in a grid of cell ≥ ε.
 
-use std::collections::HashMap;
-
-/// Points (pixels) bucketed by `floor(p / cell)`.
+/// Points (pixels) bucketed in a uniform grid over their bounding box (cell ≥ the query radius,
+/// coarser when the points are sparse), stored as one index array sorted by cell.
 pub struct PointGrid<'a> {
     points: &'a [[f64; 2]],
+    origin: [f64; 2],
     cell: f64,
-    buckets: HashMap<(i64, i64), Vec<u32>>,
+    cols: usize,
+    rows: usize,
+    /// `start[c]..start[c + 1]` indexes `order` for cell `c`.
+    start: Vec<u32>,
+    order: Vec<u32>,
 }
 
 impl<'a> PointGrid<'a> {
-    /// A grid for within-`radius` queries over `points`.
+    /// A grid for within-`radius` queries over `points` (finite coordinates).
     pub fn new(points: &'a [[f64; 2]], radius: f64) -> Self {
-        let cell = radius.max(1e-6);
-        let mut buckets: HashMap<(i64, i64), Vec<u32>> = HashMap::with_capacity(points.len());
-        for (i, p) in points.iter().enumerate() {
-            buckets.entry(Self::key(cell, *p)).or_default().push(i as u32);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in points {
+            for c in 0..2 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
         }
-        PointGrid { points, cell, buckets }
+        if points.is_empty() {
+            (lo, hi) = ([0.0; 2], [0.0; 2]);
+        }
+        let mut cell = radius.max(1e-6);
+        let budget = (2 * points.len()).max(16) as f64;
+        while ((hi[0] - lo[0]) / cell + 1.0) * ((hi[1] - lo[1]) / cell + 1.0) > budget {
+            cell *= 2.0;
+        }
+        let cols = ((hi[0] - lo[0]) / cell) as usize + 1;
+        let rows = ((hi[1] - lo[1]) / cell) as usize + 1;
+        let mut g = PointGrid {
+            points,
+            origin: lo,
+            cell,
+            cols,
+            rows,
+            start: vec![0; cols * rows + 1],
+            order: vec![],
+        };
+        let cells: Vec<usize> = points.iter().map(|&p| g.cell_index(g.cell_of(p))).collect();
+        for &c in &cells {
+            g.start[c + 1] += 1;
+        }
+        for c in 0..cols * rows {
+            g.start[c + 1] += g.start[c];
+        }
+        let mut fill = g.start.clone();
+        g.order = vec![0; points.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            g.order[fill[c] as usize] = i as u32;
+            fill[c] += 1;
+        }
+        g
     }
 
-    fn key(cell: f64, p: [f64; 2]) -> (i64, i64) {
-        ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64)
+    /// Cell coordinates of `p`, possibly outside the grid.
+    fn cell_of(&self, p: [f64; 2]) -> (i64, i64) {
+        (
+            ((p[0] - self.origin[0]) / self.cell).floor() as i64,
+            ((p[1] - self.origin[1]) / self.cell).floor() as i64,
+        )
+    }
+
+    fn cell_index(&self, (cx, cy): (i64, i64)) -> usize {
+        cy as usize * self.cols + cx as usize
     }
 
     /// Whether some point lies at Euclidean distance `≤ radius` from `q` (`radius` ≤ the grid's).
     pub fn any_within(&self, q: [f64; 2], radius: f64) -> bool {
-        let (kx, ky) = Self::key(self.cell, q);
+        let (kx, ky) = self.cell_of(q);
         let r2 = radius * radius;
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                if let Some(b) = self.buckets.get(&(kx + dx, ky + dy)) {
-                    for &i in b {
-                        let p = self.points[i as usize];
-                        let (ex, ey) = (p[0] - q[0], p[1] - q[1]);
-                        if ex * ex + ey * ey <= r2 {
-                            return true;
-                        }
+        for cy in (ky - 1).max(0)..=(ky + 1).min(self.rows as i64 - 1) {
+            for cx in (kx - 1).max(0)..=(kx + 1).min(self.cols as i64 - 1) {
+                let c = self.cell_index((cx, cy));
+                for &i in &self.order[self.start[c] as usize..self.start[c + 1] as usize] {
+                    let p = self.points[i as usize];
+                    let (ex, ey) = (p[0] - q[0], p[1] - q[1]);
+                    if ex * ex + ey * ey <= r2 {
+                        return true;
                     }
                 }
             }
