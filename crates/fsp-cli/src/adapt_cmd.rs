@@ -141,7 +141,10 @@ pub fn prob_fn<'a>(
 ) -> impl FnMut(&[GrayF32]) -> Result<Vec<GrayF32>> + 'a {
     move |batch: &[GrayF32]| {
         let (w, h) = batch[0].dimensions();
-        ensure!(w % 8 == 0 && h % 8 == 0, "adaptation images must have sides that are multiples of 8");
+        ensure!(
+            w.is_multiple_of(8) && h.is_multiple_of(8),
+            "adaptation images must have sides that are multiples of 8"
+        );
         let t0 = Instant::now();
         let flat: Vec<f32> = batch.iter().flat_map(|b| b.as_raw().iter().copied()).collect();
         let x = Tensor::from_slice(&flat).view([batch.len() as i64, 1, h as i64, w as i64]);
@@ -159,7 +162,11 @@ pub fn prob_fn<'a>(
 }
 
 pub fn run_adapt(args: AdaptArgs) -> Result<()> {
-    ensure!(args.size % 8 == 0 && args.size >= 16, "--size {} must be a multiple of 8 (≥ 16)", args.size);
+    ensure!(
+        args.size.is_multiple_of(8) && args.size >= 16,
+        "--size {} must be a multiple of 8 (≥ 16)",
+        args.size
+    );
     ensure!(args.every >= 1, "--every must be ≥ 1");
     let (shard, shards) = parse_shard(&args.shard)?;
     let all = list_images(&args.images)?;

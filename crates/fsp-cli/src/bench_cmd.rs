@@ -4,7 +4,7 @@
 use crate::draw::match_figure;
 use crate::methods::{parse_methods, Method, METHODS_HELP};
 use crate::report::{markdown_table, write_report, Column, PairRecord, Report, ResultRecord};
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
 use datasets::pairs::{make_pairs, plan, TestPair};
 use datasets::robotcar::{even_sample, FisheyeFolder};
@@ -343,8 +343,23 @@ pub struct BenchHpatchesArgs {
     /// Use at most this many sequences of each subset (default: all).
     #[arg(long)]
     pub max_sequences: Option<usize>,
+    /// Image size WxH for repeatability (the paper: 320x240, i.e. 240×320 H×W).
+    #[arg(long, default_value = "320x240", value_parser = parse_size)]
+    pub rep_size: [u32; 2],
+    /// Image size WxH for H_c (the paper: 640x480).
+    #[arg(long, default_value = "640x480", value_parser = parse_size)]
+    pub hc_size: [u32; 2],
     #[command(flatten)]
     pub common: CommonArgs,
+}
+
+/// `WxH` → `[W, H]`.
+pub fn parse_size(s: &str) -> Result<[u32; 2]> {
+    let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("size {s:?}: expected WxH"))?;
+    let (w, h): (u32, u32) =
+        (w.trim().parse().context("size width")?, h.trim().parse().context("size height")?);
+    ensure!(w >= 16 && h >= 16, "size {s:?}: sides must be ≥ 16 px");
+    Ok([w, h])
 }
 
 /// Imported features for HPatches are `DIR/<sequence>_<n>_<W>x<H>.npz`, computed on image n of the
@@ -396,7 +411,7 @@ pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
     let pool = thread_pool(common.jobs)?;
     let clock = Mutex::new(Clock::default());
     let (rep, hc) = pool.install(|| -> Result<(Outcome, Outcome)> {
-        let rep_pairs = hpatches_pairs(&seqs, [320, 240])?;
+        let rep_pairs = hpatches_pairs(&seqs, args.rep_size)?;
         let rep = evaluate(
             &methods,
             &rep_pairs,
@@ -408,7 +423,7 @@ pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
             &clock,
         )?;
         drop(rep_pairs);
-        let hc_pairs = hpatches_pairs(&seqs, [640, 480])?;
+        let hc_pairs = hpatches_pairs(&seqs, args.hc_size)?;
         let hc = evaluate(&methods, &hc_pairs, "hpatches", Protocol::Homography, &[8], 1000, common, &clock)?;
         Ok((rep, hc))
     })?;
@@ -418,8 +433,8 @@ pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
         "methods": common.methods,
         "eps": common.eps,
         "seed": common.seed,
-        "repeatability": {"size": [320, 240], "nms": [4, 8], "k": 300},
-        "H_c": {"size": [640, 480], "nms": 8, "k": 1000, "ransac": "OpenCV-style RANSAC, 3 px"},
+        "repeatability": {"size": args.rep_size, "nms": [4, 8], "k": 300},
+        "H_c": {"size": args.hc_size, "nms": 8, "k": 1000, "ransac": "OpenCV-style RANSAC, 3 px"},
     });
     finish(
         "bench-hpatches",
@@ -433,6 +448,14 @@ pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
     )
 }
 
+/// `H×W` of the images a metric was measured on (SPEC tables give sizes as H×W).
+fn size_of(results: &[ResultRecord], metric: &str) -> String {
+    results
+        .iter()
+        .find(|r| r.metric == metric)
+        .map_or("–".into(), |r| format!("{}×{}", r.size[1], r.size[0]))
+}
+
 fn hpatches_tables(results: &[ResultRecord]) -> String {
     let col = |h: &str, subset: &str, metric: &str, nms: u32| Column {
         header: h.into(),
@@ -442,7 +465,10 @@ fn hpatches_tables(results: &[ResultRecord]) -> String {
         nms,
     };
     let t1 = markdown_table(
-        "Table 1 — detector repeatability, HPatches (240×320, k = 300)",
+        &format!(
+            "Table 1 — detector repeatability, HPatches ({}, k = 300)",
+            size_of(results, "repeatability")
+        ),
         results,
         &[
             col("illum. NMS=4", "illumination", "repeatability", 4),
@@ -452,7 +478,10 @@ fn hpatches_tables(results: &[ResultRecord]) -> String {
         ],
     );
     let t2 = markdown_table(
-        "Table 2 — homography estimation correctness H_c, HPatches (480×640, NMS = 8, k = 1000)",
+        &format!(
+            "Table 2 — homography estimation correctness H_c, HPatches ({}, NMS = 8, k = 1000)",
+            size_of(results, "H_c")
+        ),
         results,
         &[col("illumination", "illumination", "H_c", 8), col("viewpoint", "viewpoint", "H_c", 8)],
     );
@@ -490,6 +519,12 @@ pub struct EvalRobotcarArgs {
     /// Also write the generated test set (PNGs + pairs.json) to this folder, for external methods.
     #[arg(long)]
     pub export_pairs: Option<PathBuf>,
+    /// Square side for repeatability (the paper: 256).
+    #[arg(long, default_value_t = 256)]
+    pub rep_side: u32,
+    /// Square side for M_c and RMSE (the paper: 512).
+    #[arg(long, default_value_t = 512)]
+    pub match_side: u32,
     #[command(flatten)]
     pub common: CommonArgs,
 }
@@ -551,15 +586,16 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
     let methods = parse_methods(&common.methods, common.device)?;
     let clock = Mutex::new(Clock::default());
     let (rep, mc) = pool.install(|| -> Result<(Outcome, Outcome)> {
-        let bases = folder.load(&paths, &[256, 512])?;
+        let sides = [args.rep_side, args.match_side];
+        let bases = folder.load(&paths, &sides)?;
         let plans = plan(bases.len(), &test_bank, common.seed)?;
-        let pairs = make_pairs(&bases, &[256, 512], &folder.camera, &plans)?;
+        let pairs = make_pairs(&bases, &sides, &folder.camera, &plans)?;
         if let Some(dir) = &args.export_pairs {
             datasets::pairs::export(dir, &pairs)?;
             eprintln!("exported {} pairs to {}", pairs.len(), dir.display());
         }
-        let p256 = robotcar_pairs(pairs.clone(), 256)?;
-        let p512 = robotcar_pairs(pairs, 512)?;
+        let p256 = robotcar_pairs(pairs.clone(), args.rep_side)?;
+        let p512 = robotcar_pairs(pairs, args.match_side)?;
         let rep =
             evaluate(&methods, &p256, "robotcar", Protocol::Repeatability, &[4, 8], 300, common, &clock)?;
         let mc = evaluate(&methods, &p512, "robotcar", Protocol::Matching, &[8], 300, common, &clock)?;
@@ -575,8 +611,8 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
         "methods": common.methods,
         "eps": common.eps,
         "seed": common.seed,
-        "repeatability": {"size": [256, 256], "nms": [4, 8], "k": 300},
-        "M_c": {"size": [512, 512], "nms": 8, "k": 300},
+        "repeatability": {"size": [args.rep_side, args.rep_side], "nms": [4, 8], "k": 300},
+        "M_c": {"size": [args.match_side, args.match_side], "nms": 8, "k": 300},
     });
     finish(
         "eval-robotcar",
@@ -599,7 +635,10 @@ fn robotcar_tables(results: &[ResultRecord]) -> String {
         nms,
     };
     let t1 = markdown_table(
-        "Table 1 — detector repeatability, RobotCar (256×256, k = 300)",
+        &format!(
+            "Table 1 — detector repeatability, RobotCar ({}, k = 300)",
+            size_of(results, "repeatability")
+        ),
         results,
         &[
             col("illum. NMS=4", "illumination", "repeatability", 4),
@@ -609,7 +648,10 @@ fn robotcar_tables(results: &[ResultRecord]) -> String {
         ],
     );
     let t2 = markdown_table(
-        "Table 2 — matching correctness M_c and RMSE (px), RobotCar (512×512, NMS = 8, k = 300)",
+        &format!(
+            "Table 2 — matching correctness M_c and RMSE (px), RobotCar ({}, NMS = 8, k = 300)",
+            size_of(results, "M_c")
+        ),
         results,
         &[
             col("M_c illum.", "illumination", "M_c", 8),

@@ -23,13 +23,17 @@ pub struct MakeSamplesArgs {
     /// Rebuild even when a set built by this version with this seed is already there.
     #[arg(long)]
     pub force: bool,
+    /// A tiny set (2 + 2 HPatches sequences at 80×60, 4 RobotCar frames at 128², procedural pictures)
+    /// for smoke tests.
+    #[arg(long, conflicts_with = "photos")]
+    pub tiny: bool,
 }
 
 /// Build (or reuse) the sample sets and print where they are.
 pub fn make_samples(args: MakeSamplesArgs) -> Result<()> {
     let root = args.out.unwrap_or_else(samples::default_root);
-    let mut cfg = SampleConfig::new(args.seed);
-    cfg.sources = match (args.procedural, args.photos) {
+    let mut cfg = if args.tiny { SampleConfig::tiny(args.seed) } else { SampleConfig::new(args.seed) };
+    cfg.sources = match (args.procedural || args.tiny, args.photos) {
         (true, _) => Sources::Procedural,
         (false, Some(dir)) => Sources::PhotoDir(dir),
         (false, None) => Sources::Auto,

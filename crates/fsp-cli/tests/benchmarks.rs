@@ -1,0 +1,161 @@
+//! End to end: both benchmark commands on a tiny generated sample set with classical methods.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn fsp(args: &[&str]) -> std::process::Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_fsp")).args(args).output().expect("running fsp");
+    assert!(
+        out.status.success(),
+        "fsp {args:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn report(dir: &Path) -> Value {
+    let text = std::fs::read_to_string(dir.join("report.json")).expect("report.json");
+    serde_json::from_str(&text).expect("valid JSON")
+}
+
+fn results(r: &Value) -> &Vec<Value> {
+    r["results"].as_array().expect("results list")
+}
+
+fn check_records(r: &Value, dataset: &str) {
+    let recs = results(r);
+    assert!(!recs.is_empty());
+    for rec in recs {
+        for key in ["method", "dataset", "subset", "metric", "nms", "k", "size", "pairs", "value"] {
+            assert!(rec.get(key).is_some(), "record lacks {key}: {rec}");
+        }
+        assert_eq!(rec["dataset"], dataset);
+        let v = rec["value"].as_f64().expect("finite value");
+        if rec["metric"] != "RMSE" {
+            assert!((0.0..=1.0).contains(&v), "value out of [0, 1]: {rec}");
+        } else {
+            assert!(v >= 0.0);
+        }
+    }
+    assert_eq!(r["sample_data"], true, "the tiny set is sample data");
+}
+
+fn value(r: &Value, method: &str, subset: &str, metric: &str, nms: u64) -> f64 {
+    results(r)
+        .iter()
+        .find(|x| x["method"] == method && x["subset"] == subset && x["metric"] == metric && x["nms"] == nms)
+        .unwrap_or_else(|| panic!("no record {method} {subset} {metric} {nms}"))["value"]
+        .as_f64()
+        .unwrap()
+}
+
+#[test]
+fn hpatches_and_robotcar_on_tiny_samples() {
+    let tmp = tempfile::tempdir().unwrap();
+    let samples = tmp.path().join("samples");
+    fsp(&["make-samples", "--tiny", "--out", samples.to_str().unwrap()]);
+
+    // HPatches layout, small sizes.
+    let hp_out = tmp.path().join("hp");
+    let hp = samples.join("hpatches-sequences-release");
+    let args = ["bench-hpatches", "--hpatches", hp.to_str().unwrap(), "--methods", "harris,orb"];
+    let sizes =
+        ["--rep-size", "80x64", "--hc-size", "96x72", "--figures", "1", "--out", hp_out.to_str().unwrap()];
+    fsp(&[&args[..], &sizes[..]].concat());
+    let r = report(&hp_out);
+    check_records(&r, "hpatches");
+    for f in ["report.md", "pairs.csv", "timing.json"] {
+        assert!(hp_out.join(f).is_file(), "{f} missing");
+    }
+    assert!(value(&r, "orb", "viewpoint", "H_c", 8).is_finite());
+    let md = std::fs::read_to_string(hp_out.join("report.md")).unwrap();
+    assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("**"), "{md}");
+
+    // RobotCar layout with a test bank holding only the identity warp: viewpoint pairs are the same
+    // image twice, so a deterministic detector repeats perfectly.
+    let bank = tmp.path().join("identity_bank.json");
+    std::fs::write(&bank, r#"{"seed": 0, "warps": [{"rotation_deg": [0, 0, 0], "translation": [0, 0, 0]}]}"#)
+        .unwrap();
+    let rc_out = tmp.path().join("rc");
+    let rc = samples.join("robotcar");
+    let (images, models) = (rc.join("mono_left"), rc.join("models"));
+    let exported = tmp.path().join("pairs");
+    fsp(&[
+        "eval-robotcar",
+        "--robotcar",
+        images.to_str().unwrap(),
+        "--models",
+        models.to_str().unwrap(),
+        "--camera",
+        "mono_left",
+        "--test-bank",
+        bank.to_str().unwrap(),
+        "--methods",
+        "fast,harris,sift",
+        "--rep-side",
+        "64",
+        "--match-side",
+        "96",
+        "--export-pairs",
+        exported.to_str().unwrap(),
+        "--out",
+        rc_out.to_str().unwrap(),
+    ]);
+    let r = report(&rc_out);
+    check_records(&r, "robotcar");
+    for m in ["fast", "harris"] {
+        for nms in [4, 8] {
+            assert_eq!(value(&r, m, "viewpoint", "repeatability", nms), 1.0, "{m} NMS {nms}");
+        }
+    }
+    assert_eq!(value(&r, "sift", "viewpoint", "M_c", 8), 1.0, "identical images match perfectly");
+    // The identity warp goes through π(π⁻¹(x)): exact to the solver's precision.
+    assert!(value(&r, "sift", "viewpoint", "RMSE", 8) < 1e-6);
+    assert!(exported.join("pairs.json").is_file());
+
+    // Same inputs and seed → identical report.json.
+    let again = tmp.path().join("rc2");
+    fsp(&[
+        "eval-robotcar",
+        "--robotcar",
+        images.to_str().unwrap(),
+        "--models",
+        models.to_str().unwrap(),
+        "--test-bank",
+        bank.to_str().unwrap(),
+        "--methods",
+        "fast,harris,sift",
+        "--rep-side",
+        "64",
+        "--match-side",
+        "96",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    let a = std::fs::read(rc_out.join("report.json")).unwrap();
+    let b = std::fs::read(again.join("report.json")).unwrap();
+    assert_eq!(a, b, "report.json must not depend on anything but the inputs and the seed");
+
+    // Imported features: the exported pairs, described by a detector of our own, evaluate like it.
+    let feats = tmp.path().join("feats");
+    std::fs::create_dir_all(&feats).unwrap();
+    let err = Command::new(env!("CARGO_BIN_EXE_fsp"))
+        .args(["eval-robotcar", "--robotcar", images.to_str().unwrap(), "--models", models.to_str().unwrap()])
+        .args([
+            "--methods",
+            &format!("features={}", feats.display()),
+            "--rep-side",
+            "64",
+            "--match-side",
+            "96",
+        ])
+        .args(["--out", tmp.path().join("rc3").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!err.status.success(), "missing feature files must fail");
+    let msg = String::from_utf8_lossy(&err.stderr);
+    assert!(msg.contains(".npz"), "the error names the missing file: {msg}");
+    assert!(!tmp.path().join("rc3").join("report.json").exists(), "no partial report");
+}
