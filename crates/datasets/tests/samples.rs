@@ -177,3 +177,23 @@ fn sample_data_is_recognised() {
     samples::build(&root, &cfg).unwrap();
     assert_eq!(samples::ensure(&root, &cfg).unwrap().1, Outcome::Reused);
 }
+
+#[test]
+fn robotcar_folder_errors_name_the_missing_file() {
+    let (d, paths) = tiny();
+    let e =
+        format!("{:#}", FisheyeFolder::robotcar(&paths.robotcar_images, d.path(), "mono_left").unwrap_err());
+    assert!(e.contains("mono_left.txt"), "{e}");
+    let empty = tempfile::tempdir().unwrap();
+    let e = format!(
+        "{:#}",
+        FisheyeFolder::robotcar(empty.path(), &paths.robotcar_models, "mono_left").unwrap_err()
+    );
+    assert!(e.contains("no images"), "{e}");
+    // A plain folder whose images do not have the camera's size: every image named.
+    let e = FisheyeFolder::plain(&paths.robotcar_images, &paths.camera).unwrap();
+    let mut small = e.clone();
+    small.camera = robotcar_set::sample_camera(64).unwrap();
+    let err = format!("{:#}", small.load(&small.images, &[32]).unwrap_err());
+    assert!(err.contains("4 of 4") && err.contains(".png: image is 128×128, the camera is 64×64"), "{err}");
+}
