@@ -125,7 +125,7 @@ impl Camera for FisheyeCamera {
             return Some([0.0, 0.0, 1.0]);
         }
         let theta = self.poly.inverse(rho)?;
-        let (sin, cos) = crate::trig::sin_cos_0_pi(theta);
+        let (sin, cos) = theta.sin_cos();
         let s = sin / rho;
         Some([s * x, s * y, cos])
     }

@@ -14,7 +14,6 @@ pub mod fit;
 pub mod io;
 mod pinhole;
 mod poly;
-mod trig;
 
 pub use camera::{inside_image, Camera};
 pub use fisheye::FisheyeCamera;

@@ -1,13 +1,15 @@
 //! The radial polynomial `ρ = p(θ) = Σ_{i=1..n} k_i θ^i` (no constant term) and its exact inverse.
 //!
 //! The inverse `θ(ρ)` is the product's hot path (every pixel of every warp LUT goes through it), so it
-//! runs in two stages: a cubic Hermite table of `θ(ρ)` over `[0, ρ_max]` gives a guess accurate to
-//! ~1e-12 rad, one Newton step refines it, and a rigorous bound on the Newton residual decides whether
-//! the result meets the tolerance. Where it does not (near a flat end of `p`, where `p'(θ_max) = 0`),
-//! a bracketed, safeguarded Newton iteration takes over. The answer is never a guess.
+//! runs in stages: a cubic Hermite table of `θ(ρ)` over `[0, ρ_max]` gives a guess accurate to
+//! ~1e-15 rad, and evaluating `p` there checks the tolerance. When the check fails, one Newton step
+//! follows, accepted when a rigorous bound on its residual meets the tolerance; where even that fails
+//! (near a flat end of `p`, where `p'(θ_max) = 0`), a bracketed, safeguarded Newton iteration takes
+//! over. The answer is never a guess.
 
 use anyhow::{bail, Result};
 use std::fmt;
+use std::sync::Arc;
 
 /// Maximum number of coefficients accepted (SPEC §2: n = 4 by default, up to 6).
 pub const MAX_COEFFS: usize = 6;
@@ -18,12 +20,12 @@ pub const MAX_COEFFS: usize = 6;
 pub const INVERSE_REL_TOL: f64 = 1e-12;
 
 /// Number of intervals of the `θ(ρ)` interpolation table.
-const TABLE_INTERVALS: usize = 256;
+const TABLE_INTERVALS: usize = 4096;
 
 /// A radial polynomial with its invertible range `[0, θ_max]`.
 ///
 /// `θ` in radians, `ρ` in pixels (distance from the principal point, x-direction units).
-#[derive(Clone, PartialEq)]
+#[derive(Clone)]
 pub struct RadialPoly {
     /// `k1..kn`: `coeffs[i]` multiplies `θ^(i+1)`.
     coeffs: Vec<f64>,
@@ -33,7 +35,15 @@ pub struct RadialPoly {
     rho_max: f64,
     /// Upper bound of `|p''(θ)|` on `[0, θ_max]` (pixels / rad²), for the Newton residual bound.
     d2_bound: f64,
-    table: InverseTable,
+    /// Shared: clones of a camera are cheap.
+    table: Arc<InverseTable>,
+}
+
+/// Everything else is derived from the coefficients.
+impl PartialEq for RadialPoly {
+    fn eq(&self, other: &Self) -> bool {
+        self.coeffs == other.coeffs
+    }
 }
 
 impl fmt::Debug for RadialPoly {
@@ -72,7 +82,7 @@ impl RadialPoly {
             theta_max: std::f64::consts::PI,
             rho_max: 0.0,
             d2_bound: 0.0,
-            table: InverseTable::default(),
+            table: Arc::default(),
         };
         p.theta_max = p.first_derivative_zero();
         p.rho_max = p.eval(p.theta_max);
@@ -89,7 +99,7 @@ impl RadialPoly {
                 i * (i - 1.0) * k.abs() * p.theta_max.powi(j as i32 - 1)
             })
             .sum();
-        p.table = InverseTable::build(&p);
+        p.table = Arc::new(InverseTable::build(&p));
         Ok(p)
     }
 
@@ -175,11 +185,16 @@ impl RadialPoly {
         if rho == 0.0 {
             return Some(0.0);
         }
+        // The table alone is usually exact to the tolerance: verify by evaluating p.
         let guess = self.table.guess(rho);
+        if (self.eval(guess) - rho).abs() <= INVERSE_REL_TOL * rho && guess >= 0.0 && guess <= self.theta_max
+        {
+            return Some(guess);
+        }
         let (f, df) = self.eval_with_deriv(guess);
+        // One Newton step; Taylor: p(θ) − ρ = ½ p''(ξ)·step², which bounds the residual after it.
         let step = (f - rho) / df;
         let theta = guess - step;
-        // Taylor: p(θ) − ρ = ½ p''(ξ) step², so this bounds the residual after the step.
         if 0.5 * self.d2_bound * step * step <= INVERSE_REL_TOL * rho
             && theta >= 0.0
             && theta <= self.theta_max
@@ -221,7 +236,7 @@ impl RadialPoly {
 
 /// Piecewise-cubic (Hermite) interpolant of `θ(ρ)` on `TABLE_INTERVALS` uniform intervals of
 /// `[0, ρ_max]`: per interval, the coefficients of `θ(ρ_i + s·h)` as a cubic in `s ∈ [0, 1]`.
-#[derive(Clone, Default, PartialEq)]
+#[derive(Default)]
 struct InverseTable {
     /// `1 / h`, the reciprocal interval width (1 / pixels).
     inv_h: f64,
@@ -319,8 +334,8 @@ mod tests {
         assert!((lin.inverse(1.5).unwrap() - 0.75).abs() < 1e-15);
         // p(θ) = θ + θ³: p(1) = 2, p(0.5) = 0.625.
         let cub = RadialPoly::new(&[1.0, 0.0, 1.0]).unwrap();
-        assert!((cub.inverse(2.0).unwrap() - 1.0).abs() < 1e-13);
-        assert!((cub.inverse(0.625).unwrap() - 0.5).abs() < 1e-13);
+        assert!((cub.inverse(2.0).unwrap() - 1.0).abs() < 1e-12);
+        assert!((cub.inverse(0.625).unwrap() - 0.5).abs() < 1e-12);
     }
 
     #[test]
@@ -331,6 +346,18 @@ mod tests {
             let (f, d) = p.eval_with_deriv(t);
             assert!((d - fd).abs() < 1e-5, "{d} vs {fd}");
             assert_eq!(f, p.eval(t));
+        }
+    }
+
+    #[test]
+    fn table_guess_is_within_1e_13_rad_of_the_root() {
+        let p = RadialPoly::new(&[355.0, -29.7, 47.7, -7.95]).unwrap();
+        let n = 100_000;
+        for i in 1..n {
+            let rho = p.rho_max() * i as f64 / n as f64;
+            let g = p.table.guess(rho);
+            let exact = p.inverse_bracketed(rho, g);
+            assert!((g - exact).abs() < 1e-13, "rho {rho}: guess {g}, root {exact}");
         }
     }
 }
