@@ -7,7 +7,15 @@
 use crate::npz::{read_npz, write_npz, NpyArray, NpyData};
 use crate::{Descriptors, Detections};
 use anyhow::{bail, Context, Result};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The feature file of `image` in a features directory: `dir/<image file stem>.npz` (SPEC §6).
+pub fn feature_path(dir: &Path, image: &Path) -> Result<PathBuf> {
+    let stem = image.file_stem().with_context(|| format!("{}: no file name", image.display()))?;
+    let mut name = stem.to_os_string();
+    name.push(".npz");
+    Ok(dir.join(name))
+}
 
 /// Elements of a float array as `f32` (float64 input is narrowed).
 fn as_f32(a: &NpyArray) -> Option<Vec<f32>> {
@@ -111,6 +119,13 @@ impl Detections {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn feature_path_uses_the_stem() {
+        let p = feature_path(Path::new("feats"), Path::new("data/v_boat/1.ppm")).unwrap();
+        assert_eq!(p, Path::new("feats/1.npz"));
+        assert!(feature_path(Path::new("feats"), Path::new("..")).is_err());
+    }
 
     #[test]
     fn round_trip_float_binary_none() {

@@ -9,6 +9,7 @@ mod nms;
 pub mod npz;
 
 pub use detections::{Descriptors, Detections, Detector};
+pub use feature_file::feature_path;
 pub use nms::{
     box_nms, dense_candidates, gather_descriptors, gather_detections, maxpool_nms, select_from_score_map,
     select_points, NMS_IOU,

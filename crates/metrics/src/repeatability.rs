@@ -115,4 +115,76 @@ mod tests {
         let pairs = [empty.clone(), r.clone(), empty];
         assert_eq!(mean_repeatability(&pairs), r.repeatability);
     }
+
+    /// The definition, literally: O(n²) nearest neighbours, no grid.
+    fn brute_force(
+        a: &Detections,
+        b: &Detections,
+        m: &Affine,
+        k: usize,
+        eps: f64,
+    ) -> (usize, usize, usize, usize) {
+        let inside = |p: [f64; 2], s: [u32; 2]| {
+            p[0] >= -0.5 && p[1] >= -0.5 && p[0] < s[0] as f64 - 0.5 && p[1] < s[1] as f64 - 0.5
+        };
+        let best = |pts: Vec<([f64; 2], f32)>| {
+            let mut pts = pts;
+            pts.sort_by(|x, y| y.1.total_cmp(&x.1));
+            pts.truncate(k);
+            pts.into_iter().map(|x| x.0).collect::<Vec<_>>()
+        };
+        let ma = best(
+            a.points
+                .iter()
+                .zip(&a.scores)
+                .map(|(p, &s)| (m.forward([p[0] as f64, p[1] as f64]).unwrap(), s))
+                .filter(|(q, _)| inside(*q, m.size_b))
+                .collect(),
+        );
+        let pb = best(
+            b.points
+                .iter()
+                .zip(&b.scores)
+                .filter(|(p, _)| inside(m.inverse([p[0] as f64, p[1] as f64]).unwrap(), m.size_a))
+                .map(|(p, &s)| ([p[0] as f64, p[1] as f64], s))
+                .collect(),
+        );
+        let nearest = |q: [f64; 2], set: &[[f64; 2]]| {
+            set.iter()
+                .map(|p| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())
+                .fold(f64::INFINITY, f64::min)
+        };
+        let c1 = ma.iter().filter(|&&q| nearest(q, &pb) <= eps).count();
+        let c2 = pb.iter().filter(|&&q| nearest(q, &ma) <= eps).count();
+        (ma.len(), pb.len(), c1, c2)
+    }
+
+    #[test]
+    fn random_pairs_match_the_definition() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        for _ in 0..40 {
+            let m = Affine {
+                m: [
+                    [rng.random_range(0.8..1.2), rng.random_range(-0.2..0.2)],
+                    [rng.random_range(-0.2..0.2), 1.0],
+                ],
+                t: [rng.random_range(-20.0..20.0), rng.random_range(-20.0..20.0)],
+                size_a: [120, 90],
+                size_b: [110, 100],
+            };
+            let mut gen = |n: usize| Detections {
+                points: (0..n)
+                    .map(|_| [rng.random_range(-5.0..125.0), rng.random_range(-5.0..105.0)])
+                    .collect(),
+                scores: (0..n).map(|_| rng.random_range(0..50) as f32).collect(),
+                descriptors: None,
+            };
+            let (a, b) = (gen(150), gen(150));
+            let (k, eps) = (100, 3.0);
+            let r = repeatability(&a, &b, &m, k, eps);
+            let (n1, n2, c1, c2) = brute_force(&a, &b, &m, k, eps);
+            assert_eq!((r.n1, r.n2, r.count1, r.count2), (n1, n2, c1, c2));
+        }
+    }
 }
