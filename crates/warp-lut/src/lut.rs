@@ -125,20 +125,8 @@ pub fn lut_path(dir: &Path, split: &str, size: [u32; 2]) -> PathBuf {
     dir.join(format!("{split}_{}x{}.lut", size[0], size[1]))
 }
 
-/// Unit rays `π⁻¹` of every pixel centre, row-major, NaN where the camera cannot unproject.
-pub fn pixel_rays(camera: &FisheyeCamera) -> Vec<[f64; 3]> {
-    let [w, h] = camera.size();
-    let mut rays = vec![[f64::NAN; 3]; w as usize * h as usize];
-    rays.par_chunks_mut(w as usize).enumerate().for_each(|(row, line)| {
-        for (col, r) in line.iter_mut().enumerate() {
-            *r = camera.unproject([col as f64, row as f64]).unwrap_or([f64::NAN; 3]);
-        }
-    });
-    rays
-}
-
 /// Fill the warp map (`F⁻¹` per pixel of B) and the unwarp map (`F` per pixel of A) of `warp` from
-/// the camera's pixel rays ([`pixel_rays`]); both grids are the camera's.
+/// the camera's pixel rays (`Camera::unproject_grid_f64`, NaN where invalid); both grids are the camera's.
 pub fn fill_maps(
     warp: &FisheyeWarp,
     rays: &[[f64; 3]],
@@ -200,7 +188,7 @@ impl LutFile {
             .collect::<Result<_>>()
             .with_context(ctx)?;
         let count = u32::try_from(warps.len()).context("more than 2³² warps").with_context(ctx)?;
-        let rays = pixel_rays(camera);
+        let rays = camera.unproject_grid_f64();
         let n = rays.len();
         let mut header = LutHeader {
             size: camera.size(),

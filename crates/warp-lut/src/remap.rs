@@ -22,14 +22,31 @@ pub trait Sample: Copy + Send + Sync + Default + 'static {
     fn from_f32(v: f32) -> Self;
 }
 
+/// `u8 → f32` by table: a load is cheaper than an integer-to-float conversion in the hot loop.
+static U8_TO_F32: [f32; 256] = {
+    let mut t = [0f32; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = i as f32;
+        i += 1;
+    }
+    t
+};
+
 impl Sample for u8 {
     #[inline(always)]
     fn to_f32(self) -> f32 {
-        self as f32
+        U8_TO_F32[self as usize]
     }
     #[inline(always)]
     fn from_f32(v: f32) -> Self {
-        (v + 0.5) as u8
+        let r = v + 0.5;
+        if (0.0..256.0).contains(&r) {
+            // SAFETY: 0 ≤ r < 256 is finite and fits in i32; truncation = floor for r ≥ 0.
+            unsafe { r.to_int_unchecked::<i32>() as u8 }
+        } else {
+            r as u8 // saturating
+        }
     }
 }
 
@@ -77,44 +94,72 @@ pub fn remap_into<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>, o
     }
 }
 
-/// The single-threaded kernel over a run of map entries.
+/// Map entries per block of the kernel's two passes.
+const BLOCK: usize = 256;
+/// Marks an entry that is not on the fast path.
+const SLOW: u32 = u32::MAX;
+
+/// The single-threaded kernel over a run of map entries, in blocks of two passes: the first
+/// (branch-free, vectorisable) computes the top-left tap index and the weights of every entry whose
+/// four taps are inside the source (`0 ≤ x < W−1`, `0 ≤ y < H−1`; NaN fails), the second gathers
+/// and interpolates; other entries take [`border_sample`].
 fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
     if sw == 0 || sh == 0 {
         out.fill(T::default());
         return;
     }
-    // Fast path: all four taps inside, i.e. 0 ≤ x < W−1 and 0 ≤ y < H−1 (NaN fails the tests).
+    assert!(sw * sh < SLOW as usize, "source image too large for 32-bit tap indices");
     let (xmax, ymax) = ((sw - 1) as f32, (sh - 1) as f32);
-    for (o, &[x, y]) in out.iter_mut().zip(map) {
-        if x >= 0.0 && y >= 0.0 && x < xmax && y < ymax {
-            let (x0, y0) = (x as usize, y as usize); // truncation = floor for x ≥ 0
-            let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-            let i = y0 * sw + x0;
-            debug_assert!(i + sw + 1 < src.len());
-            // SAFETY: x0 + 1 < W and y0 + 1 < H, so every index is below W·H = src.len().
+    let mut idx = [0u32; BLOCK];
+    let mut wx = [0f32; BLOCK];
+    let mut wy = [0f32; BLOCK];
+    for (m, o) in map.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+        for (((&[x, y], k), fx), fy) in m.iter().zip(idx.iter_mut()).zip(wx.iter_mut()).zip(wy.iter_mut()) {
+            let fast = (x >= 0.0) & (y >= 0.0) & (x < xmax) & (y < ymax);
+            let (xs, ys) = if fast { (x, y) } else { (0.0, 0.0) };
+            // SAFETY: 0 ≤ xs < W − 1 and 0 ≤ ys < H − 1 are finite and fit in i32.
+            let (x0, y0) = unsafe { (xs.to_int_unchecked::<i32>(), ys.to_int_unchecked::<i32>()) };
+            *fx = xs - x0 as f32;
+            *fy = ys - y0 as f32;
+            *k = if fast { y0 as u32 * sw as u32 + x0 as u32 } else { SLOW };
+        }
+        for (i, (o, &[x, y])) in o.iter_mut().zip(m).enumerate() {
+            let k = idx[i];
+            if k == SLOW {
+                *o = border_sample(src, sw, sh, x, y);
+                continue;
+            }
+            let k = k as usize;
+            debug_assert!(k + sw + 1 < src.len());
+            // SAFETY: the fast test gave x0 + 1 < W and y0 + 1 < H, so every index is below W·H.
             let (a, b, c, d) = unsafe {
                 (
-                    src.get_unchecked(i).to_f32(),
-                    src.get_unchecked(i + 1).to_f32(),
-                    src.get_unchecked(i + sw).to_f32(),
-                    src.get_unchecked(i + sw + 1).to_f32(),
+                    src.get_unchecked(k).to_f32(),
+                    src.get_unchecked(k + 1).to_f32(),
+                    src.get_unchecked(k + sw).to_f32(),
+                    src.get_unchecked(k + sw + 1).to_f32(),
                 )
             };
+            let (fx, fy) = (wx[i], wy[i]);
             let top = a + (b - a) * fx;
             let bottom = c + (d - c) * fx;
             *o = T::from_f32(top + (bottom - top) * fy);
-        } else {
-            *o = border_sample(src, sw, sh, x, y);
         }
     }
 }
 
 /// Bilinear sample with zero outside the source (and for NaN positions).
-#[cold]
+#[inline]
 fn border_sample<T: Sample>(src: &[T], sw: usize, sh: usize, x: f32, y: f32) -> T {
     if !(x > -1.0 && y > -1.0 && x < sw as f32 && y < sh as f32) {
         return T::default();
     }
+    border_fringe(src, sw, sh, x, y)
+}
+
+/// [`border_sample`] for a position within one pixel of the source's edge.
+#[cold]
+fn border_fringe<T: Sample>(src: &[T], sw: usize, sh: usize, x: f32, y: f32) -> T {
     let (xf, yf) = (x.floor(), y.floor());
     let (fx, fy) = (x - xf, y - yf);
     let (x0, y0) = (xf as isize, yf as isize);
