@@ -34,6 +34,17 @@ fn check_replaceable(dest: &Path, signature: &str) -> Result<()> {
 /// `dest` (see [`check_replaceable`]). On any error the temporary folder is removed and `dest` is
 /// left as it was.
 pub fn replace_dir(dest: &Path, signature: &str, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    replace_dir_unless(dest, signature, fill, |_| false)
+}
+
+/// [`replace_dir`], except that when `keep(dest)` holds once the new folder is complete (e.g. another
+/// process has meanwhile built the same thing there), the new folder is discarded and `dest` kept.
+pub fn replace_dir_unless(
+    dest: &Path,
+    signature: &str,
+    fill: impl FnOnce(&Path) -> Result<()>,
+    keep: impl Fn(&Path) -> bool,
+) -> Result<()> {
     check_replaceable(dest, signature)?;
     if let Some(parent) = dest.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
@@ -44,6 +55,10 @@ pub fn replace_dir(dest: &Path, signature: &str, fill: impl FnOnce(&Path) -> Res
         fill(&tmp)?;
         if !tmp.join(signature).is_file() {
             bail!("internal error: the build of {} wrote no {signature}", dest.display());
+        }
+        if keep(dest) {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Ok(());
         }
         if dest.exists() {
             let old = sibling(dest, "old")?;
@@ -90,5 +105,15 @@ mod tests {
         let e = replace_dir(&foreign, "index", |t| Ok(std::fs::write(t.join("index"), "1")?)).unwrap_err();
         assert!(e.to_string().contains("refusing"), "{e}");
         assert!(foreign.join("thesis.tex").is_file());
+        // `keep` wins: the finished new folder is dropped.
+        replace_dir_unless(
+            &dest,
+            "index",
+            |t| Ok(std::fs::write(t.join("index"), "4")?),
+            |d| d.join("index").is_file(),
+        )
+        .unwrap();
+        assert_eq!(std::fs::read_to_string(dest.join("index")).unwrap(), "2");
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 2);
     }
 }

@@ -128,7 +128,10 @@ pub fn ensure(root: &Path, cfg: &SampleConfig) -> Result<(SamplePaths, Outcome)>
     if have.as_ref() == Some(&want) {
         return Ok((SamplePaths::at(root), Outcome::Reused));
     }
-    build_with(root, cfg, &pictures, &want)?;
+    // Another process building the same set at the same time: whichever finishes second keeps the
+    // first one's folder, so nobody's files change under a running reader.
+    let same = |dest: &Path| read_marker(dest).as_ref() == Some(&want);
+    build_with(root, cfg, &pictures, &want, same)?;
     Ok((SamplePaths::at(root), Outcome::Built))
 }
 
@@ -136,12 +139,23 @@ pub fn ensure(root: &Path, cfg: &SampleConfig) -> Result<(SamplePaths, Outcome)>
 /// previous set stays until the new one is complete). `root` must be absent, empty or a sample set.
 pub fn build(root: &Path, cfg: &SampleConfig) -> Result<SamplePaths> {
     let pictures = sources::Pictures::resolve(&cfg.sources, cfg.seed)?;
-    build_with(root, cfg, &pictures, &marker_value(cfg, pictures.kind))?;
+    build_with(root, cfg, &pictures, &marker_value(cfg, pictures.kind), |_| false)?;
     Ok(SamplePaths::at(root))
 }
 
-fn build_with(root: &Path, cfg: &SampleConfig, pictures: &sources::Pictures, marker: &Value) -> Result<()> {
-    crate::atomic_dir::replace_dir(root, MARKER, |tmp| {
+fn read_marker(root: &Path) -> Option<Value> {
+    let text = std::fs::read_to_string(root.join(MARKER)).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+fn build_with(
+    root: &Path,
+    cfg: &SampleConfig,
+    pictures: &sources::Pictures,
+    marker: &Value,
+    keep: impl Fn(&Path) -> bool,
+) -> Result<()> {
+    let fill = |tmp: &Path| {
         let paths = SamplePaths::at(tmp);
         std::fs::create_dir_all(&paths.hpatches)?;
         hpatches_set::build(&paths.hpatches, &cfg.hpatches, pictures, cfg.seed)
@@ -151,17 +165,15 @@ fn build_with(root: &Path, cfg: &SampleConfig, pictures: &sources::Pictures, mar
         let mut text = serde_json::to_string_pretty(marker)?;
         text.push('\n');
         atomic_file::write_bytes(&tmp.join(MARKER), text.as_bytes())
-    })
-    .with_context(|| format!("building sample data in {}", root.display()))
+    };
+    crate::atomic_dir::replace_dir_unless(root, MARKER, fill, keep)
+        .with_context(|| format!("building sample data in {}", root.display()))
 }
 
 /// The source pictures a sample set was built from (`"skimage"` or `"procedural"`), read from the
 /// marker of the set containing `path`; `None` when `path` is not inside a sample set.
 pub fn sample_sources(path: &Path) -> Option<String> {
-    let root = sample_root(path)?;
-    let text = std::fs::read_to_string(root.join(MARKER)).ok()?;
-    let v: Value = serde_json::from_str(&text).ok()?;
-    v.get("sources")?.as_str().map(str::to_string)
+    read_marker(&sample_root(path)?)?.get("sources")?.as_str().map(str::to_string)
 }
 
 /// The root of the sample set containing `path` (the nearest ancestor holding the marker).
