@@ -1,0 +1,194 @@
+//! The SuperPoint stage's hyperparameters (JSON, every field optional; defaults = the paper's run
+//! with rpautrat's SuperPoint recipe: 256×256 pairs, 600 000 steps, lr 1e-4, rpautrat weighting).
+
+use anyhow::{ensure, Context, Result};
+use serde::{Deserialize, Serialize};
+use superpoint_net::LossConfig;
+use synthetic_shapes::PhotometricConfig;
+use warp_lut::{HomographyConfig, WarpSampling};
+
+/// How the second image of a pair is made from the first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WarpMode {
+    /// A random Euclidean camera motion of the training bank through the fisheye model (SPEC §4):
+    /// FisheyeSuperPoint.
+    Fisheye,
+    /// A random homography: the SuperPoint baseline.
+    Homographic,
+}
+
+impl WarpMode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WarpMode::Fisheye => "fisheye",
+            WarpMode::Homographic => "homographic",
+        }
+    }
+}
+
+/// Periodic validation on held-out fisheye pairs (SPEC §6 protocol, at the training size).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ValidationConfig {
+    /// Validate every this many steps (and after the last step); 0 = never.
+    pub every: u64,
+    /// Held-out base images (each gives one illumination and one viewpoint pair).
+    pub images: usize,
+    /// Seed of the held-out warps (a bank disjoint from the training bank) and gammas.
+    pub seed: u64,
+    /// Box-NMS side (px).
+    pub nms: u32,
+    /// Points per image.
+    pub k: usize,
+    /// Correct distance ε (px).
+    pub eps: f64,
+}
+
+impl Default for ValidationConfig {
+    fn default() -> Self {
+        ValidationConfig { every: 5000, images: 20, seed: 7, nms: 4, k: 300, eps: metrics::DEFAULT_EPS }
+    }
+}
+
+/// Everything the SuperPoint stage depends on. Saved with each checkpoint; `--resume` refuses a
+/// different one.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SuperPointConfig {
+    pub mode: WarpMode,
+    /// Side of the square training images (pixels, a multiple of 8).
+    pub size: u32,
+    /// Optimisation steps in total.
+    pub steps: u64,
+    /// Image pairs per step.
+    pub batch: usize,
+    /// Adam learning rate (rpautrat SuperPoint: 1e-4).
+    pub lr: f64,
+    /// Seed of the network initialisation and of every batch (step `s` draws only from `(seed, s)`).
+    pub seed: u64,
+    /// Write a checkpoint every this many steps (and at the end).
+    pub checkpoint_every: u64,
+    /// Batches prepared ahead of the training step by the data thread.
+    pub prefetch: usize,
+    /// libtorch intra-op threads (0 = libtorch's default). Fixed so that resumed runs compute the same.
+    pub threads: usize,
+    /// Loss weights (default: rpautrat's, SPEC §7).
+    pub loss: LossConfig,
+    /// Batch-norm on the 65 detector logits (the rpautrat layout has it).
+    pub logits_bn: bool,
+    /// Start the encoder and detector head from the detector that made the labels (otherwise from
+    /// scratch, as rpautrat). The descriptor head always starts fresh.
+    pub init_from_detector: bool,
+    /// Fisheye mode: warps in the training bank (SPEC §4: 2000) and their sampling ranges.
+    pub bank_warps: usize,
+    /// Seed of the training bank (the same bank `adapt` uses with this seed).
+    pub bank_seed: u64,
+    pub sampling: WarpSampling,
+    /// Homographic mode: the random homographies (rpautrat's SuperPoint `warped_pair` settings).
+    pub homography: HomographyConfig,
+    /// Photometric augmentation, drawn independently for both images of a pair.
+    pub photometric: PhotometricConfig,
+    /// Erosion radius (px) of the warped image's valid mask (rpautrat `valid_border_margin`).
+    pub valid_border_margin: u32,
+    pub validation: ValidationConfig,
+}
+
+/// rpautrat `superpoint_coco.yaml` `warped_pair` homographies.
+pub fn rpautrat_warped_pair() -> HomographyConfig {
+    HomographyConfig {
+        scaling_amplitude: 0.2,
+        perspective_amplitude_x: 0.2,
+        perspective_amplitude_y: 0.2,
+        patch_ratio: 0.85,
+        max_angle: 1.57,
+        allow_artifacts: true,
+        ..HomographyConfig::default()
+    }
+}
+
+/// rpautrat `superpoint_coco.yaml` photometric augmentation, in `[0, 1]` grey levels.
+pub fn rpautrat_photometric() -> PhotometricConfig {
+    PhotometricConfig {
+        enable: true,
+        random_order: true,
+        brightness_max_abs_change: Some(50.0 / 255.0),
+        contrast_range: Some([0.5, 1.5]),
+        gaussian_noise_stddev: Some([0.0, 10.0 / 255.0]),
+        speckle_prob: Some([0.0, 0.0035]),
+        shade_transparency: Some([-0.5, 0.5]),
+        shade_kernel_size: [100, 150],
+        motion_blur_max_kernel: Some(3),
+    }
+}
+
+impl Default for SuperPointConfig {
+    fn default() -> Self {
+        SuperPointConfig {
+            mode: WarpMode::Fisheye,
+            size: 256,
+            steps: 600_000,
+            batch: 2,
+            lr: 1e-4,
+            seed: 0,
+            checkpoint_every: 5000,
+            prefetch: 4,
+            threads: 0,
+            loss: LossConfig::rpautrat(),
+            logits_bn: true,
+            init_from_detector: false,
+            bank_warps: 2000,
+            bank_seed: 0,
+            sampling: WarpSampling::default(),
+            homography: rpautrat_warped_pair(),
+            photometric: rpautrat_photometric(),
+            valid_border_margin: 3,
+            validation: ValidationConfig::default(),
+        }
+    }
+}
+
+impl SuperPointConfig {
+    pub fn validate(&self) -> Result<()> {
+        ensure!(self.size >= 16 && self.size % 8 == 0, "size {} must be a multiple of 8 (≥ 16)", self.size);
+        ensure!(self.steps >= 1, "steps must be at least 1");
+        ensure!(self.batch >= 1, "batch must be at least 1");
+        ensure!(self.lr.is_finite() && self.lr > 0.0, "lr = {} must be positive", self.lr);
+        ensure!(self.checkpoint_every >= 1, "checkpoint_every must be at least 1");
+        ensure!(self.prefetch >= 1, "prefetch must be at least 1");
+        ensure!(self.bank_warps >= 1, "bank_warps must be at least 1");
+        let l = &self.loss;
+        ensure!(
+            [l.lambda, l.lambda_d, l.positive_margin, l.negative_margin].iter().all(|v| v.is_finite()),
+            "loss weights must be finite"
+        );
+        self.sampling.validate().context("sampling")?;
+        self.homography.validate().context("homography")?;
+        ensure!(self.validation.eps > 0.0, "validation.eps must be positive");
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_round_trip_and_unknown_fields_refused() {
+        let mut c = SuperPointConfig { mode: WarpMode::Homographic, steps: 17, ..Default::default() };
+        c.loss = LossConfig::paper();
+        c.validation.every = 3;
+        let text = serde_json::to_string_pretty(&c).unwrap();
+        let back: SuperPointConfig = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, c);
+        // a partial file keeps the other defaults
+        let partial: SuperPointConfig = serde_json::from_str(r#"{"steps": 5, "mode": "fisheye"}"#).unwrap();
+        assert_eq!(partial, SuperPointConfig { steps: 5, ..Default::default() });
+        let err = serde_json::from_str::<SuperPointConfig>(r#"{"stepz": 5}"#).unwrap_err().to_string();
+        assert!(err.contains("stepz"), "{err}");
+        let err = serde_json::from_str::<SuperPointConfig>(r#"{"validation": {"evry": 5}}"#).unwrap_err();
+        assert!(err.to_string().contains("evry"), "{err}");
+        assert!(SuperPointConfig { size: 100, ..Default::default() }.validate().is_err());
+        SuperPointConfig::default().validate().unwrap();
+    }
+}

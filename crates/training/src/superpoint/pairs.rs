@@ -1,0 +1,253 @@
+//! Training pairs `(I, I′)`: `I′(x′) = bilinear(I, F⁻¹(x′))` with zero border for a mapping `F`
+//! (a fisheye warp of the training bank or a random homography — one code path through
+//! [`ImageMapping`]), the labels of `I` mapped through `F` (points whose image is undefined or falls
+//! outside `I′` dropped), `I′`'s valid mask `M′` eroded by the border margin, the descriptor cell
+//! correspondences through `F`, and independent photometric augmentation of both images.
+//! Pixels follow SPEC §1; images are `f32` grey in `[0, 1]`.
+
+use super::config::{SuperPointConfig, WarpMode};
+use super::images::TrainImage;
+use anyhow::{Context, Result};
+use fisheye_camera::FisheyeCamera;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use superpoint_net::loss::{cell_correspondence, CellCorrespondence};
+use synthetic_shapes::{photometric, Canvas, PhotometricConfig};
+use warp_lut::{
+    derive_seed, remap_into, sample_homography, warp_points_inside, FisheyeWarp, HomographyConfig,
+    ImageMapping, Mask, PixelMapBuf, WarpBank, WarpSampling,
+};
+
+/// Draws the mapping `F` of a pair.
+#[derive(Clone, Debug)]
+pub enum Warper {
+    /// Uniformly one warp of the bank, through `camera` (the camera of the square training images).
+    Fisheye { camera: FisheyeCamera, bank: WarpBank },
+    /// A fresh random homography for `side × side` images.
+    Homographic { config: HomographyConfig, side: u32 },
+}
+
+impl Warper {
+    /// The warper of `cfg.mode`. Fisheye mode needs the camera of the `cfg.size`-square images; its
+    /// bank is `cfg.bank_warps` warps drawn from `cfg.bank_seed` (the bank `adapt` uses by default).
+    pub fn new(cfg: &SuperPointConfig, camera: Option<&FisheyeCamera>) -> Result<Warper> {
+        Ok(match cfg.mode {
+            WarpMode::Fisheye => {
+                let camera = camera.context("fisheye training needs the camera of the training images")?;
+                anyhow::ensure!(
+                    fisheye_camera::Camera::size(camera) == [cfg.size, cfg.size],
+                    "the training camera is {:?}, the pairs are {}×{}",
+                    fisheye_camera::Camera::size(camera),
+                    cfg.size,
+                    cfg.size
+                );
+                let bank = training_bank(cfg.bank_seed, cfg.bank_warps, &cfg.sampling)?;
+                Warper::Fisheye { camera: camera.clone(), bank }
+            }
+            WarpMode::Homographic => Warper::Homographic { config: cfg.homography.clone(), side: cfg.size },
+        })
+    }
+
+    pub fn sample<R: Rng>(&self, rng: &mut R) -> Result<Box<dyn ImageMapping>> {
+        Ok(match self {
+            Warper::Fisheye { camera, bank } => {
+                let w = bank.get(rng.random_range(0..bank.len()))?;
+                Box::new(FisheyeWarp::new(camera.clone(), w)?)
+            }
+            Warper::Homographic { config, side } => Box::new(sample_homography(config, [*side, *side], rng)?),
+        })
+    }
+}
+
+/// The training bank of SPEC §4 (what `adapt` builds with the same seed and count).
+pub fn training_bank(seed: u64, warps: usize, sampling: &WarpSampling) -> Result<WarpBank> {
+    WarpBank::sample(seed, warps, sampling)
+}
+
+/// Keypoints of `I` (pixels) mapped to `I′`; undefined or outside-`I′` images are dropped.
+pub fn warp_keypoints(mapping: &dyn ImageMapping, points: &[[f32; 2]]) -> Vec<[f32; 2]> {
+    let p: Vec<[f64; 2]> = points.iter().map(|q| [q[0] as f64, q[1] as f64]).collect();
+    warp_points_inside(mapping, &p).into_iter().flatten().map(|q| [q[0] as f32, q[1] as f32]).collect()
+}
+
+/// One training pair.
+#[derive(Debug)]
+pub struct Pair {
+    /// `I`, `I′`: row-major `side × side` grey values in `[0, 1]` (augmented).
+    pub image_a: Vec<f32>,
+    pub image_b: Vec<f32>,
+    pub keypoints_a: Vec<[f32; 2]>,
+    pub keypoints_b: Vec<[f32; 2]>,
+    /// `M′` eroded by the border margin, on `I′`'s grid.
+    pub valid_b: Mask,
+    pub correspondence: CellCorrespondence,
+}
+
+/// Build the pair of `img` under `mapping` (`I → I′`, both the size of `img`). `rng` draws the
+/// photometric augmentation (first for `I`, then for `I′`).
+pub fn make_pair<R: Rng>(
+    img: &TrainImage,
+    mapping: &dyn ImageMapping,
+    photometric: &PhotometricConfig,
+    border_margin: u32,
+    rng: &mut R,
+) -> Pair {
+    let (w, h) = img.image.dimensions();
+    let a: Vec<f32> = img.image.as_raw().iter().map(|&v| v as f32 / 255.0).collect();
+    let map = PixelMapBuf::warp_map(mapping);
+    let mut b = vec![0f32; a.len()];
+    remap_into(&a, [w, h], map.view(), &mut b);
+    let valid_b = Mask::from_map(map.view(), [w, h]).eroded(border_margin);
+    let augment = |data: Vec<f32>, rng: &mut R| {
+        let mut c = Canvas { width: w as usize, height: h as usize, data };
+        photometric::apply(rng, &mut c, photometric);
+        c.data
+    };
+    let image_a = augment(a, rng);
+    let image_b = augment(b, rng);
+    Pair {
+        image_a,
+        image_b,
+        keypoints_b: warp_keypoints(mapping, &img.keypoints),
+        keypoints_a: img.keypoints.clone(),
+        valid_b,
+        correspondence: cell_correspondence(mapping),
+    }
+}
+
+/// Which image, and which random stream, sample number `s = step·batch + j` uses: images are
+/// visited in a fresh random order each epoch (`⌊s / n⌋`), the order and the sample's own stream
+/// derived from `seed` alone, so any step's batch is known without replaying earlier ones.
+pub fn schedule(seed: u64, n_images: usize, sample: u64) -> (usize, ChaCha8Rng) {
+    let n = n_images as u64;
+    let (epoch, pos) = (sample / n, sample % n);
+    let mut order: Vec<usize> = (0..n_images).collect();
+    let mut shuffle = ChaCha8Rng::seed_from_u64(derive_seed(derive_seed(seed, 0x5e_0001), epoch));
+    rand::seq::SliceRandom::shuffle(order.as_mut_slice(), &mut shuffle);
+    let rng = ChaCha8Rng::seed_from_u64(derive_seed(derive_seed(seed, 0x5e_0002), sample));
+    (order[pos as usize], rng)
+}
+
+/// The pairs of one step: samples `step·batch … step·batch + batch − 1`.
+pub fn step_pairs(
+    images: &[TrainImage],
+    warper: &Warper,
+    cfg: &SuperPointConfig,
+    step: u64,
+) -> Result<Vec<Pair>> {
+    use rayon::prelude::*;
+    let first = step * cfg.batch as u64;
+    (first..first + cfg.batch as u64)
+        .into_par_iter()
+        .map(|s| {
+            let (i, mut rng) = schedule(cfg.seed, images.len(), s);
+            let mapping = warper.sample(&mut rng)?;
+            Ok(make_pair(&images[i], mapping.as_ref(), &cfg.photometric, cfg.valid_border_margin, &mut rng))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::GrayImage;
+    use superpoint_net::tch::Kind;
+    use warp_lut::Homography;
+
+    fn shift(dx: f64, dy: f64, side: u32) -> Homography {
+        Homography::new([[1.0, 0.0, dx], [0.0, 1.0, dy], [0.0, 0.0, 1.0]], [side, side], [side, side])
+            .unwrap()
+    }
+
+    #[test]
+    fn labels_follow_a_known_homography() {
+        // Scale by 2 about the origin plus a shift: x' = 2x + 3, y' = 2y − 1, hand-computed.
+        let h = Homography::new([[2.0, 0.0, 3.0], [0.0, 2.0, -1.0], [0.0, 0.0, 1.0]], [64, 64], [64, 64])
+            .unwrap();
+        let kp = [[1.0, 1.0], [10.5, 20.0], [30.0, 5.0], [0.0, 0.2]];
+        let got = warp_keypoints(&h, &kp);
+        // (30, 5) → (63, 9) is inside (x < 63.5); (0, 0.2) → (3, −0.6) is outside (y < −0.5)
+        assert_eq!(got, vec![[5.0, 1.0], [24.0, 39.0], [63.0, 9.0]]);
+    }
+
+    fn test_image(side: u32) -> TrainImage {
+        let image = GrayImage::from_fn(side, side, |x, y| image::Luma([((x * 7 + y * 3) % 200) as u8 + 20]));
+        TrainImage { name: "t".into(), image, keypoints: vec![[4.0, 4.0], [20.0, 9.0], [30.0, 30.0]] }
+    }
+
+    #[test]
+    fn pair_of_a_shift_moves_pixels_labels_masks_and_cells() {
+        let img = test_image(32);
+        let h = shift(8.0, 0.0, 32);
+        let off = PhotometricConfig::disabled();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let p = make_pair(&img, &h, &off, 3, &mut rng);
+        // I′(x + 8, y) = I(x, y); the left 8 columns of I′ come from outside I → 0 and masked
+        for y in 0..32usize {
+            for x in 0..24usize {
+                assert_eq!(p.image_b[y * 32 + x + 8], p.image_a[y * 32 + x], "({x}, {y})");
+            }
+            assert_eq!(p.image_b[y * 32], 0.0);
+        }
+        assert_eq!(p.image_a[0], 20.0 / 255.0);
+        // M′: columns ≥ 8 valid, eroded by 3 px → columns ≥ 11 (the image frame itself does not erode)
+        for x in 0..32 {
+            assert_eq!(p.valid_b.get(x, 16), x >= 11, "column {x}");
+            assert!(p.valid_b.get(x, 0) == (x >= 11));
+        }
+        assert_eq!(p.keypoints_b, vec![[12.0, 4.0], [28.0, 9.0]]);
+        // cell (i, j) of I ↔ cell (i, j + 1) of I′: 4×4 cells, 12 positives
+        let pos = &p.correspondence.positive;
+        assert_eq!(pos.size(), vec![16, 16]);
+        assert_eq!(pos.sum(Kind::Float).double_value(&[]), 12.0);
+        assert_eq!(pos.double_value(&[0, 1]), 1.0);
+        assert_eq!(pos.double_value(&[5, 6]), 1.0);
+    }
+
+    #[test]
+    fn augmentation_changes_values_not_geometry() {
+        let img = test_image(32);
+        let h = shift(0.0, 0.0, 32);
+        let on = super::super::config::rpautrat_photometric();
+        let p = make_pair(&img, &h, &on, 0, &mut ChaCha8Rng::seed_from_u64(3));
+        assert_ne!(p.image_a, p.image_b, "independent augmentation of the two images");
+        assert!(p.image_a.iter().chain(&p.image_b).all(|v| (0.0..=1.0).contains(v)));
+        assert_eq!(p.keypoints_a, p.keypoints_b);
+        // same seed → same pair
+        let q = make_pair(&img, &h, &on, 0, &mut ChaCha8Rng::seed_from_u64(3));
+        assert_eq!((p.image_a, p.image_b), (q.image_a, q.image_b));
+    }
+
+    #[test]
+    fn schedule_visits_every_image_once_per_epoch_and_is_pure() {
+        let n = 7;
+        for epoch in 0..3u64 {
+            let mut seen: Vec<usize> =
+                (0..n as u64).map(|s| schedule(5, n, epoch * n as u64 + s).0).collect();
+            seen.sort();
+            assert_eq!(seen, (0..n).collect::<Vec<_>>());
+        }
+        let (i, mut r1) = schedule(5, n, 11);
+        let (j, mut r2) = schedule(5, n, 11);
+        assert_eq!(i, j);
+        assert_eq!(r1.random::<u64>(), r2.random::<u64>());
+        assert_ne!(schedule(5, n, 12).1.random::<u64>(), schedule(5, n, 11).1.random::<u64>());
+    }
+
+    #[test]
+    fn fisheye_pairs_use_the_bank_and_drop_outside_labels() {
+        let cam = FisheyeCamera::new(&[100.0, 0.0, -5.0, 0.0], [31.5, 31.5], 1.0, [64, 64]).unwrap();
+        let cfg = SuperPointConfig { size: 64, bank_warps: 5, batch: 3, ..Default::default() };
+        let warper = Warper::new(&cfg, Some(&cam)).unwrap();
+        let mut img = test_image(64);
+        img.keypoints = (0..64).map(|i| [i as f32, (i * 5 % 64) as f32]).collect();
+        let pairs = step_pairs(std::slice::from_ref(&img), &warper, &cfg, 2).unwrap();
+        assert_eq!(pairs.len(), 3);
+        for p in &pairs {
+            assert!(p.keypoints_b.len() < img.keypoints.len());
+            assert!(p.keypoints_b.iter().all(|q| q.iter().all(|&v| (-0.5..63.5).contains(&v))));
+            assert!(p.valid_b.count() > 0 && p.valid_b.count() < 64 * 64);
+        }
+        assert!(Warper::new(&cfg, None).is_err());
+    }
+}

@@ -1,0 +1,391 @@
+//! The SuperPoint training loop: pairs from the background data thread, [`Trainer::losses`]
+//! (detector loss on both images, descriptor loss through the mapping), backward, the crate's
+//! [`Adam`] (state saved with every checkpoint), a JSON-lines log with periodic validation, a
+//! progress bar, atomic checkpoints and exact resume: batch `s` depends only on `(seed, s)` and the
+//! checkpoint holds the weights (batch-norm statistics included) and both Adam moments, so a resumed
+//! run repeats an uninterrupted one step for step.
+//!
+//! Run directory: `config.json` (what the run depends on), `log.jsonl`, `checkpoints/`,
+//! `superpoint.safetensors`, `loss_curve.png`, `report.json`.
+
+use super::batch::{batch_tensors, Prefetch};
+use super::config::SuperPointConfig;
+use super::images::TrainImage;
+use super::pairs::{step_pairs, Warper};
+use super::validate::{ValidationScores, Validator};
+use crate::adam::Adam;
+use crate::checkpoint;
+use crate::log::{self, LogWriter, Stepped};
+use crate::run::RunOptions;
+use anyhow::{bail, Context, Result};
+use fisheye_camera::FisheyeCamera;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+use superpoint_net::arch::{Arch, Layout};
+use superpoint_net::tch::{self, Device, Tensor};
+use superpoint_net::{LayoutChoice, SuperPointNet, TrainBatch, Trainer};
+use warp_lut::Fnv64;
+
+/// What one SuperPoint training needs besides its configuration.
+pub struct SuperPointJob {
+    pub config: SuperPointConfig,
+    /// Training images at `config.size`, with their labels.
+    pub images: Vec<TrainImage>,
+    /// Fisheye mode: the camera of the `config.size`-square training images.
+    pub camera: Option<FisheyeCamera>,
+    /// The detector that made the labels (used when `config.init_from_detector`).
+    pub detector: Option<PathBuf>,
+    /// Held-out validation (skipped when `None`).
+    pub validator: Option<Validator>,
+    pub device: Device,
+}
+
+/// What a run depends on besides its config: stored in every checkpoint, compared on resume.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunIdentity {
+    pub config: SuperPointConfig,
+    /// FNV-1a of every training image's name, pixels and label keypoints, in order (hex).
+    pub data_fingerprint: String,
+    pub images: usize,
+    /// Architecture trained.
+    pub arch: Arch,
+}
+
+/// One line of `log.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// 0-based step index.
+    pub step: u64,
+    /// `L_det + L_det′ + λ·L_desc` of the step's batch (before the update).
+    pub loss: f64,
+    pub det_a: f64,
+    pub det_b: f64,
+    /// `L_desc` before the weight `λ`.
+    pub desc: f64,
+    /// Seconds of the whole step (waiting for data included).
+    pub step_seconds: f64,
+    /// Seconds spent waiting for the data thread.
+    pub data_wait_seconds: f64,
+    /// Validation after this step (every `validation.every` steps and after the last).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub validation: Option<ValidationScores>,
+}
+
+impl Stepped for StepRecord {
+    fn step(&self) -> u64 {
+        self.step
+    }
+}
+
+/// What a finished run reports (also `report.json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct SuperPointReport {
+    pub mode: &'static str,
+    pub steps: u64,
+    pub batch: usize,
+    pub size: u32,
+    pub images: usize,
+    pub final_loss: f64,
+    /// Mean loss of the last 10 % of the steps.
+    pub final_loss_mean: f64,
+    /// Network images per second of the train step alone (2 per pair; waiting excluded), this session.
+    pub train_images_per_s: f64,
+    /// Fraction of step time spent waiting for data, this session.
+    pub data_wait_fraction: f64,
+    pub wall_seconds: f64,
+    pub validation: Option<ValidationScores>,
+    /// The final weights.
+    pub weights: PathBuf,
+}
+
+/// Fingerprint of the training set (names, pixels, labels).
+pub fn data_fingerprint(images: &[TrainImage]) -> String {
+    let mut h = Fnv64::default();
+    for im in images {
+        h.bytes(im.name.as_bytes()).u64(im.image.width() as u64).u64(im.image.height() as u64);
+        h.bytes(im.image.as_raw()).u64(im.keypoints.len() as u64);
+        for p in &im.keypoints {
+            h.f64(p[0] as f64).f64(p[1] as f64);
+        }
+    }
+    format!("{:016x}", h.finish())
+}
+
+/// The architecture trained: rpautrat's layout, or the detector's layout and logits batch-norm when
+/// starting from it.
+fn initial_arch(cfg: &SuperPointConfig, detector: Option<&Path>) -> Result<Arch> {
+    if !cfg.init_from_detector {
+        return Ok(Arch { logits_bn: cfg.logits_bn, ..Arch::superpoint(Layout::Rpautrat) });
+    }
+    let path = detector.context("init_from_detector needs the detector's weights")?;
+    let tensors = superpoint_net::weights::read_safetensors(path)?;
+    let arch = superpoint_net::weights::resolve_arch(&tensors, LayoutChoice::Auto, path)?;
+    Ok(Arch { descriptor: true, ..arch })
+}
+
+/// The network: fresh (seeded with `cfg.seed`), then, with `init_from_detector`, every variable the
+/// detector has (encoder and detector head) copied from it.
+fn initial_net(
+    cfg: &SuperPointConfig,
+    arch: Arch,
+    detector: Option<&Path>,
+    device: Device,
+) -> Result<SuperPointNet> {
+    tch::manual_seed(cfg.seed as i64);
+    let net = SuperPointNet::new(arch, device);
+    if !cfg.init_from_detector {
+        return Ok(net);
+    }
+    let path = detector.context("init_from_detector needs the detector's weights")?;
+    let det = SuperPointNet::load(path, LayoutChoice::Auto, device)?;
+    let from = det.vs.variables();
+    tch::no_grad(|| {
+        for (name, var) in net.vs.variables() {
+            if let Some(src) = from.get(&name).filter(|s| s.size() == var.size()) {
+                var.shallow_clone().copy_(src);
+            }
+        }
+    });
+    Ok(net)
+}
+
+fn channels_last(t: &Tensor) -> Tensor {
+    t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
+}
+
+/// Train (or with `opts.resume` continue) the SuperPoint stage in `run`.
+pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Result<SuperPointReport> {
+    let cfg = job.config.clone();
+    cfg.validate()?;
+    if cfg.loss.random_label_ties {
+        bail!("loss.random_label_ties draws from libtorch's global generator and would break exact resume");
+    }
+    if job.images.is_empty() {
+        bail!("no training images");
+    }
+    let state = checkpoint::read_state_as::<RunIdentity>(run)?;
+    let identity = RunIdentity {
+        config: cfg.clone(),
+        data_fingerprint: data_fingerprint(&job.images),
+        images: job.images.len(),
+        arch: initial_arch(&cfg, job.detector.as_deref())?,
+    };
+    match (&state, opts.resume) {
+        (Some(s), true) => {
+            let mut same = identity.clone();
+            same.config.steps = s.config.config.steps;
+            if same != s.config {
+                bail!(
+                    "{}: the configuration or training data differ from the checkpoint's (only `steps` may change on resume)",
+                    run.display()
+                );
+            }
+        }
+        (None, true) => bail!("{}: no checkpoint to resume from (run without --resume)", run.display()),
+        (Some(_), false) => {
+            bail!("{}: already holds a training run; pass --resume to continue it", run.display())
+        }
+        (None, false) => {}
+    }
+    std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
+    atomic_file::write_bytes(&run.join("config.json"), &serde_json::to_vec_pretty(&identity)?)?;
+    if cfg.threads > 0 {
+        tch::set_num_threads(cfg.threads as i32);
+    }
+    let device = job.device;
+    let log_path = run.join("log.jsonl");
+    let (net, mut adam, start) = match &state {
+        Some(s) if opts.resume => {
+            let (net, adam) = checkpoint::load_as(run, s, device, cfg.lr)?;
+            log::truncate_as::<StepRecord>(&log_path, s.step)?;
+            (net, adam, s.step)
+        }
+        _ => {
+            let net = initial_net(&cfg, identity.arch, job.detector.as_deref(), device)?;
+            let adam = Adam::new(&net, cfg.lr);
+            log::truncate_as::<StepRecord>(&log_path, 0)?;
+            (net, adam, 0)
+        }
+    };
+    let trainer = Trainer::new(net, cfg.lr, cfg.loss)?;
+    let t0 = Instant::now();
+    let mut writer = LogWriter::open(&log_path)?;
+    let bar = if opts.progress { ProgressBar::new(cfg.steps) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "superpoint {bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(start);
+    let (mut train_s, mut wait_s, mut n_steps) = (0.0f64, 0.0f64, 0u64);
+    let mut last_validation = None;
+    if start < cfg.steps {
+        let warper = Arc::new(Warper::new(&cfg, job.camera.as_ref())?);
+        let images = Arc::new(job.images);
+        let producer = {
+            let (cfg, warper, images) = (cfg.clone(), warper.clone(), images.clone());
+            Prefetch::start(start, cfg.steps, cfg.prefetch, move |step| {
+                Ok(batch_tensors(&step_pairs(&images, &warper, &cfg, step)?, cfg.size))
+            })
+        };
+        for step in start..cfg.steps {
+            let ts = Instant::now();
+            let mut batch: TrainBatch = producer.next()?;
+            let wait = ts.elapsed().as_secs_f64();
+            batch.a.image = channels_last(&batch.a.image.to_device(device));
+            if let Some(b) = batch.b.as_mut() {
+                b.image = channels_last(&b.image.to_device(device));
+            }
+            let (total, v) = trainer.losses(&batch)?;
+            if !v.total.is_finite() {
+                bail!("step {step}: non-finite loss {v:?}");
+            }
+            adam.zero_grad();
+            total.backward();
+            adam.step();
+            let step_seconds = ts.elapsed().as_secs_f64();
+            train_s += step_seconds - wait;
+            wait_s += wait;
+            n_steps += 1;
+            let last = step + 1 == cfg.steps;
+            let every = cfg.validation.every;
+            let validation = match &job.validator {
+                Some(val) if !val.is_empty() && ((every > 0 && (step + 1) % every == 0) || last) => {
+                    Some(val.run(&trainer.net)?)
+                }
+                _ => None,
+            };
+            if validation.is_some() {
+                last_validation = validation.clone();
+            }
+            writer.append_as(&StepRecord {
+                step,
+                loss: v.total,
+                det_a: v.det_a,
+                det_b: v.det_b,
+                desc: v.desc,
+                step_seconds,
+                data_wait_seconds: wait,
+                validation,
+            })?;
+            bar.set_message(format!(
+                "loss {:.4} (det {:.3}/{:.3}, desc {:.4})",
+                v.total, v.det_a, v.det_b, v.desc
+            ));
+            bar.inc(1);
+            if (step + 1) % cfg.checkpoint_every == 0 || last {
+                checkpoint::save_as(run, step + 1, &trainer.net, &adam, &identity)?;
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let weights = run.join("superpoint.safetensors");
+    trainer.net.save(&weights)?;
+    let records: Vec<StepRecord> = log::read_as(&log_path)?;
+    let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
+    let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
+    crate::plot::save_loss_curve(&run.join("loss_curve.png"), &steps, &losses)?;
+    let tail = (losses.len() / 10).clamp(1, losses.len().max(1));
+    let pairs = (n_steps as usize * cfg.batch) as f64;
+    let report = SuperPointReport {
+        mode: cfg.mode.as_str(),
+        steps: cfg.steps,
+        batch: cfg.batch,
+        size: cfg.size,
+        images: identity.images,
+        final_loss: losses.last().copied().unwrap_or(f64::NAN),
+        final_loss_mean: losses[losses.len().saturating_sub(tail)..].iter().sum::<f64>() / tail as f64,
+        train_images_per_s: if train_s > 0.0 { 2.0 * pairs / train_s } else { 0.0 },
+        data_wait_fraction: if train_s + wait_s > 0.0 { wait_s / (train_s + wait_s) } else { 0.0 },
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        validation: last_validation.or_else(|| records.iter().rev().find_map(|r| r.validation.clone())),
+        weights,
+    };
+    atomic_file::write_bytes(&run.join("report.json"), &serde_json::to_vec_pretty(&report)?)?;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::superpoint::config::{ValidationConfig, WarpMode};
+    use image::GrayImage;
+
+    fn images(side: u32, n: usize) -> Vec<TrainImage> {
+        (0..n)
+            .map(|k| TrainImage {
+                name: format!("{k}"),
+                image: GrayImage::from_fn(side, side, |x, y| {
+                    image::Luma([(((x / 4 + y / 4 + k as u32) % 2) * 150 + 50) as u8])
+                }),
+                keypoints: (0..6)
+                    .map(|i| [(4 * i + k) as f32 % side as f32, (7 * i) as f32 % side as f32])
+                    .collect(),
+            })
+            .collect()
+    }
+
+    fn job(mode: WarpMode, steps: u64) -> SuperPointJob {
+        let side = 32;
+        let camera = FisheyeCamera::new(&[30.0, 0.0, -1.0, 0.0], [15.5, 15.5], 1.0, [side, side]).unwrap();
+        let config = SuperPointConfig {
+            mode,
+            size: side,
+            steps,
+            batch: 2,
+            checkpoint_every: 2,
+            bank_warps: 8,
+            threads: 1,
+            validation: ValidationConfig { every: 0, ..Default::default() },
+            ..Default::default()
+        };
+        SuperPointJob {
+            config,
+            images: images(side, 3),
+            camera: Some(camera),
+            detector: None,
+            validator: None,
+            device: Device::Cpu,
+        }
+    }
+
+    fn losses(run: &Path) -> Vec<(u64, f64, f64, f64, f64)> {
+        let r: Vec<StepRecord> = log::read_as(&run.join("log.jsonl")).unwrap();
+        r.iter().map(|r| (r.step, r.loss, r.det_a, r.det_b, r.desc)).collect()
+    }
+
+    #[test]
+    fn resumed_runs_repeat_the_uninterrupted_loss_curve() {
+        let d = tempfile::tempdir().unwrap();
+        let opts = RunOptions { resume: false, progress: false };
+        for mode in [WarpMode::Fisheye, WarpMode::Homographic] {
+            let full = d.path().join(format!("{mode:?}-full"));
+            let report = train_superpoint(job(mode, 5), &full, opts).unwrap();
+            assert_eq!(report.steps, 5);
+            let part = d.path().join(format!("{mode:?}-part"));
+            train_superpoint(job(mode, 3), &part, opts).unwrap();
+            // a run directory is never silently overwritten
+            assert!(train_superpoint(job(mode, 5), &part, opts).is_err());
+            train_superpoint(job(mode, 5), &part, RunOptions { resume: true, progress: false }).unwrap();
+            let (a, b) = (losses(&full), losses(&part));
+            assert_eq!(a.len(), 5);
+            assert_eq!(a, b, "{mode:?}: resumed loss curve differs");
+            assert!(a.iter().all(|r| r.4 > 0.0), "descriptor loss is computed");
+            // the final weights are the same
+            let wa = superpoint_net::weights::read_safetensors(&full.join("superpoint.safetensors")).unwrap();
+            let wb = superpoint_net::weights::read_safetensors(&part.join("superpoint.safetensors")).unwrap();
+            assert!(wa.iter().all(|(k, v)| v.equal(&wb[k])), "{mode:?}: final weights differ");
+            // different data is refused on resume
+            let mut other = job(mode, 6);
+            other.images.pop();
+            let err =
+                train_superpoint(other, &part, RunOptions { resume: true, progress: false }).unwrap_err();
+            assert!(err.to_string().contains("differ"), "{err}");
+        }
+    }
+}
