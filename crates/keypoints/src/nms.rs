@@ -201,7 +201,7 @@ pub fn select_points(det: Detections, nms: u32, k: usize) -> Detections {
 /// Max-pool NMS for training-time decoding (NOT the SPEC's NMS, which is [`box_nms`]): a pixel
 /// survives when its score is `> 0` and equal to the maximum of the `(2·radius+1)²` window around it
 /// (clipped at the image border); every other pixel is set to 0. Plateaus keep all their pixels.
-/// Separable, `O(width·height)` independent of the radius up to the window scan.
+/// Separable: `O(width·height·radius)`.
 pub fn maxpool_nms(map: &[f32], width: usize, height: usize, radius: usize) -> Vec<f32> {
     assert_eq!(map.len(), width * height, "maxpool_nms: map is not width × height");
     let mut rows = vec![0f32; map.len()];
