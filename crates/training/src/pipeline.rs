@@ -1,0 +1,194 @@
+//! The whole training pipeline's configuration: MagicPoint on synthetic shapes, then `rounds`
+//! rounds of (adaptation of the training images with the current detector → SuperPoint training on
+//! those labels). One JSON document holds every hyperparameter; a config file overrides any field
+//! of a preset (objects merge key by key, everything else replaces), and unknown fields are errors.
+
+use crate::config::TrainConfig;
+use crate::superpoint::config::{SuperPointConfig, ValidationConfig};
+use anyhow::{ensure, Context, Result};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::path::Path;
+
+/// The adaptation stage (SPEC §7): `num` mappings per image (identity included), probability maps
+/// averaged, label keypoints above `threshold` after box NMS of side `nms` px. Fisheye mode draws
+/// its warps from the SuperPoint stage's training bank.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AdaptStageConfig {
+    pub num: usize,
+    /// Images per forward pass.
+    pub batch: usize,
+    pub threshold: f32,
+    pub nms: u32,
+    /// Seed of the homographies and of the bank subsets chosen per image.
+    pub seed: u64,
+}
+
+impl Default for AdaptStageConfig {
+    fn default() -> Self {
+        AdaptStageConfig { num: 100, batch: 10, threshold: 0.015, nms: 4, seed: 0 }
+    }
+}
+
+/// Every hyperparameter of `train --stage all`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PipelineConfig {
+    /// Adaptation → SuperPoint rounds (the paper: 2).
+    pub rounds: usize,
+    pub magicpoint: TrainConfig,
+    pub adaptation: AdaptStageConfig,
+    pub superpoint: SuperPointConfig,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// Named starting points for the configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper: R = 2, N = 100, 2000 warps (±30°, ±0.3), 256×256, 600 000 SuperPoint steps;
+    /// MagicPoint as rpautrat (batch 64, 120×160, 50 000 steps).
+    Paper,
+    /// Minutes on a 2-core CPU: the same pipeline with tiny budgets.
+    Demo,
+}
+
+impl PipelineConfig {
+    pub fn paper() -> Self {
+        PipelineConfig {
+            rounds: 2,
+            magicpoint: TrainConfig {
+                steps: 50_000,
+                batch: 64,
+                checkpoint_every: 1000,
+                ..TrainConfig::default()
+            },
+            adaptation: AdaptStageConfig::default(),
+            superpoint: SuperPointConfig::default(),
+        }
+    }
+
+    pub fn demo() -> Self {
+        let paper = Self::paper();
+        PipelineConfig {
+            rounds: 1,
+            magicpoint: TrainConfig {
+                steps: 300,
+                batch: 8,
+                checkpoint_every: 100,
+                eval: crate::config::EvalConfig { count: 50, ..paper.magicpoint.eval.clone() },
+                ..paper.magicpoint
+            },
+            adaptation: AdaptStageConfig { num: 10, ..AdaptStageConfig::default() },
+            superpoint: SuperPointConfig {
+                steps: 120,
+                batch: 1,
+                checkpoint_every: 40,
+                bank_warps: 60,
+                init_from_detector: true,
+                validation: ValidationConfig { every: 60, images: 4, ..ValidationConfig::default() },
+                ..SuperPointConfig::default()
+            },
+        }
+    }
+
+    pub fn preset(p: Preset) -> Self {
+        match p {
+            Preset::Paper => Self::paper(),
+            Preset::Demo => Self::demo(),
+        }
+    }
+
+    /// `preset` with the fields of the JSON document `overrides` (named `source` in errors) applied.
+    pub fn with_overrides(preset: Preset, overrides: &str, source: &str) -> Result<Self> {
+        let patch: Value =
+            serde_json::from_str(overrides).with_context(|| format!("parsing config {source}"))?;
+        ensure!(patch.is_object(), "config {source}: expected a JSON object");
+        let mut v = serde_json::to_value(Self::preset(preset))?;
+        merge(&mut v, patch);
+        let cfg: PipelineConfig = serde_json::from_value(v).with_context(|| format!("config {source}"))?;
+        cfg.validate().with_context(|| format!("config {source}"))?;
+        Ok(cfg)
+    }
+
+    /// [`Self::with_overrides`] from a file.
+    pub fn load(preset: Preset, path: &Path) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
+        Self::with_overrides(preset, &text, &path.display().to_string())
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        ensure!(self.rounds >= 1, "rounds must be at least 1");
+        ensure!(
+            self.adaptation.num >= 1 && self.adaptation.batch >= 1,
+            "adaptation.num and .batch must be ≥ 1"
+        );
+        ensure!(self.adaptation.threshold.is_finite(), "adaptation.threshold must be finite");
+        self.magicpoint.validate().context("magicpoint")?;
+        self.superpoint.validate().context("superpoint")?;
+        Ok(())
+    }
+}
+
+/// Merge `patch` into `base`: objects key by key (recursively), any other value replaces.
+fn merge(base: &mut Value, patch: Value) {
+    match (base, patch) {
+        (Value::Object(b), Value::Object(p)) => {
+            for (k, v) in p {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_round_trip_and_overrides_touch_only_their_fields() {
+        for p in [Preset::Paper, Preset::Demo] {
+            let c = PipelineConfig::preset(p);
+            c.validate().unwrap();
+            let back: PipelineConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+            assert_eq!(back, c);
+            assert_eq!(PipelineConfig::with_overrides(p, "{}", "t").unwrap(), c);
+        }
+        let paper = PipelineConfig::paper();
+        assert_eq!((paper.rounds, paper.adaptation.num, paper.superpoint.bank_warps), (2, 100, 2000));
+        assert_eq!(
+            (paper.superpoint.size, paper.superpoint.steps, paper.superpoint.lr),
+            (256, 600_000, 1e-4)
+        );
+        assert_eq!(paper.superpoint.sampling, warp_lut::WarpSampling::default());
+        let c = PipelineConfig::with_overrides(
+            Preset::Paper,
+            r#"{"rounds": 3, "superpoint": {"steps": 10, "validation": {"every": 2}}}"#,
+            "t",
+        )
+        .unwrap();
+        let mut want = PipelineConfig::paper();
+        want.rounds = 3;
+        want.superpoint.steps = 10;
+        want.superpoint.validation.every = 2;
+        assert_eq!(c, want);
+        let err = PipelineConfig::with_overrides(Preset::Demo, r#"{"superpoint": {"lr_": 1}}"#, "f.json")
+            .unwrap_err();
+        assert!(format!("{err:#}").contains("lr_") && format!("{err:#}").contains("f.json"), "{err:#}");
+        assert!(PipelineConfig::with_overrides(Preset::Demo, r#"{"rounds": 0}"#, "t").is_err());
+        assert!(PipelineConfig::with_overrides(Preset::Demo, "[1]", "t").is_err());
+    }
+}
