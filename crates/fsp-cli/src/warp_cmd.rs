@@ -1,25 +1,320 @@
-//! make-luts, warp-image, warp-figure.
+//! make-luts, warp-image, warp-figure: random Euclidean fisheye warps (SPEC §4).
 
-use anyhow::{bail, Result};
+use anyhow::{ensure, Context, Result};
 use clap::Args;
+use datasets::pairs::write_png;
+use fisheye_camera::{io::load_camera, io::write_camera_json, FisheyeCamera};
+use image::{GrayImage, Luma};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use warp_lut::preprocess::{grey_f32, preprocess_test_image, round_to_u8};
+use warp_lut::{lut, remap_u8, FisheyeWarp, LutFile, Mask, PixelMapBuf, WarpBank, WarpSampling};
 
 #[derive(Args)]
-pub struct MakeLutsArgs {}
+pub struct MakeLutsArgs {
+    /// Camera file: the project's camera JSON (SPEC §2) or a WoodScape calibration JSON (auto-detected).
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// Side N of the square images the LUTs are for: the camera is centre-cropped to a square
+    /// (offset floor((W−H)/2) along the longer side) and scaled to N×N.
+    #[arg(long, default_value_t = 256)]
+    pub size: u32,
+    /// Number of training warps.
+    #[arg(long, default_value_t = 2000)]
+    pub train: usize,
+    /// Number of test warps (seed derived from --seed; checked to share no warp with the training bank).
+    #[arg(long, default_value_t = 300)]
+    pub test: usize,
+    /// Seed of the training bank (ChaCha8); the test bank's seed is derived from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Rotation range in degrees: each of rx, ry, rz is uniform in [−R, R].
+    #[arg(long, default_value_t = 30.0)]
+    pub max_rotation_deg: f64,
+    /// Translation range in unit-sphere units: each of tx, ty, tz is uniform in [−T, T] (T < 1/√3).
+    #[arg(long, default_value_t = 0.3)]
+    pub max_translation: f64,
+    /// Output directory. Writes train_NxN.lut and test_NxN.lut (binary LUT files, format in the
+    /// warp-lut crate's `lut` module), camera_NxN.json (the camera at N×N), then train_bank.json
+    /// and test_bank.json (SPEC §4) last.
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
-pub fn make_luts(_args: MakeLutsArgs) -> Result<()> {
-    bail!("not implemented yet")
+pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
+    let camera = load_camera(&args.camera)?;
+    let cam = camera.square_resized(args.size).with_context(|| {
+        format!("scaling camera {} to {}×{}", args.camera.display(), args.size, args.size)
+    })?;
+    let sampling = WarpSampling {
+        rotation_deg: [-args.max_rotation_deg, args.max_rotation_deg],
+        translation: [-args.max_translation, args.max_translation],
+    };
+    let (train, test) = WarpBank::sample_train_test(args.seed, args.train, args.test, &sampling)?;
+    let size = [args.size, args.size];
+    for (split, bank) in [("train", &train), ("test", &test)] {
+        let path = lut::lut_path(&args.out, split, size);
+        let t0 = Instant::now();
+        let header = LutFile::build(&path, &cam, bank)?;
+        let mib = header.file_len() as f64 / (1 << 20) as f64;
+        eprintln!(
+            "{}: {} warps at {}×{}, {mib:.1} MiB, {:.2} s",
+            path.display(),
+            bank.len(),
+            size[0],
+            size[1],
+            t0.elapsed().as_secs_f64()
+        );
+    }
+    let cam_path = args.out.join(format!("camera_{}x{}.json", size[0], size[1]));
+    let mut extra = serde_json::Map::new();
+    extra.insert("source".into(), args.camera.display().to_string().into());
+    write_camera_json(&cam_path, &cam, &extra)?;
+    // Banks last: their presence marks a complete output directory.
+    for (name, bank) in [("train_bank.json", &train), ("test_bank.json", &test)] {
+        bank.save(&args.out.join(name))?;
+    }
+    println!(
+        "wrote {} (train {} warps, test {} warps, seed {})",
+        args.out.display(),
+        train.len(),
+        test.len(),
+        args.seed
+    );
+    Ok(())
+}
+
+/// The options shared by warp-image and warp-figure.
+#[derive(Args)]
+pub struct WarpInputArgs {
+    /// Camera file of the input image as given (the project's camera JSON or a WoodScape calibration).
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// Warp bank JSON (SPEC §4), e.g. the train_bank.json or test_bank.json of make-luts.
+    #[arg(long)]
+    pub bank: PathBuf,
+    /// Index of the warp in the bank (0-based).
+    #[arg(long)]
+    pub index: usize,
+    /// Input image (PNG, JPEG, PPM/PGM); colour is converted to grey 0.299 R + 0.587 G + 0.114 B.
+    #[arg(long)]
+    pub image: PathBuf,
+    /// Work at N×N: the image is centre-cropped to a square (offset floor((W−H)/2) along the longer
+    /// side), area-downscaled to N×N and rounded to 8 bits (SPEC §9), and the camera is cropped and
+    /// scaled with it. Without --size the image is used at its own size, which must be the camera's.
+    #[arg(long)]
+    pub size: Option<u32>,
+}
+
+/// The grey image, the camera that goes with it, and the warp.
+fn prepare(args: &WarpInputArgs) -> Result<(GrayImage, FisheyeWarp)> {
+    let camera = load_camera(&args.camera)?;
+    let bank = WarpBank::load(&args.bank)?;
+    let params = bank.get(args.index).with_context(|| format!("warp bank {}", args.bank.display()))?;
+    let img = image::open(&args.image).with_context(|| format!("reading image {}", args.image.display()))?;
+    let (grey, cam) = prepared_image(&img, &camera, args.size, &args.image)?;
+    Ok((grey, FisheyeWarp::new(cam, params)?))
+}
+
+fn prepared_image(
+    img: &image::DynamicImage,
+    camera: &FisheyeCamera,
+    size: Option<u32>,
+    path: &Path,
+) -> Result<(GrayImage, FisheyeCamera)> {
+    match size {
+        Some(n) => {
+            let grey = preprocess_test_image(img, n)
+                .with_context(|| format!("preprocessing image {}", path.display()))?;
+            let cam = camera.square_resized(n).with_context(|| format!("scaling the camera to {n}×{n}"))?;
+            Ok((grey, cam))
+        }
+        None => {
+            let dims = [img.width(), img.height()];
+            let cam_size = fisheye_camera::Camera::size(camera);
+            ensure!(
+                dims == cam_size,
+                "image {} is {}×{} but the camera is {}×{}: pass --size N, or a camera of the image's size",
+                path.display(),
+                dims[0],
+                dims[1],
+                cam_size[0],
+                cam_size[1]
+            );
+            Ok((round_to_u8(&grey_f32(img)), camera.clone()))
+        }
+    }
 }
 
 #[derive(Args)]
-pub struct WarpImageArgs {}
+pub struct WarpImageArgs {
+    #[command(flatten)]
+    pub input: WarpInputArgs,
+    /// Output PNG: the warped grey image I'(x') = round(bilinear(I, F⁻¹(x'))), zero where F⁻¹ is
+    /// undefined or outside the image (not multiplied by the mask, SPEC §9).
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
-pub fn warp_image(_args: WarpImageArgs) -> Result<()> {
-    bail!("not implemented yet")
+pub fn warp_image(args: WarpImageArgs) -> Result<()> {
+    let (grey, warp) = prepare(&args.input)?;
+    let warped = remap_u8(&grey, PixelMapBuf::warp_map(&warp).view());
+    write_png(&args.out, &warped)?;
+    println!("wrote {} ({}×{})", args.out.display(), warped.width(), warped.height());
+    Ok(())
 }
 
 #[derive(Args)]
-pub struct WarpFigureArgs {}
+pub struct WarpFigureArgs {
+    #[command(flatten)]
+    pub input: WarpInputArgs,
+    /// Output PNG, four grey panels left to right with 4-px white gaps: the original I, the warped
+    /// I', the unwarped bilinear(I', F(x)), and |I − unwarped| (grey levels, unscaled) inside the
+    /// mask M (F(x) valid and inside I'), 0 outside it.
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
-pub fn warp_figure(_args: WarpFigureArgs) -> Result<()> {
-    bail!("not implemented yet")
+/// The four panels of Figure 3 and the mean |difference| inside the mask.
+fn figure_panels(grey: &GrayImage, warp: &FisheyeWarp) -> ([GrayImage; 4], f64) {
+    let warped = remap_u8(grey, PixelMapBuf::warp_map(warp).view());
+    let unwarped = remap_u8(&warped, PixelMapBuf::unwarp_map(warp).view());
+    let mask = Mask::unwarped(warp);
+    let (mut sum, mut n) = (0u64, 0u64);
+    let diff = GrayImage::from_fn(grey.width(), grey.height(), |x, y| {
+        if !mask.get(x, y) {
+            return Luma([0]);
+        }
+        let d = grey.get_pixel(x, y)[0].abs_diff(unwarped.get_pixel(x, y)[0]);
+        sum += d as u64;
+        n += 1;
+        Luma([d])
+    });
+    let mean = if n == 0 { f64::NAN } else { sum as f64 / n as f64 };
+    ([grey.clone(), warped, unwarped, diff], mean)
+}
+
+/// Panels side by side with `gap` white columns between them.
+fn concat_horizontal(panels: &[GrayImage], gap: u32) -> GrayImage {
+    let h = panels.iter().map(|p| p.height()).max().unwrap_or(0);
+    let w = panels.iter().map(|p| p.width()).sum::<u32>() + gap * panels.len().saturating_sub(1) as u32;
+    let mut out = GrayImage::from_pixel(w, h, Luma([255]));
+    let mut x0 = 0;
+    for p in panels {
+        image::imageops::replace(&mut out, p, x0 as i64, 0);
+        x0 += p.width() + gap;
+    }
+    out
+}
+
+pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
+    let (grey, warp) = prepare(&args.input)?;
+    let (panels, mean) = figure_panels(&grey, &warp);
+    write_png(&args.out, &concat_horizontal(&panels, 4))?;
+    println!(
+        "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
+        args.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn camera_file(dir: &Path) -> PathBuf {
+        let cam = FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966]).unwrap();
+        let p = dir.join("cam.json");
+        write_camera_json(&p, &cam, &serde_json::Map::new()).unwrap();
+        p
+    }
+
+    fn input(dir: &Path, bank: &Path, index: usize, size: Option<u32>) -> WarpInputArgs {
+        let img = image::RgbImage::from_fn(160, 120, |x, y| {
+            let v = (128.0 + 60.0 * ((x as f64 / 13.0).sin() + (y as f64 / 17.0).cos())) as u8;
+            image::Rgb([v, v / 2, 255 - v])
+        });
+        let image = dir.join("in.png");
+        img.save(&image).unwrap();
+        WarpInputArgs { camera: camera_file(dir), bank: bank.to_path_buf(), index, image, size }
+    }
+
+    #[test]
+    fn make_luts_then_warp_image_and_figure() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("luts");
+        let args = MakeLutsArgs {
+            camera: camera_file(dir.path()),
+            size: 32,
+            train: 6,
+            test: 3,
+            seed: 5,
+            max_rotation_deg: 30.0,
+            max_translation: 0.3,
+            out: out.clone(),
+        };
+        make_luts(args).unwrap();
+        let train = WarpBank::load(&out.join("train_bank.json")).unwrap();
+        let test = WarpBank::load(&out.join("test_bank.json")).unwrap();
+        assert_eq!((train.len(), test.len(), train.seed), (6, 3, 5));
+        test.ensure_disjoint(&train).unwrap();
+        let cam = load_camera(&out.join("camera_32x32.json")).unwrap();
+        let lut = LutFile::open_for(&out.join("train_32x32.lut"), &cam, &train).unwrap();
+        assert_eq!(lut.len(), 6);
+        LutFile::open_for(&out.join("test_32x32.lut"), &cam, &test).unwrap();
+
+        let bank = out.join("train_bank.json");
+        let warped = dir.path().join("w.png");
+        warp_image(WarpImageArgs { input: input(dir.path(), &bank, 2, Some(32)), out: warped.clone() })
+            .unwrap();
+        let w = image::open(&warped).unwrap().to_luma8();
+        assert_eq!(w.dimensions(), (32, 32));
+        // The file equals remapping the preprocessed image through the LUT's warp map.
+        let src = preprocess_test_image(&image::open(dir.path().join("in.png")).unwrap(), 32).unwrap();
+        assert_eq!(w, remap_u8(&src, lut.warp_map(2)));
+
+        let fig = dir.path().join("fig.png");
+        warp_figure(WarpFigureArgs { input: input(dir.path(), &bank, 0, Some(32)), out: fig.clone() })
+            .unwrap();
+        assert_eq!(image::open(&fig).unwrap().to_luma8().dimensions(), (4 * 32 + 3 * 4, 32));
+    }
+
+    #[test]
+    fn bad_inputs_are_clear_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let bank = dir.path().join("bank.json");
+        WarpBank::sample(1, 2, &WarpSampling::default()).unwrap().save(&bank).unwrap();
+        let out = dir.path().join("w.png");
+        let e = format!(
+            "{:#}",
+            warp_image(WarpImageArgs { input: input(dir.path(), &bank, 2, Some(32)), out: out.clone() })
+                .unwrap_err()
+        );
+        assert!(e.contains("bank.json") && e.contains("2 warps"), "{e}");
+        let e = format!(
+            "{:#}",
+            warp_image(WarpImageArgs { input: input(dir.path(), &bank, 0, None), out: out.clone() })
+                .unwrap_err()
+        );
+        assert!(e.contains("160×120") && e.contains("--size"), "{e}");
+        assert!(!out.exists(), "no output on error");
+        let mut args = input(dir.path(), &bank, 0, Some(32));
+        args.image = dir.path().join("missing.png");
+        let e = format!("{:#}", warp_image(WarpImageArgs { input: args, out }).unwrap_err());
+        assert!(e.contains("missing.png"), "{e}");
+    }
+
+    #[test]
+    fn figure_of_identity_warp_has_zero_difference() {
+        let cam = FisheyeCamera::new(&[20.0], [15.5, 15.5], 1.0, [32, 32]).unwrap();
+        let warp = FisheyeWarp::new(cam, warp_lut::WarpParams::IDENTITY).unwrap();
+        let grey = GrayImage::from_fn(32, 32, |x, y| Luma([(x * 5 + y * 3) as u8]));
+        let (panels, mean) = figure_panels(&grey, &warp);
+        assert_eq!(panels[1], grey);
+        assert_eq!(panels[2], grey);
+        assert_eq!(mean, 0.0);
+        let fig = concat_horizontal(&panels, 4);
+        assert_eq!(fig.get_pixel(33, 0)[0], 255, "gap is white");
+        assert_eq!(*fig.get_pixel(36 + 3, 2), *grey.get_pixel(3, 2));
+    }
 }
