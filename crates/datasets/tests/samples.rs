@@ -197,3 +197,23 @@ fn robotcar_folder_errors_name_the_missing_file() {
     let err = format!("{:#}", small.load(&small.images, &[32]).unwrap_err());
     assert!(err.contains("4 of 4") && err.contains(".png: image is 128×128, the camera is 64×64"), "{err}");
 }
+
+#[test]
+fn photo_folders_are_used_and_recorded() {
+    let d = tempfile::tempdir().unwrap();
+    let photos = d.path().join("photos");
+    std::fs::create_dir(&photos).unwrap();
+    let mut cfg = SampleConfig::tiny(2);
+    cfg.robotcar.frames = 1;
+    cfg.sources = samples::Sources::PhotoDir(photos.clone());
+    let e = format!("{:#}", samples::ensure(&d.path().join("s"), &cfg).unwrap_err());
+    assert!(e.contains("none of the source photos"), "{e}");
+    let photo = samples::sources::procedural_scene(120, 90, 5);
+    photo.save(photos.join("coffee.png")).unwrap();
+    let (paths, _) = samples::ensure(&d.path().join("s"), &cfg).unwrap();
+    assert!(samples::sample_sources(&paths.root).unwrap().starts_with("photos in "));
+    // Every sequence shows that one photograph: image 1 of two sequences is the same picture.
+    let a = image::open(paths.hpatches.join("i_sample_0/1.ppm")).unwrap();
+    let b = image::open(paths.hpatches.join("v_sample_1/1.ppm")).unwrap();
+    assert_eq!(a.to_rgb8(), b.to_rgb8());
+}

@@ -122,7 +122,7 @@ pub enum Outcome {
 /// (all or nothing). Returns its paths and what happened.
 pub fn ensure(root: &Path, cfg: &SampleConfig) -> Result<(SamplePaths, Outcome)> {
     let pictures = sources::Pictures::resolve(&cfg.sources, cfg.seed)?;
-    let want = marker_value(cfg, pictures.kind);
+    let want = marker_value(cfg, &pictures.kind);
     let have =
         std::fs::read_to_string(root.join(MARKER)).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
     if have.as_ref() == Some(&want) {
@@ -139,7 +139,7 @@ pub fn ensure(root: &Path, cfg: &SampleConfig) -> Result<(SamplePaths, Outcome)>
 /// previous set stays until the new one is complete). `root` must be absent, empty or a sample set.
 pub fn build(root: &Path, cfg: &SampleConfig) -> Result<SamplePaths> {
     let pictures = sources::Pictures::resolve(&cfg.sources, cfg.seed)?;
-    build_with(root, cfg, &pictures, &marker_value(cfg, pictures.kind), |_| false)?;
+    build_with(root, cfg, &pictures, &marker_value(cfg, &pictures.kind), |_| false)?;
     Ok(SamplePaths::at(root))
 }
 

@@ -39,8 +39,8 @@ pub enum Sources {
 
 /// A resolved set of source pictures.
 pub struct Pictures {
-    /// `"skimage"` or `"procedural"`, recorded in the sample marker.
-    pub kind: &'static str,
+    /// `"skimage"`, `"photos in <folder>"` or `"procedural"`, recorded in the sample marker.
+    pub kind: String,
     photos: Vec<RgbImage>,
     seed: u64,
 }
@@ -53,7 +53,8 @@ impl Pictures {
             Sources::PhotoDir(d) => Some(d.clone()),
             Sources::Auto => skimage_data_dir(),
         };
-        let Some(dir) = dir else { return Ok(Pictures { kind: "procedural", photos: Vec::new(), seed }) };
+        let procedural = || Pictures { kind: "procedural".into(), photos: Vec::new(), seed };
+        let Some(dir) = dir else { return Ok(procedural()) };
         let mut photos = Vec::new();
         for name in SKIMAGE_PHOTOS {
             let p = dir.join(name);
@@ -70,9 +71,13 @@ impl Pictures {
                     SKIMAGE_PHOTOS.join(", ")
                 );
             }
-            return Ok(Pictures { kind: "procedural", photos, seed });
+            return Ok(procedural());
         }
-        Ok(Pictures { kind: "skimage", photos, seed })
+        let kind = match sources {
+            Sources::PhotoDir(d) => format!("photos in {}", d.display()),
+            _ => "skimage".into(),
+        };
+        Ok(Pictures { kind, photos, seed })
     }
 
     /// Picture number `i` (cycling through the photographs; procedural scenes are generated on
