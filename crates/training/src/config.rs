@@ -1,0 +1,130 @@
+//! The training configuration (JSON; every field optional, defaults = rpautrat's MagicPoint recipe
+//! scaled to a CPU budget where noted).
+
+use anyhow::{ensure, Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use superpoint_net::DeviceChoice;
+use synthetic_shapes::{GeneratorConfig, HomographicConfig, PhotometricConfig};
+
+/// Which stage to train. Only MagicPoint (detector on synthetic shapes) lives here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    Magicpoint,
+}
+
+/// Held-out evaluation settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EvalConfig {
+    /// Evaluate at the end of training.
+    pub enable: bool,
+    /// Images in the held-out set (generated with `seed`, never used for training).
+    pub count: u64,
+    /// Seed of the held-out set (training uses `TrainConfig::seed`; keep them different).
+    pub seed: u64,
+    /// A prediction is correct within this distance (px) of an unmatched ground-truth point.
+    pub correct_distance: f32,
+    /// Box-NMS side (px) for every method.
+    pub nms: u32,
+    /// At most this many points per image and method.
+    pub top_k: usize,
+    /// Classical baselines evaluated beside MagicPoint (`cv_baselines::baseline` names).
+    pub baselines: Vec<String>,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig {
+            enable: true,
+            count: 500,
+            seed: 1_000_003,
+            correct_distance: 2.0,
+            nms: 4,
+            top_k: 1000,
+            baselines: vec!["fast".into(), "harris".into(), "shi-tomasi".into()],
+        }
+    }
+}
+
+/// Everything a run depends on. Saved into the run directory; `--resume` refuses a different one.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    pub stage: Stage,
+    /// Optimisation steps in total.
+    pub steps: u64,
+    /// Images per step.
+    pub batch: usize,
+    /// Adam learning rate (rpautrat MagicPoint: 1e-3).
+    pub lr: f64,
+    /// Seed of the training images (batch `s` holds images `s·batch … s·batch + batch − 1`) and of
+    /// the network initialisation.
+    pub seed: u64,
+    /// Write a checkpoint every this many steps (and at the end).
+    pub checkpoint_every: u64,
+    /// Batches generated ahead of the training step (bounded channel capacity).
+    pub prefetch: usize,
+    /// libtorch intra-op threads (0 = libtorch's default). Fixed so that resumed runs compute the same.
+    pub threads: usize,
+    /// Where to train (`auto` = CUDA when available).
+    pub device: DeviceChoice,
+    /// Batch-norm on the 65 logits (the rpautrat layout has it; off trains much faster from scratch).
+    pub logits_bn: bool,
+    /// Training images: size, shape mix, augmentation (photometric + homographic on by default).
+    pub data: GeneratorConfig,
+    pub eval: EvalConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            stage: Stage::Magicpoint,
+            steps: 2000,
+            batch: 16,
+            lr: 1e-3,
+            seed: 0,
+            checkpoint_every: 100,
+            prefetch: 4,
+            threads: 0,
+            device: DeviceChoice::Auto,
+            logits_bn: false,
+            data: GeneratorConfig {
+                photometric: PhotometricConfig::default(),
+                homographic: HomographicConfig::default(),
+                ..GeneratorConfig::default()
+            },
+            eval: EvalConfig::default(),
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Read a JSON config; one error naming the file and the bad field.
+    pub fn load(path: &Path) -> Result<TrainConfig> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
+        let cfg: TrainConfig =
+            serde_json::from_str(&text).with_context(|| format!("parsing config {}", path.display()))?;
+        cfg.validate().with_context(|| format!("config {}", path.display()))?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        ensure!(self.steps >= 1, "steps must be at least 1");
+        ensure!(self.batch >= 1, "batch must be at least 1");
+        ensure!(self.lr.is_finite() && self.lr > 0.0, "lr = {} must be positive", self.lr);
+        ensure!(self.checkpoint_every >= 1, "checkpoint_every must be at least 1");
+        ensure!(self.prefetch >= 1, "prefetch must be at least 1");
+        ensure!(
+            self.data.height.is_multiple_of(8) && self.data.width.is_multiple_of(8),
+            "data size {}x{} (HxW) must be multiples of 8",
+            self.data.height,
+            self.data.width
+        );
+        self.data.validate().context("data")?;
+        ensure!(self.eval.correct_distance > 0.0, "eval.correct_distance must be positive");
+        Ok(())
+    }
+}

@@ -1,0 +1,18 @@
+//! MagicPoint training on the synthetic-shapes dataset (issue F): Adam (lr 1e-3), the detector
+//! loss of `superpoint-net`, shapes generated on the fly on a background thread, atomic
+//! checkpoints with optimiser state, exact resume (every batch is a pure function of
+//! `(seed, step)`), a JSON-lines log, a loss-curve figure, and a held-out precision–recall / AP
+//! evaluation against the classical detectors.
+
+pub mod adam;
+pub mod checkpoint;
+pub mod config;
+pub mod data;
+pub mod eval;
+pub mod log;
+pub mod plot;
+pub mod run;
+pub mod tensor_file;
+
+pub use config::{EvalConfig, Stage, TrainConfig};
+pub use run::{train, Report, RunOptions};

@@ -1,0 +1,199 @@
+//! The training loop: data from the background generator, forward in training mode, detector loss
+//! (superpoint-net), backward, Adam; a JSON-lines log, a progress bar, atomic checkpoints, exact
+//! resume, and at the end the final weights, the loss curve and the held-out evaluation.
+//!
+//! Run directory: `config.json`, `log.jsonl`, `checkpoints/`, `magicpoint.safetensors`,
+//! `loss_curve.png`, `eval.json`, `report.json`.
+
+use crate::adam::Adam;
+use crate::checkpoint;
+use crate::config::TrainConfig;
+use crate::data::{shapes_producer, tensors};
+use crate::eval::{evaluate, MethodResult};
+use crate::log::{self, LogRecord, LogWriter};
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+use superpoint_net::arch::{Arch, Layout};
+use superpoint_net::loss::detector_loss;
+use superpoint_net::tch::{self, Tensor};
+use superpoint_net::{InferenceNet, SuperPointDetector, SuperPointNet};
+
+/// What a finished run reports (also written to `report.json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub steps: u64,
+    pub batch: usize,
+    pub size_hw: [usize; 2],
+    pub final_loss: f64,
+    /// Mean loss of the last 10 % of the steps.
+    pub final_loss_mean: f64,
+    /// Images per second of the train step alone (waiting for data excluded), over this session.
+    pub train_images_per_s: f64,
+    /// Images per second of the generator on its thread, over this session.
+    pub generator_images_per_s: f64,
+    /// Fraction of step time spent waiting for data, over this session.
+    pub data_wait_fraction: f64,
+    pub wall_seconds: f64,
+    pub eval: Option<Vec<MethodResult>>,
+}
+
+/// Options of one invocation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunOptions {
+    pub resume: bool,
+    pub progress: bool,
+}
+
+fn channels_last(t: &Tensor) -> Tensor {
+    t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
+}
+
+/// Train (or continue training) in `run`.
+pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> {
+    cfg.validate()?;
+    let state = checkpoint::read_state(run)?;
+    let cfg = match (&state, opts.resume) {
+        (Some(s), true) => {
+            let same = TrainConfig { steps: s.config.steps, ..cfg.clone() };
+            if same != s.config {
+                bail!(
+                    "{}: the configuration differs from the checkpoint's (only `steps` may change on resume)",
+                    run.display()
+                );
+            }
+            cfg.clone()
+        }
+        (None, true) => bail!("{}: no checkpoint to resume from (run without --resume)", run.display()),
+        (Some(_), false) => {
+            bail!("{}: already holds a training run; pass --resume to continue it", run.display())
+        }
+        (None, false) => cfg.clone(),
+    };
+    std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
+    atomic_file::write_bytes(&run.join("config.json"), &serde_json::to_vec_pretty(&cfg)?)?;
+    if cfg.threads > 0 {
+        tch::set_num_threads(cfg.threads as i32);
+    }
+    let device = cfg.device.resolve()?;
+    let log_path = run.join("log.jsonl");
+    let (mut net, mut adam, start) = match &state {
+        Some(s) if opts.resume => {
+            let (net, adam) = checkpoint::load(run, s, device)?;
+            log::truncate(&log_path, s.step)?;
+            (net, adam, s.step)
+        }
+        _ => {
+            tch::manual_seed(cfg.seed as i64);
+            let arch = Arch { logits_bn: cfg.logits_bn, ..Arch::magicpoint(Layout::Rpautrat) };
+            let net = SuperPointNet::new(arch, device);
+            let adam = Adam::new(&net, cfg.lr);
+            log::truncate(&log_path, 0)?;
+            (net, adam, 0)
+        }
+    };
+    let t0 = Instant::now();
+    let mut writer = LogWriter::open(&log_path)?;
+    let bar = if opts.progress { ProgressBar::new(cfg.steps) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} steps [{elapsed_precise}<{eta_precise}] {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(start);
+    let (mut train_s, mut wait_s, mut gen_s, mut n_steps) = (0.0f64, 0.0f64, 0.0f64, 0u64);
+    if start < cfg.steps {
+        let producer = shapes_producer(cfg.data.clone(), cfg.seed, cfg.batch, start, cfg.steps, cfg.prefetch);
+        for step in start..cfg.steps {
+            let ts = Instant::now();
+            let batch = producer.next()?;
+            debug_assert_eq!(batch.step, step);
+            let wait = ts.elapsed().as_secs_f64();
+            let (images, labels, valid) = tensors(&batch);
+            let x = channels_last(&images.to_device(device));
+            let out = net.forward_t(&x, true);
+            let loss = detector_loss(&out.logits, &labels.to_device(device), &valid.to_device(device));
+            let value = loss.double_value(&[]);
+            if !value.is_finite() {
+                bail!("step {step}: non-finite loss {value}");
+            }
+            adam.zero_grad();
+            loss.backward();
+            adam.step();
+            let step_seconds = ts.elapsed().as_secs_f64();
+            writer.append(&LogRecord {
+                step,
+                loss: value,
+                step_seconds,
+                data_wait_seconds: wait,
+                gen_seconds: batch.gen_seconds,
+            })?;
+            train_s += step_seconds - wait;
+            wait_s += wait;
+            gen_s += batch.gen_seconds;
+            n_steps += 1;
+            bar.set_message(format!("loss {value:.4}"));
+            bar.inc(1);
+            if (step + 1) % cfg.checkpoint_every == 0 || step + 1 == cfg.steps {
+                checkpoint::save(run, step + 1, &net, &adam, &cfg)?;
+            }
+        }
+    }
+    bar.finish();
+    finish(&cfg, run, &mut net, t0, (train_s, wait_s, gen_s, n_steps))
+}
+
+fn finish(
+    cfg: &TrainConfig,
+    run: &Path,
+    net: &mut SuperPointNet,
+    t0: Instant,
+    times: (f64, f64, f64, u64),
+) -> Result<Report> {
+    let (train_s, wait_s, gen_s, n) = times;
+    net.save(&run.join("magicpoint.safetensors"))?;
+    let records = log::read(&run.join("log.jsonl"))?;
+    let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
+    let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
+    crate::plot::save_loss_curve(&run.join("loss_curve.png"), &steps, &losses)?;
+    let tail = (losses.len() / 10).max(1).min(losses.len());
+    let eval = if cfg.eval.enable { Some(run_eval(cfg, net)?) } else { None };
+    if let Some(e) = &eval {
+        atomic_file::write_bytes(&run.join("eval.json"), &serde_json::to_vec_pretty(e)?)?;
+    }
+    let imgs = (n as usize * cfg.batch) as f64;
+    let report = Report {
+        steps: cfg.steps,
+        batch: cfg.batch,
+        size_hw: [cfg.data.height, cfg.data.width],
+        final_loss: losses.last().copied().unwrap_or(f64::NAN),
+        final_loss_mean: losses[losses.len() - tail..].iter().sum::<f64>() / tail as f64,
+        train_images_per_s: if train_s > 0.0 { imgs / train_s } else { 0.0 },
+        generator_images_per_s: if gen_s > 0.0 { imgs / gen_s } else { 0.0 },
+        data_wait_fraction: if train_s + wait_s > 0.0 { wait_s / (train_s + wait_s) } else { 0.0 },
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        eval,
+    };
+    atomic_file::write_bytes(&run.join("report.json"), &serde_json::to_vec_pretty(&report)?)?;
+    Ok(report)
+}
+
+/// MagicPoint (the current network, batch-norm folded) and the configured baselines on the held-out set.
+pub fn run_eval(cfg: &TrainConfig, net: &SuperPointNet) -> Result<Vec<MethodResult>> {
+    let gen = synthetic_shapes::GeneratorConfig {
+        photometric: synthetic_shapes::PhotometricConfig::disabled(),
+        homographic: synthetic_shapes::HomographicConfig::disabled(),
+        ..cfg.data.clone()
+    };
+    let samples = synthetic_shapes::generate_range(&gen, cfg.eval.seed, 0..cfg.eval.count)?;
+    let mut mp = SuperPointDetector::new("magicpoint", InferenceNet::new(net, true));
+    mp.decode.border = 0;
+    let e = &cfg.eval;
+    let mut out = vec![evaluate(&mp, &samples, e.nms, e.top_k, e.correct_distance)?];
+    for name in &e.baselines {
+        let d = cv_baselines::baseline(name)?;
+        out.push(evaluate(d.as_ref(), &samples, e.nms, e.top_k, e.correct_distance)?);
+    }
+    Ok(out)
+}
