@@ -10,8 +10,10 @@ pub mod config;
 pub mod data;
 pub mod eval;
 pub mod log;
+pub mod pipeline;
 pub mod plot;
 pub mod run;
+pub mod superpoint;
 pub mod tensor_file;
 
 pub use config::{EvalConfig, Stage, TrainConfig};
