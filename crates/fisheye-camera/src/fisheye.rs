@@ -133,4 +133,54 @@ impl Camera for FisheyeCamera {
     fn size(&self) -> [u32; 2] {
         self.size
     }
+
+    fn unproject_grid_into(&self, out: &mut [[f32; 3]]) {
+        self.unproject_grid_with(out, |r| r.map(|v| v as f32));
+    }
+
+    fn unproject_grid_f64(&self) -> Vec<[f64; 3]> {
+        let mut out = vec![[f64::NAN; 3]; self.size[0] as usize * self.size[1] as usize];
+        self.unproject_grid_with(&mut out, |r| r);
+        out
+    }
+}
+
+/// Columns per pass of the two-pass grid unprojection.
+const GRID_CHUNK: usize = 256;
+
+impl FisheyeCamera {
+    /// [`Camera::unproject`] of every pixel centre, row-major, converted by `conv` (invalid → all NaN).
+    ///
+    /// Same results as the per-pixel method, computed in two passes per run of columns: first all the
+    /// root solves (a short, call-free loop whose iterations overlap in the CPU), then the trigonometry.
+    fn unproject_grid_with<T: Send>(&self, out: &mut [T], conv: impl Fn([f64; 3]) -> T + Sync) {
+        use rayon::prelude::*;
+        let [w, h] = self.size;
+        assert_eq!(out.len(), w as usize * h as usize, "grid output is not W·H long");
+        let [cx, cy] = self.principal_point;
+        out.par_chunks_mut(w as usize).enumerate().for_each(|(row, dst)| {
+            let y = (row as f64 - cy) / self.aspect_ratio;
+            let mut theta = [0.0; GRID_CHUNK];
+            for (c0, run) in dst.chunks_mut(GRID_CHUNK).enumerate().map(|(i, r)| (i * GRID_CHUNK, r)) {
+                for (i, t) in theta[..run.len()].iter_mut().enumerate() {
+                    let x = (c0 + i) as f64 - cx;
+                    *t = self.poly.inverse((x * x + y * y).sqrt()).unwrap_or(f64::NAN);
+                }
+                for (i, o) in run.iter_mut().enumerate() {
+                    let x = (c0 + i) as f64 - cx;
+                    let rho = (x * x + y * y).sqrt();
+                    let t = theta[i];
+                    *o = conv(if t.is_nan() {
+                        [f64::NAN; 3]
+                    } else if rho == 0.0 {
+                        [0.0, 0.0, 1.0]
+                    } else {
+                        let (sin, cos) = t.sin_cos();
+                        let s = sin / rho;
+                        [s * x, s * y, cos]
+                    });
+                }
+            }
+        });
+    }
 }

@@ -7,6 +7,11 @@
 //! - Angles are radians unless a name says `_deg`.
 //! - Invalid results (a point beyond the model's invertible range, a pixel outside `p(θ_max)`) are `None`
 //!   (or NaN in bulk grids), never a guess.
+//!
+//! Modules: the [`Camera`] trait with parallel bulk operations (`project_points`, `unproject_points`,
+//! `unproject_grid`), [`RadialPoly`] with its exact fast inverse, [`FisheyeCamera`] and [`PinholeCamera`],
+//! [`io`] (our camera JSON, WoodScape calibrations, RobotCar models folders — readers and writers) and
+//! [`fit`] (the radial polynomial fitted to a RobotCar distortion LUT).
 
 mod camera;
 mod fisheye;

@@ -31,6 +31,8 @@ pub struct RadialPoly {
     coeffs: Vec<f64>,
     /// The same coefficients padded with zeros to [`MAX_COEFFS`], for branch-free evaluation.
     padded: [f64; MAX_COEFFS],
+    /// `i·k_i`, padded likewise: the coefficients of `p'`.
+    deriv_coeffs: [f64; MAX_COEFFS],
     theta_max: f64,
     rho_max: f64,
     /// Upper bound of `|p''(θ)|` on `[0, θ_max]` (pixels / rad²), for the Newton residual bound.
@@ -79,6 +81,7 @@ impl RadialPoly {
         let mut p = RadialPoly {
             coeffs: coeffs.to_vec(),
             padded,
+            deriv_coeffs: std::array::from_fn(|i| (i + 1) as f64 * padded[i]),
             theta_max: std::f64::consts::PI,
             rho_max: 0.0,
             d2_bound: 0.0,
@@ -117,33 +120,29 @@ impl RadialPoly {
         self.rho_max
     }
 
-    /// `p(θ)`, Horner's scheme.
+    /// `p(θ)`. Estrin's scheme (short dependency chains: this is the hot path of unprojection):
+    /// `p = θ·((k1 + k2θ) + θ²(k3 + k4θ) + θ⁴(k5 + k6θ))`.
     #[inline]
     pub fn eval(&self, theta: f64) -> f64 {
-        let mut acc = 0.0;
-        for &k in self.padded.iter().rev() {
-            acc = acc * theta + k;
-        }
-        acc * theta
+        let k = &self.padded;
+        let t2 = theta * theta;
+        let t4 = t2 * t2;
+        theta * ((k[0] + k[1] * theta) + t2 * (k[2] + k[3] * theta) + t4 * (k[4] + k[5] * theta))
     }
 
-    /// `p'(θ)`.
+    /// `p'(θ) = Σ i·k_i θ^(i−1)`, Estrin's scheme.
     #[inline]
     pub fn deriv(&self, theta: f64) -> f64 {
-        self.eval_with_deriv(theta).1
+        let d = &self.deriv_coeffs;
+        let t2 = theta * theta;
+        let t4 = t2 * t2;
+        (d[0] + d[1] * theta) + t2 * (d[2] + d[3] * theta) + t4 * (d[4] + d[5] * theta)
     }
 
-    /// `(p(θ), p'(θ))` in one pass.
+    /// `(p(θ), p'(θ))`.
     #[inline]
     pub fn eval_with_deriv(&self, theta: f64) -> (f64, f64) {
-        // p(θ) = θ q(θ), q = Σ k_i θ^(i-1); p' = q + θ q'.
-        let mut q = 0.0;
-        let mut dq = 0.0;
-        for &k in self.padded.iter().rev() {
-            dq = dq * theta + q;
-            q = q * theta + k;
-        }
-        (q * theta, q + theta * dq)
+        (self.eval(theta), self.deriv(theta))
     }
 
     fn first_derivative_zero(&self) -> f64 {
@@ -191,17 +190,25 @@ impl RadialPoly {
         {
             return Some(guess);
         }
+        Some(self.refine(rho, guess))
+    }
+
+    /// The slow path of [`RadialPoly::inverse`]: one Newton step from the table's guess, accepted when
+    /// the bound on its residual (Taylor: `p(θ) − ρ = ½ p''(ξ)·step²`) meets the tolerance, else the
+    /// bracketed solver.
+    #[cold]
+    #[inline(never)]
+    fn refine(&self, rho: f64, guess: f64) -> f64 {
         let (f, df) = self.eval_with_deriv(guess);
-        // One Newton step; Taylor: p(θ) − ρ = ½ p''(ξ)·step², which bounds the residual after it.
         let step = (f - rho) / df;
         let theta = guess - step;
         if 0.5 * self.d2_bound * step * step <= INVERSE_REL_TOL * rho
             && theta >= 0.0
             && theta <= self.theta_max
         {
-            return Some(theta);
+            return theta;
         }
-        Some(self.inverse_bracketed(rho, guess))
+        self.inverse_bracketed(rho, guess)
     }
 
     /// The bracketed solver: Newton's iteration on `[0, θ_max]` with bisection whenever a step leaves
@@ -278,7 +285,7 @@ impl InverseTable {
         let i = (x as usize).min(self.cubics.len() - 1);
         let s = x - i as f64;
         let c = &self.cubics[i];
-        c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+        (c[0] + s * c[1]) + (s * s) * (c[2] + s * c[3])
     }
 }
 
