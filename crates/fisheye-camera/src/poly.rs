@@ -367,4 +367,28 @@ mod tests {
             assert!((g - exact).abs() < 1e-13, "rho {rho}: guess {g}, root {exact}");
         }
     }
+
+    /// Seeded random polynomials (some with a flat end inside (0, π)) and random radii.
+    #[test]
+    fn inverse_property_random_polynomials() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut flat_ends = 0;
+        for _ in 0..200 {
+            let n = rng.random_range(1..=MAX_COEFFS);
+            let mut k: Vec<f64> =
+                (0..n).map(|i| rng.random_range(-1.0..1.0) * 300.0 / (i + 1) as f64).collect();
+            k[0] = rng.random_range(50.0..600.0);
+            let p = RadialPoly::new(&k).unwrap();
+            flat_ends += (p.theta_max() < std::f64::consts::PI) as usize;
+            for _ in 0..2000 {
+                let rho = rng.random_range(0.0..=p.rho_max());
+                let t = p.inverse(rho).unwrap();
+                assert!((0.0..=p.theta_max()).contains(&t), "{k:?} rho {rho}");
+                let r = (p.eval(t) - rho).abs();
+                assert!(r <= 1e-9 * rho || (rho == 0.0 && t == 0.0), "{k:?} rho {rho}: residual {r:e}");
+            }
+        }
+        assert!(flat_ends > 20, "only {flat_ends} polynomials with θ_max < π");
+    }
 }
