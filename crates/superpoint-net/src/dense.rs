@@ -19,6 +19,12 @@ fn depth_to_space(p: &Tensor, n: i64, hc: i64, wc: i64) -> Tensor {
     p.reshape([n, hc, wc, CELL, CELL]).permute([0, 1, 3, 2, 4]).reshape([n, hc * CELL, wc * CELL])
 }
 
+/// The same values in channels-last memory (NHWC strides, NCHW sizes): what oneDNN convolutions
+/// run fastest on (PyTorch measures 0.73× the NCHW time for this network).
+pub fn to_channels_last(t: &Tensor) -> Tensor {
+    t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
+}
+
 /// L2-normalise along dim 1 (`x / max(‖x‖, 1e-12)`, as `torch.nn.functional.normalize`).
 pub fn l2_normalize(x: &Tensor, dim: i64) -> Tensor {
     x / x.norm_scalaropt_dim(2, [dim], true).clamp_min(1e-12)

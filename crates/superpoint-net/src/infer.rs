@@ -14,7 +14,7 @@
 //! Results equal the unfolded network to float rounding (tested ≤ 1e-5).
 
 use crate::arch::{Arch, LayerSpec, Part};
-use crate::dense::{l2_normalize, logits_to_prob};
+use crate::dense::{l2_normalize, logits_to_prob, to_channels_last as channels_last};
 use crate::model::{SuperPointNet, BN_EPS};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -48,10 +48,6 @@ pub struct InferenceNet {
     layers: Vec<FoldedConv>,
     /// `(layer, h, w)` → border correction `[1, O, h, w]` (zero inside the padding ring).
     border: RefCell<HashMap<(usize, i64, i64), Tensor>>,
-}
-
-fn channels_last(t: &Tensor) -> Tensor {
-    t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
 }
 
 fn col(t: &Tensor) -> Tensor {
@@ -221,22 +217,41 @@ mod tests {
     use super::*;
     use crate::arch::Layout;
 
-    /// Randomise batch-norm statistics and affine parameters (including negative scales).
-    fn randomise_bn(net: &SuperPointNet, negative: bool) {
-        tch::manual_seed(7);
+    /// Deterministic pseudo-random values in `[0, 1)` (tests run in parallel and share libtorch's
+    /// generator, so it is not used here).
+    fn hashed(n: i64, salt: u64) -> Tensor {
+        let v: Vec<f32> = (0..n as u64)
+            .map(|i| {
+                ((i.wrapping_add(salt).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40) as f32)
+                    / (1u64 << 24) as f32
+            })
+            .collect();
+        Tensor::from_slice(&v)
+    }
+
+    /// Fill every variable: He-uniform convolutions, random batch-norm statistics and affine
+    /// parameters (with `negative`, some scales below zero).
+    fn fill(net: &SuperPointNet, negative: bool) {
         tch::no_grad(|| {
-            for (name, mut v) in net.vs.variables() {
-                let n = v.size()[0];
-                let opts = (Kind::Float, Device::Cpu);
-                let r = Tensor::rand([n], opts);
-                if name.ends_with("bn.running_var") {
-                    v.copy_(&(r * 1.5 + 0.3));
+            let mut vars: Vec<_> = net.vs.variables().into_iter().collect();
+            vars.sort_by(|a, b| a.0.cmp(&b.0));
+            for (salt, (name, mut v)) in vars.into_iter().enumerate() {
+                let size = v.size();
+                let r = hashed(v.numel() as i64, salt as u64 * 7919).view(size.as_slice());
+                let new = if size.len() == 4 {
+                    let bound = (6.0 / (size[1] * size[2] * size[3]) as f64).sqrt();
+                    (r * 2.0 - 1.0) * bound
+                } else if name.ends_with("bn.running_var") {
+                    r + 0.5
                 } else if name.ends_with("bn.running_mean") || name.ends_with("bn.bias") {
-                    v.copy_(&(r - 0.5));
+                    r - 0.5
                 } else if name.ends_with("bn.weight") {
-                    let lo = if negative { -0.8 } else { 0.4 };
-                    v.copy_(&(r * (1.6 - lo) + lo));
-                }
+                    let lo = if negative { -0.8 } else { 0.5 };
+                    r * (1.5 - lo) + lo
+                } else {
+                    (r - 0.5) * 0.2
+                };
+                v.copy_(&new);
             }
         });
     }
@@ -249,8 +264,8 @@ mod tests {
     fn folded_equals_unfolded() {
         for negative in [false, true] {
             let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
-            randomise_bn(&net, negative);
-            let x = Tensor::rand([2, 1, 40, 48], (Kind::Float, Device::Cpu));
+            fill(&net, negative);
+            let x = hashed(2 * 40 * 48, 1).view([2, 1, 40, 48]);
             let folded = InferenceNet::new(&net, true).forward(&x);
             let plain = InferenceNet::new(&net, false).forward(&x);
             // the trainable module in eval mode is a third, independent implementation
@@ -263,6 +278,7 @@ mod tests {
                 ("desc folded", max_diff(folded.desc.as_ref().unwrap(), &ref_desc)),
                 ("desc plain", max_diff(plain.desc.as_ref().unwrap(), &ref_desc)),
             ] {
+                eprintln!("{name} (negative scales {negative}): max difference {d:.2e}");
                 assert!(d <= 1e-5, "{name} (negative scales {negative}): {d}");
             }
             // the border ring is where a naive fold would go wrong: the test must see real shifts

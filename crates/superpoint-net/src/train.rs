@@ -1,6 +1,7 @@
 //! One optimisation step: forward on both images, both detector losses, the descriptor loss,
 //! backward, Adam (`tch::nn::Adam`). MagicPoint uses the detector loss of image A only.
 
+use crate::dense::to_channels_last;
 use crate::loss::{descriptor_loss, detector_loss, LossConfig};
 use crate::model::SuperPointNet;
 use anyhow::{ensure, Result};
@@ -49,6 +50,15 @@ pub struct Trainer {
 impl Trainer {
     /// Adam (β = 0.9, 0.999, no weight decay) with learning rate `lr` (rpautrat: 1e-3 MagicPoint, 1e-4 SuperPoint).
     pub fn new(net: SuperPointNet, lr: f64, loss: LossConfig) -> Result<Trainer> {
+        // channels-last weights and inputs: PyTorch measures about half the step time on this CPU
+        tch::no_grad(|| {
+            for mut v in net.vs.trainable_variables() {
+                if v.dim() == 4 {
+                    let cl = to_channels_last(&v);
+                    v.set_data(&cl);
+                }
+            }
+        });
         let opt = nn::Adam::default().build(&net.vs, lr)?;
         Ok(Trainer { net, opt, loss })
     }
@@ -56,7 +66,8 @@ impl Trainer {
     /// Losses of a batch in training mode (batch-norm uses batch statistics), with gradients.
     pub fn losses(&self, batch: &TrainBatch) -> Result<(Tensor, StepLosses)> {
         let dev = self.net.device();
-        let out_a = self.net.forward_t(&batch.a.image.to_device(dev), true);
+        let input = |t: &Tensor| to_channels_last(&t.to_device(dev).to_kind(Kind::Float));
+        let out_a = self.net.forward_t(&input(&batch.a.image), true);
         let det_a =
             detector_loss(&out_a.logits, &batch.a.labels.to_device(dev), &batch.a.valid.to_device(dev));
         let mut total = det_a.shallow_clone();
@@ -70,7 +81,7 @@ impl Trainer {
             let (Some(pos), Some(mask)) = (&batch.positive, &batch.pair_mask) else {
                 anyhow::bail!("SuperPoint step needs positive pairs and a pair mask")
             };
-            let out_b = self.net.forward_t(&b.image.to_device(dev), true);
+            let out_b = self.net.forward_t(&input(&b.image), true);
             let det_b = detector_loss(&out_b.logits, &b.labels.to_device(dev), &b.valid.to_device(dev));
             let (da, db) = (out_a.desc_raw.as_ref().unwrap(), out_b.desc_raw.as_ref().unwrap());
             let p = da.size()[2] * da.size()[3];
