@@ -142,6 +142,36 @@ fn argmin(v: impl Iterator<Item = f32>) -> Option<(usize, f32)> {
     })
 }
 
+/// For each column of the row-major `n × nb` matrix `d`, the row of its smallest value (first on
+/// ties; `usize::MAX` if none compares smaller than infinity). Reads `d` contiguously, blocks of
+/// rows in parallel.
+fn column_argmin(d: &[f32], nb: usize) -> Vec<usize> {
+    const BLOCK: usize = 64;
+    let none = || vec![(f32::INFINITY, usize::MAX); nb];
+    d.par_chunks(BLOCK * nb)
+        .enumerate()
+        .map(|(blk, chunk)| {
+            let mut best = none();
+            for (r, row) in chunk.chunks_exact(nb).enumerate() {
+                for (b, &v) in best.iter_mut().zip(row) {
+                    if v < b.0 {
+                        *b = (v, blk * BLOCK + r);
+                    }
+                }
+            }
+            best
+        })
+        .reduce(none, |a, b| {
+            a.into_iter()
+                .zip(b)
+                .map(|(x, y)| if y.0 < x.0 || (y.0 == x.0 && y.1 < x.1) { y } else { x })
+                .collect()
+        })
+        .into_iter()
+        .map(|b| b.1)
+        .collect()
+}
+
 /// A descriptor match: row `a` of the first set, row `b` of the second, descriptor `distance`
 /// (L2 for floats, bits for binary).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -177,8 +207,7 @@ pub fn mutual_matches(a: &Descriptors, b: &Descriptors) -> Result<Vec<Match>> {
     let d = distance_matrix(ra, rb);
     let row_best: Vec<usize> =
         (0..na).into_par_iter().map(|i| argmin(d[i * nb..(i + 1) * nb].iter().copied()).unwrap().0).collect();
-    let col_best: Vec<usize> =
-        (0..nb).into_par_iter().map(|j| argmin((0..na).map(|i| d[i * nb + j])).unwrap().0).collect();
+    let col_best = column_argmin(&d, nb);
     Ok((0..na)
         .filter(|&i| col_best[row_best[i]] == i)
         .map(|i| Match { a: i, b: row_best[i], distance: distance(ra, i, rb, row_best[i]) })
