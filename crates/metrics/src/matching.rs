@@ -109,7 +109,9 @@ fn float_sq_distances(dim: usize, x: &[f32], y: &[f32]) -> Vec<f32> {
         let g: DMatrix<f32> = &bt * a.columns(i0, rows);
         for (k, (o, &gv)) in out.iter_mut().zip(g.as_slice()).enumerate() {
             let (i, j) = (i0 + k / nb, k % nb);
-            *o = (na2[i] + nb2[j] - 2.0 * gv).max(0.0);
+            let v = na2[i] + nb2[j] - 2.0 * gv;
+            // Clamp rounding below zero, but keep NaN (f32::max would turn it into 0).
+            *o = if v < 0.0 { 0.0 } else { v };
         }
     });
     d
@@ -134,9 +136,10 @@ fn distance_matrix(a: Rows, b: Rows) -> Vec<f32> {
     d
 }
 
-/// Index of the smallest value (first on ties).
+/// Index of the smallest value (first on ties; NaN never wins; `None` if all are NaN or empty).
 fn argmin(v: impl Iterator<Item = f32>) -> Option<(usize, f32)> {
     v.enumerate().fold(None, |best, (j, x)| match best {
+        _ if x.is_nan() => best,
         Some((_, bx)) if bx <= x => best,
         _ => Some((j, x)),
     })
@@ -181,17 +184,15 @@ pub struct Match {
     pub distance: f32,
 }
 
-/// For every row of `a`, its nearest row of `b` (none when `b` is empty).
+/// For every row of `a`, its nearest row of `b` (none when `b` is empty; rows whose distances are
+/// all NaN get none).
 pub fn nearest_neighbours(a: &Descriptors, b: &Descriptors) -> Result<Vec<Match>> {
     let (ra, rb) = rows(a, b)?;
-    if rb.n() == 0 {
-        return Ok(Vec::new());
-    }
     Ok((0..ra.n())
         .into_par_iter()
-        .map(|i| {
-            let (j, _) = argmin((0..rb.n()).map(|j| distance(ra, i, rb, j))).unwrap();
-            Match { a: i, b: j, distance: distance(ra, i, rb, j) }
+        .filter_map(|i| {
+            let (j, distance) = argmin((0..rb.n()).map(|j| distance(ra, i, rb, j)))?;
+            Some(Match { a: i, b: j, distance })
         })
         .collect())
 }
@@ -205,12 +206,14 @@ pub fn mutual_matches(a: &Descriptors, b: &Descriptors) -> Result<Vec<Match>> {
         return Ok(Vec::new());
     }
     let d = distance_matrix(ra, rb);
-    let row_best: Vec<usize> =
-        (0..na).into_par_iter().map(|i| argmin(d[i * nb..(i + 1) * nb].iter().copied()).unwrap().0).collect();
+    let row_best: Vec<Option<usize>> = (0..na)
+        .into_par_iter()
+        .map(|i| argmin(d[i * nb..(i + 1) * nb].iter().copied()).map(|b| b.0))
+        .collect();
     let col_best = column_argmin(&d, nb);
     Ok((0..na)
-        .filter(|&i| col_best[row_best[i]] == i)
-        .map(|i| Match { a: i, b: row_best[i], distance: distance(ra, i, rb, row_best[i]) })
+        .filter_map(|i| row_best[i].filter(|&j| col_best[j] == i).map(|j| (i, j)))
+        .map(|(i, j)| Match { a: i, b: j, distance: distance(ra, i, rb, j) })
         .collect())
 }
 
@@ -269,6 +272,14 @@ mod tests {
             let got = mutual_matches(&float(dim, a.clone()), &float(dim, b.clone())).unwrap();
             assert_eq!(got.iter().map(|m| (m.a, m.b)).collect::<Vec<_>>(), want);
         }
+    }
+
+    #[test]
+    fn nan_rows_never_match() {
+        let a = float(1, vec![f32::NAN, 1.0]);
+        let b = float(1, vec![1.0, f32::NAN]);
+        assert_eq!(nearest_neighbours(&a, &b).unwrap(), vec![Match { a: 1, b: 0, distance: 0.0 }]);
+        assert_eq!(mutual_matches(&a, &b).unwrap(), vec![Match { a: 1, b: 0, distance: 0.0 }]);
     }
 
     #[test]
