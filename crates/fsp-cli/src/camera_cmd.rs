@@ -74,7 +74,7 @@ pub fn fit_camera(args: FitCameraArgs) -> Result<()> {
     let model = robotcar::read_models(&args.models, &args.camera, args.size)?;
     let (cam, report) = fit_lut(&model)?;
     println!("fit of `{}` ({} LUT entries):", report.camera, report.entries_used);
-    println!("  residual:        RMS {:.4} px, max {:.4} px", report.rms_px, report.max_px);
+    println!("  residual:        RMS {:.3e} px, max {:.3e} px", report.rms_px, report.max_px);
     println!(
         "  theta covered:   [{:.4}, {:.4}] rad ([{:.2}, {:.2}] deg)",
         report.theta_range_rad[0],

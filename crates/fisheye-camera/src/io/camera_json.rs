@@ -25,22 +25,26 @@ struct CameraFile<'a> {
     extra: &'a Map<String, Value>,
 }
 
-/// The camera as a SPEC §2 JSON object, followed by `extra` fields (which must not reuse the five
-/// names of the format).
-pub fn camera_to_json(cam: &FisheyeCamera, extra: &Map<String, Value>) -> Result<Value> {
+/// The fields to serialise; `extra` must not reuse the five names of the format.
+fn camera_file<'a>(cam: &'a FisheyeCamera, extra: &'a Map<String, Value>) -> Result<CameraFile<'a>> {
     const RESERVED: [&str; 5] = ["model", "coefficients", "principal_point", "aspect_ratio", "size"];
     if let Some(k) = extra.keys().find(|k| RESERVED.contains(&k.as_str())) {
         bail!("extra camera-file field `{k}` would overwrite a field of the format");
     }
-    let file = CameraFile {
+    Ok(CameraFile {
         model: MODEL_NAME,
         coefficients: cam.coeffs(),
         principal_point: cam.principal_point(),
         aspect_ratio: cam.aspect_ratio(),
         size: crate::Camera::size(cam),
         extra,
-    };
-    Ok(serde_json::to_value(file)?)
+    })
+}
+
+/// The camera as a SPEC §2 JSON object, followed by `extra` fields (which must not reuse the five
+/// names of the format).
+pub fn camera_to_json(cam: &FisheyeCamera, extra: &Map<String, Value>) -> Result<Value> {
+    Ok(serde_json::to_value(camera_file(cam, extra)?)?)
 }
 
 /// Parse a SPEC §2 camera object. Errors name the field.
@@ -65,8 +69,8 @@ pub fn camera_from_json(doc: &Value) -> Result<FisheyeCamera> {
 
 /// Write the camera file atomically (pretty-printed JSON, trailing newline).
 pub fn write_camera_json(path: &Path, cam: &FisheyeCamera, extra: &Map<String, Value>) -> Result<()> {
-    let doc = camera_to_json(cam, extra)?;
-    let mut text = serde_json::to_string_pretty(&doc)?;
+    // Serialised from the struct, so the format's fields come first, in the SPEC's order.
+    let mut text = serde_json::to_string_pretty(&camera_file(cam, extra)?)?;
     text.push('\n');
     atomic_file::write_bytes(path, text.as_bytes())
 }
