@@ -162,21 +162,31 @@ pub fn prob_fn<'a>(
 }
 
 pub fn run_adapt(args: AdaptArgs) -> Result<()> {
+    ensure!(args.every >= 1, "--every must be ≥ 1");
+    let all = list_images(&args.images)?;
+    let selected: Vec<PathBuf> = all.iter().step_by(args.every).cloned().collect();
+    adapt_images(&args, &selected).map(|_| ())
+}
+
+/// Seconds of an adaptation run: all of it, and the detector's forward passes.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct AdaptTiming {
+    pub images: usize,
+    pub total_s: f64,
+    pub forward_s: f64,
+}
+
+/// Adapt `selected` (images of `args.images` after `--every`, which is not applied again), sharded
+/// by `--shard`.
+pub fn adapt_images(args: &AdaptArgs, selected: &[PathBuf]) -> Result<AdaptTiming> {
     ensure!(
         args.size.is_multiple_of(8) && args.size >= 16,
         "--size {} must be a multiple of 8 (≥ 16)",
         args.size
     );
-    ensure!(args.every >= 1, "--every must be ≥ 1");
     let (shard, shards) = parse_shard(&args.shard)?;
-    let all = list_images(&args.images)?;
-    let images: Vec<PathBuf> = all
-        .iter()
-        .step_by(args.every)
-        .enumerate()
-        .filter(|(i, _)| i % shards == shard)
-        .map(|(_, p)| p.clone())
-        .collect();
+    let images: Vec<PathBuf> =
+        selected.iter().enumerate().filter(|(i, _)| i % shards == shard).map(|(_, p)| p.clone()).collect();
     let kind = if args.bayer { ImageKind::BayerRggb } else { ImageKind::Plain };
     let net = InferenceNet::load(&args.weights, LayoutChoice::Auto, args.device.resolve()?)?;
     let config = AdaptationConfig {
@@ -241,7 +251,7 @@ pub fn run_adapt(args: AdaptArgs) -> Result<()> {
         forward.as_secs_f64(),
         if forward.as_secs_f64() > 0.0 { total / forward.as_secs_f64() } else { f64::NAN }
     );
-    Ok(())
+    Ok(AdaptTiming { images: images.len(), total_s: total, forward_s: forward.as_secs_f64() })
 }
 
 fn homographies(img: &GrayF32, num: usize, seed: u64, index: u64) -> Result<OwnedMapSource> {

@@ -10,6 +10,7 @@ mod net_cmd;
 mod report;
 mod samples_cmd;
 mod shapes_cmd;
+mod train_cmd;
 mod warp_cmd;
 
 use clap::{Parser, Subcommand};
@@ -52,6 +53,8 @@ enum Cmd {
     Adapt(adapt_cmd::AdaptArgs),
     /// Build (once, into the cache) the embedded HPatches- and RobotCar-layout sample sets.
     MakeSamples(samples_cmd::MakeSamplesArgs),
+    /// Train MagicPoint, adapt the training images, train (Fisheye)SuperPoint — or one stage alone.
+    Train(train_cmd::TrainArgs),
 }
 
 fn main() -> ExitCode {
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Cmd::EvalRobotcar(a) => bench_cmd::eval_robotcar(a),
         Cmd::Adapt(a) => adapt_cmd::run_adapt(a),
         Cmd::MakeSamples(a) => samples_cmd::make_samples(a),
+        Cmd::Train(a) => train_cmd::train(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,6 +3,10 @@
 //! checkpoints with optimiser state, exact resume (every batch is a pure function of
 //! `(seed, step)`), a JSON-lines log, a loss-curve figure, and a held-out precision–recall / AP
 //! evaluation against the classical detectors.
+//!
+//! The same machinery (Adam, checkpoints, log, plot) drives the SuperPoint stage ([`superpoint`]:
+//! pairs through fisheye warps or homographies, labels from adaptation) and [`pipeline`] holds the
+//! configuration of the whole chain MagicPoint → (adaptation → SuperPoint) × R.
 
 pub mod adam;
 pub mod checkpoint;

@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 use superpoint_net::arch::{Arch, Layout};
-use superpoint_net::tch::{self, Device, Tensor};
+use superpoint_net::tch::{self, Device};
 use superpoint_net::{LayoutChoice, SuperPointNet, TrainBatch, Trainer};
 use warp_lut::Fnv64;
 
@@ -82,9 +82,9 @@ impl Stepped for StepRecord {
 }
 
 /// What a finished run reports (also `report.json`).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SuperPointReport {
-    pub mode: &'static str,
+    pub mode: String,
     pub steps: u64,
     pub batch: usize,
     pub size: u32,
@@ -151,10 +151,6 @@ fn initial_net(
         }
     });
     Ok(net)
-}
-
-fn channels_last(t: &Tensor) -> Tensor {
-    t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
 }
 
 /// Train (or with `opts.resume` continue) the SuperPoint stage in `run`.
@@ -235,12 +231,8 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
         };
         for step in start..cfg.steps {
             let ts = Instant::now();
-            let mut batch: TrainBatch = producer.next()?;
+            let batch: TrainBatch = producer.next()?;
             let wait = ts.elapsed().as_secs_f64();
-            batch.a.image = channels_last(&batch.a.image.to_device(device));
-            if let Some(b) = batch.b.as_mut() {
-                b.image = channels_last(&b.image.to_device(device));
-            }
             let (total, v) = trainer.losses(&batch)?;
             if !v.total.is_finite() {
                 bail!("step {step}: non-finite loss {v:?}");
@@ -293,7 +285,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     let tail = (losses.len() / 10).clamp(1, losses.len().max(1));
     let pairs = (n_steps as usize * cfg.batch) as f64;
     let report = SuperPointReport {
-        mode: cfg.mode.as_str(),
+        mode: cfg.mode.as_str().into(),
         steps: cfg.steps,
         batch: cfg.batch,
         size: cfg.size,
