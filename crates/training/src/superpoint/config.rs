@@ -150,7 +150,11 @@ impl Default for SuperPointConfig {
 
 impl SuperPointConfig {
     pub fn validate(&self) -> Result<()> {
-        ensure!(self.size >= 16 && self.size.is_multiple_of(8), "size {} must be a multiple of 8 (≥ 16)", self.size);
+        ensure!(
+            self.size >= 16 && self.size.is_multiple_of(8),
+            "size {} must be a multiple of 8 (≥ 16)",
+            self.size
+        );
         ensure!(self.steps >= 1, "steps must be at least 1");
         ensure!(self.batch >= 1, "batch must be at least 1");
         ensure!(self.lr.is_finite() && self.lr > 0.0, "lr = {} must be positive", self.lr);
