@@ -68,6 +68,8 @@ pub struct TrainConfig {
     pub prefetch: usize,
     /// libtorch intra-op threads (0 = libtorch's default). Fixed so that resumed runs compute the same.
     pub threads: usize,
+    /// Channels-last memory for the input and the convolution kernels (faster on CPU).
+    pub channels_last: bool,
     /// Where to train (`auto` = CUDA when available).
     pub device: DeviceChoice,
     /// Batch-norm on the 65 logits (the rpautrat layout has it; off trains much faster from scratch).
@@ -88,6 +90,7 @@ impl Default for TrainConfig {
             checkpoint_every: 100,
             prefetch: 4,
             threads: 0,
+            channels_last: true,
             device: DeviceChoice::Auto,
             logits_bn: false,
             data: GeneratorConfig {

@@ -51,6 +51,20 @@ fn channels_last(t: &Tensor) -> Tensor {
     t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
 }
 
+/// Store every 4-D variable (the convolution kernels) in channels-last memory, so the
+/// convolutions run in NHWC with the channels-last input (markedly faster on CPU). Values, names
+/// and saved files are unchanged.
+fn kernels_channels_last(net: &SuperPointNet) {
+    tch::no_grad(|| {
+        for (_, mut v) in net.vs.variables() {
+            if v.dim() == 4 {
+                let cl = channels_last(&v);
+                v.set_data(&cl);
+            }
+        }
+    });
+}
+
 /// Train (or continue training) in `run`.
 pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> {
     cfg.validate()?;
@@ -82,6 +96,9 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
     let (mut net, mut adam, start) = match &state {
         Some(s) if opts.resume => {
             let (net, adam) = checkpoint::load(run, s, device)?;
+            if cfg.channels_last {
+                kernels_channels_last(&net);
+            }
             log::truncate(&log_path, s.step)?;
             (net, adam, s.step)
         }
@@ -89,6 +106,9 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
             tch::manual_seed(cfg.seed as i64);
             let arch = Arch { logits_bn: cfg.logits_bn, ..Arch::magicpoint(Layout::Rpautrat) };
             let net = SuperPointNet::new(arch, device);
+            if cfg.channels_last {
+                kernels_channels_last(&net);
+            }
             let adam = Adam::new(&net, cfg.lr);
             log::truncate(&log_path, 0)?;
             (net, adam, 0)
@@ -111,7 +131,8 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
             debug_assert_eq!(batch.step, step);
             let wait = ts.elapsed().as_secs_f64();
             let (images, labels, valid) = tensors(&batch);
-            let x = channels_last(&images.to_device(device));
+            let x = images.to_device(device);
+            let x = if cfg.channels_last { channels_last(&x) } else { x };
             let out = net.forward_t(&x, true);
             let loss = detector_loss(&out.logits, &labels.to_device(device), &valid.to_device(device));
             let value = loss.double_value(&[]);
