@@ -46,6 +46,9 @@ pub struct InferenceNet {
     pub arch: Arch,
     device: Device,
     layers: Vec<FoldedConv>,
+    /// The two 3×3 head convolutions (detector, descriptor) read the same features: one
+    /// 128 → 512 convolution does both (outputs `[0, 256)` detector, `[256, 512)` descriptor).
+    fused_heads: Option<FoldedConv>,
     /// `(layer, h, w)` → border correction `[1, O, h, w]` (zero inside the padding ring).
     border: RefCell<HashMap<(usize, i64, i64), Tensor>>,
 }
@@ -66,6 +69,37 @@ fn consumers(specs: &[LayerSpec], i: usize) -> Vec<usize> {
             .collect(),
         _ => vec![],
     }
+}
+
+/// Key of the fused head convolution in the border-correction cache.
+const FUSED: usize = usize::MAX;
+
+/// First layer of a part.
+fn first(layers: &[FoldedConv], part: Part) -> Option<usize> {
+    layers.iter().position(|l| l.spec.part == part)
+}
+
+/// Concatenate the detector's and descriptor's first convolutions along the output channels.
+fn fuse_heads(layers: &[FoldedConv]) -> Option<FoldedConv> {
+    let (a, b) = (&layers[first(layers, Part::Detector)?], &layers[first(layers, Part::Descriptor)?]);
+    if a.post.is_some() || b.post.is_some() || a.spec.k != b.spec.k || a.spec.relu != b.spec.relu {
+        return None;
+    }
+    let kernel = |l: &FoldedConv| {
+        l.shift_kernel
+            .as_ref()
+            .map(Tensor::shallow_clone)
+            .unwrap_or_else(|| l.w.sum_dim_intlist([1i64].as_slice(), true, Kind::Float).zeros_like())
+    };
+    let shift_kernel = (a.shift_kernel.is_some() || b.shift_kernel.is_some())
+        .then(|| Tensor::cat(&[kernel(a), kernel(b)], 0));
+    Some(FoldedConv {
+        spec: LayerSpec { cout: a.spec.cout + b.spec.cout, ..a.spec.clone() },
+        w: Tensor::cat(&[&a.w, &b.w], 0),
+        b: Tensor::cat(&[&a.b, &b.b], 0),
+        shift_kernel,
+        post: None,
+    })
 }
 
 impl InferenceNet {
@@ -124,10 +158,17 @@ impl InferenceNet {
                 }
             }
         }
-        for l in &mut layers {
+        let mut fused_heads = if fold { fuse_heads(&layers) } else { None };
+        for l in layers.iter_mut().chain(fused_heads.iter_mut()) {
             l.w = channels_last(&l.w);
         }
-        InferenceNet { arch: net.arch, device: net.device(), layers, border: RefCell::new(HashMap::new()) }
+        InferenceNet {
+            arch: net.arch,
+            device: net.device(),
+            layers,
+            fused_heads,
+            border: RefCell::new(HashMap::new()),
+        }
     }
 
     /// Load a weights file and fold it.
@@ -144,8 +185,7 @@ impl InferenceNet {
     }
 
     /// Add the zero-padding correction of layer `i` to the outer ring of `y` `[N, O, h, w]`.
-    fn fix_border(&self, i: usize, y: &mut Tensor) {
-        let l = &self.layers[i];
+    fn fix_border(&self, l: &FoldedConv, i: usize, y: &mut Tensor) {
         let Some(k) = &l.shift_kernel else { return };
         let p = l.spec.k / 2;
         let (_, _, h, w) = y.size4().unwrap();
@@ -170,10 +210,14 @@ impl InferenceNet {
     }
 
     fn layer(&self, i: usize, x: &Tensor) -> Tensor {
-        let l = &self.layers[i];
+        self.apply(&self.layers[i], i, x)
+    }
+
+    /// One folded convolution; `key` names it in the border-correction cache.
+    fn apply(&self, l: &FoldedConv, key: usize, x: &Tensor) -> Tensor {
         let p = l.spec.k / 2;
         let mut y = x.conv2d(&l.w, Some(&l.b), [1, 1], [p, p], [1, 1], 1);
-        self.fix_border(i, &mut y);
+        self.fix_border(l, key, &mut y);
         if l.spec.relu {
             y = y.relu_();
         }
@@ -198,6 +242,16 @@ impl InferenceNet {
         tch::no_grad(|| {
             let x = channels_last(&x.to_device(self.device).to_kind(Kind::Float));
             let f = self.run(Part::Encoder, &x);
+            if let Some(h) = &self.fused_heads {
+                let y = self.apply(h, FUSED, &f);
+                let (det, desc) =
+                    (self.layers[first(&self.layers, Part::Detector).unwrap()].spec.cout, h.spec.cout);
+                let logits =
+                    self.layer(first(&self.layers, Part::Detector).unwrap() + 1, &y.narrow(1, 0, det));
+                let d = self
+                    .layer(first(&self.layers, Part::Descriptor).unwrap() + 1, &y.narrow(1, det, desc - det));
+                return (logits, Some(d));
+            }
             let logits = self.run(Part::Detector, &f);
             let desc = self.arch.descriptor.then(|| self.run(Part::Descriptor, &f));
             (logits, desc)
