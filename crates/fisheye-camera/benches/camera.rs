@@ -1,6 +1,7 @@
 //! Bulk projection and unprojection over every pixel of a 1024×1024 fisheye image.
 //!
 //! `cargo bench -p fisheye-camera --bench camera`. Throughput is reported per pixel (element).
+//! The peer anchor (per-pixel `np.roots`, same camera) is `np_roots_peer.py` beside this file.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use fisheye_camera::{Camera, FisheyeCamera};
