@@ -4,6 +4,7 @@
 mod adapt_cmd;
 mod bench_cmd;
 mod camera_cmd;
+mod demo_cmd;
 mod draw;
 mod methods;
 mod net_cmd;
@@ -55,6 +56,8 @@ enum Cmd {
     MakeSamples(samples_cmd::MakeSamplesArgs),
     /// Train MagicPoint, adapt the training images, train (Fisheye)SuperPoint — or one stage alone.
     Train(train_cmd::TrainArgs),
+    /// The whole project on the sample data: train both modes, evaluate, report (the README's first command).
+    Demo(demo_cmd::DemoArgs),
 }
 
 fn main() -> ExitCode {
@@ -73,6 +76,7 @@ fn main() -> ExitCode {
         Cmd::Adapt(a) => adapt_cmd::run_adapt(a),
         Cmd::MakeSamples(a) => samples_cmd::make_samples(a),
         Cmd::Train(a) => train_cmd::train(a),
+        Cmd::Demo(a) => demo_cmd::demo(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

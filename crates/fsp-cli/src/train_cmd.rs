@@ -179,21 +179,19 @@ fn write_run_files(out: &Path, args: &TrainArgs, cfg: &PipelineConfig, data: &Tr
     let cfg_path = out.join("config.json");
     let cfg_json = serde_json::to_vec_pretty(cfg)?;
     if args.resume {
-        if let Ok(old) = std::fs::read(&cfg_path) {
-            let old: serde_json::Value =
-                serde_json::from_slice(&old).with_context(|| format!("parsing {}", cfg_path.display()))?;
-            let mut now = serde_json::to_value(cfg)?;
+        if let Ok(text) = std::fs::read_to_string(&cfg_path) {
+            let mut old: PipelineConfig =
+                serde_json::from_str(&text).with_context(|| format!("parsing {}", cfg_path.display()))?;
             // only the step budgets may grow on resume; every stage checks its own identity too
-            for (stage, key) in [("magicpoint", "steps"), ("superpoint", "steps")] {
-                now[stage][key] = old[stage][key].clone();
-            }
+            old.magicpoint.steps = cfg.magicpoint.steps;
+            old.superpoint.steps = cfg.superpoint.steps;
             ensure!(
-                old == now,
+                &old == cfg,
                 "{}: the configuration differs from the run's; use a new --out",
                 out.display()
             );
         }
-    } else if out.join("config.json").exists() {
+    } else if cfg_path.exists() {
         bail!("{} already holds a training run; pass --resume to continue it", out.display());
     }
     atomic_file::write_bytes(&cfg_path, &cfg_json)?;

@@ -1,0 +1,168 @@
+//! `fsp train` reliability: a SuperPoint training killed mid-run and resumed reproduces the loss log of
+//! an uninterrupted run step for step, no checkpoint file is ever truncated, and bad training images
+//! are named (or skipped with `--skip-bad`) before anything trains.
+
+use image::GrayImage;
+use keypoints::Detections;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const SIDE: u32 = 64;
+
+/// Six 80×64 plain images (centre-cropped to 64² for training), their labels, and a fisheye camera.
+fn data(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    let (images, labels) = (dir.join("images"), dir.join("labels"));
+    std::fs::create_dir_all(&images).unwrap();
+    std::fs::create_dir_all(&labels).unwrap();
+    for k in 0..6u32 {
+        let img =
+            GrayImage::from_fn(80, 64, |x, y| image::Luma([(((x / 6 + y / 5 + k) % 3) * 90 + 20) as u8]));
+        img.save(images.join(format!("{}.png", 100 + k))).unwrap();
+        let points: Vec<[f32; 2]> =
+            (0..12).map(|i| [((i * 11 + k * 3) % 60) as f32, ((i * 7) % 60) as f32]).collect();
+        let scores = vec![1.0; points.len()];
+        Detections { points, scores, descriptors: None }
+            .write_npz(&labels.join(format!("{}.npz", 100 + k)))
+            .unwrap();
+    }
+    let camera = dir.join("camera.json");
+    let cam = r#"{"model": "radial_poly", "coefficients": [60.0, 0.0, -3.0, 0.0], "principal_point": [39.5, 31.5],
+                  "aspect_ratio": 1.0, "size": [80, 64]}"#;
+    std::fs::write(&camera, cam).unwrap();
+    (images, labels, camera)
+}
+
+fn config(dir: &Path) -> PathBuf {
+    let p = dir.join("tiny.json");
+    let cfg = format!(
+        r#"{{"superpoint": {{"size": {SIDE}, "steps": 14, "batch": 2, "checkpoint_every": 3, "bank_warps": 10,
+            "threads": 1, "init_from_detector": false, "validation": {{"every": 5, "images": 2}}}}}}"#
+    );
+    std::fs::write(&p, cfg).unwrap();
+    p
+}
+
+fn train_cmd(dir: &Path, out: &Path, extra: &[&str]) -> Command {
+    let (images, labels, camera) = (dir.join("images"), dir.join("labels"), dir.join("camera.json"));
+    let mut c = Command::new(env!("CARGO_BIN_EXE_fsp"));
+    c.args([
+        "train",
+        "--stage",
+        "superpoint",
+        "--preset",
+        "demo",
+        "--mode",
+        "fisheye",
+        "--quiet",
+        "--device",
+        "cpu",
+    ])
+    .arg("--config")
+    .arg(config(dir))
+    .arg("--images")
+    .arg(images)
+    .arg("--labels")
+    .arg(labels)
+    .arg("--camera")
+    .arg(camera)
+    .args(["--every", "2"])
+    .arg("--out")
+    .arg(out)
+    .args(extra);
+    c
+}
+
+fn run_ok(mut c: Command) {
+    let o = c.output().expect("running fsp");
+    assert!(o.status.success(), "fsp failed:\n{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// `(step, loss, det_a, det_b, desc)` of every log line, and the validations.
+fn log(run: &Path) -> (Vec<[f64; 5]>, Vec<Value>) {
+    let text = std::fs::read_to_string(run.join("superpoint").join("log.jsonl")).unwrap();
+    let recs: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let losses = recs
+        .iter()
+        .map(|r| ["step", "loss", "det_a", "det_b", "desc"].map(|k| r[k].as_f64().unwrap()))
+        .collect();
+    (losses, recs.iter().filter_map(|r| r.get("validation").cloned()).collect())
+}
+
+fn log_lines(run: &Path) -> usize {
+    std::fs::read_to_string(run.join("superpoint").join("log.jsonl")).map(|t| t.lines().count()).unwrap_or(0)
+}
+
+/// Every checkpoint file present parses completely.
+fn checkpoints_intact(run: &Path) {
+    let dir = run.join("superpoint").join("checkpoints");
+    let state: Value = serde_json::from_slice(&std::fs::read(dir.join("state.json")).unwrap()).unwrap();
+    for key in ["weights", "optimizer"] {
+        assert!(dir.join(state[key].as_str().unwrap()).exists(), "state.json names a missing {key} file");
+    }
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if name.ends_with(".safetensors") {
+            superpoint_net::weights::read_safetensors(&p).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        }
+    }
+}
+
+#[test]
+fn killed_training_resumes_to_the_same_loss_curve() {
+    let d = tempfile::tempdir().unwrap();
+    data(d.path());
+    let full = d.path().join("full");
+    run_ok(train_cmd(d.path(), &full, &[]));
+    let (want, validations) = log(&full);
+    assert_eq!(want.len(), 14);
+    assert!(validations.len() == 3, "validation after steps 5, 10 and the last: {validations:?}");
+    assert!(validations[0]["repeatability_viewpoint"].is_number(), "{:?}", validations[0]);
+
+    // kill a second run while it trains, then resume it
+    let part = d.path().join("part");
+    let mut child =
+        train_cmd(d.path(), &part, &[]).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let t0 = Instant::now();
+    while log_lines(&part) < 5 && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let killed_at = log_lines(&part);
+    assert!(killed_at < 14, "the run finished before it was killed ({killed_at} steps)");
+    checkpoints_intact(&part);
+    // a rerun without --resume refuses to overwrite it
+    let o = train_cmd(d.path(), &part, &[]).output().unwrap();
+    assert!(!o.status.success());
+    run_ok(train_cmd(d.path(), &part, &["--resume"]));
+    checkpoints_intact(&part);
+    let (got, _) = log(&part);
+    assert_eq!(
+        got, want,
+        "resumed loss log differs from the uninterrupted one (killed after {killed_at} steps)"
+    );
+    let wa =
+        superpoint_net::weights::read_safetensors(&full.join("superpoint/superpoint.safetensors")).unwrap();
+    let wb =
+        superpoint_net::weights::read_safetensors(&part.join("superpoint/superpoint.safetensors")).unwrap();
+    assert!(wa.iter().all(|(k, v)| v.equal(&wb[k])), "final weights differ");
+}
+
+#[test]
+fn bad_training_images_stop_the_run_before_training_or_are_skipped() {
+    let d = tempfile::tempdir().unwrap();
+    let (images, _, _) = data(d.path());
+    let bytes = std::fs::read(images.join("100.png")).unwrap();
+    std::fs::write(images.join("102.png"), &bytes[..bytes.len() / 3]).unwrap();
+    let out = d.path().join("run");
+    let o = train_cmd(d.path(), &out, &[]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("102.png") && err.contains("--skip-bad"), "{err}");
+    assert!(!out.join("superpoint").exists(), "nothing may train when an image is bad");
+    run_ok(train_cmd(d.path(), &out, &["--skip-bad"]));
+    let run: Value = serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["data"]["training_images"], 2, "3 of 6 selected by --every 2, one skipped");
+}
