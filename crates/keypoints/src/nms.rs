@@ -7,6 +7,9 @@
 //! All coordinates are pixels `[x, y]` (SPEC §1); score maps are row-major `height × width`.
 
 use crate::{Descriptors, Detections};
+use rayon::slice::ParallelSliceMut;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 /// Default IoU threshold of the SPEC's box NMS: a box is suppressed when its IoU with a kept box
 /// exceeds this.
@@ -29,7 +32,7 @@ fn square_iou(dx: f64, dy: f64, s: f64) -> f64 {
     inter / (2.0 * s * s - inter)
 }
 
-/// Uniform grid of kept box centres, cell side = box side, so only the 3×3 cells around a point can
+/// Uniform grid of kept box centres, cell side ≥ box side, so only the 3×3 cells around a point can
 /// hold boxes that overlap its own.
 struct KeptGrid {
     origin: [f64; 2],
@@ -40,24 +43,11 @@ struct KeptGrid {
 }
 
 impl KeptGrid {
-    fn new(points: &[[f32; 2]], cell: f64) -> Self {
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in points {
-            for c in 0..2 {
-                let v = p[c] as f64;
-                if v.is_finite() {
-                    lo[c] = lo[c].min(v);
-                    hi[c] = hi[c].max(v);
-                }
-            }
-        }
-        if lo[0] > hi[0] {
-            lo = [0.0; 2];
-            hi = [0.0; 2];
-        }
+    /// A grid over `[lo, hi]` (pixels) for boxes of side `side`, about `n` points.
+    fn new(lo: [f64; 2], hi: [f64; 2], side: f64, n: usize) -> Self {
         // Cap the grid at ~4 cells per point: with sparse far-apart points the cells just get coarser.
-        let budget = (4 * points.len()).max(16) as f64;
-        let mut cell = cell;
+        let budget = (4 * n).max(16) as f64;
+        let mut cell = side;
         let extent =
             |cell: f64| ((hi[0] - lo[0]) / cell + 1.0).floor() * ((hi[1] - lo[1]) / cell + 1.0).floor();
         while extent(cell) > budget {
@@ -66,6 +56,21 @@ impl KeptGrid {
         let cols = ((hi[0] - lo[0]) / cell) as usize + 1;
         let rows = ((hi[1] - lo[1]) / cell) as usize + 1;
         KeptGrid { origin: lo, cell, cols, rows, cells: vec![Vec::new(); cols * rows] }
+    }
+
+    /// A grid over the bounding box of the finite points.
+    fn around(points: &[[f32; 2]], side: f64) -> Self {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in points.iter().filter(|p| p[0].is_finite() && p[1].is_finite()) {
+            for c in 0..2 {
+                lo[c] = lo[c].min(p[c] as f64);
+                hi[c] = hi[c].max(p[c] as f64);
+            }
+        }
+        if lo[0] > hi[0] {
+            (lo, hi) = ([0.0; 2], [0.0; 2]);
+        }
+        KeptGrid::new(lo, hi, side, points.len())
     }
 
     fn cell_of(&self, p: [f64; 2]) -> (usize, usize) {
@@ -93,6 +98,40 @@ impl KeptGrid {
     }
 }
 
+/// The greedy core of box NMS: visit candidates in `order` (best first), keep each unless its box
+/// overlaps a kept box with IoU `> iou`. Kept candidates for which `wanted` holds are returned,
+/// at most `limit` of them; unwanted kept ones still suppress their neighbours.
+fn greedy_nms(
+    order: impl Iterator<Item = usize>,
+    pos: impl Fn(usize) -> [f64; 2],
+    mut grid: KeptGrid,
+    side: f64,
+    iou: f64,
+    wanted: impl Fn(usize) -> bool,
+    limit: usize,
+) -> Vec<usize> {
+    let mut out = Vec::new();
+    if limit == 0 {
+        return out;
+    }
+    for i in order {
+        let p = pos(i);
+        if side > 0.0 && grid.any_near(p, |q| square_iou(p[0] - q[0], p[1] - q[1], side) > iou) {
+            continue;
+        }
+        if side > 0.0 {
+            grid.insert(p);
+        }
+        if wanted(i) {
+            out.push(i);
+            if out.len() == limit {
+                break;
+            }
+        }
+    }
+    out
+}
+
 /// Box NMS of SPEC §5 (rpautrat/SuperPoint `box_nms`).
 ///
 /// Each point `[x, y]` (pixels) gets a square box of side `nms` px centred on it. Points are
@@ -104,37 +143,29 @@ impl KeptGrid {
 /// Runs in `O(n log n)`: kept boxes are bucketed in a grid, so each point checks only neighbours.
 pub fn box_nms(points: &[[f32; 2]], scores: &[f32], nms: u32, iou: f32) -> Vec<usize> {
     assert_eq!(points.len(), scores.len(), "box_nms: one score per point");
-    let order = descending_order(scores);
     let finite = |i: usize| points[i][0].is_finite() && points[i][1].is_finite();
-    if nms == 0 {
-        return order.into_iter().filter(|&i| finite(i)).collect();
-    }
-    let side = nms as f64;
-    let iou = iou as f64;
-    let mut grid = KeptGrid::new(points, side);
-    let mut kept = Vec::new();
-    for i in order {
-        if !finite(i) {
-            continue;
-        }
-        let p = [points[i][0] as f64, points[i][1] as f64];
-        let suppressed = grid.any_near(p, |q| square_iou(p[0] - q[0], p[1] - q[1], side) > iou);
-        if !suppressed {
-            grid.insert(p);
-            kept.push(i);
-        }
-    }
-    kept
+    let order = descending_order(scores).into_iter().filter(|&i| finite(i));
+    let grid = KeptGrid::around(points, nms.max(1) as f64);
+    let pos = |i: usize| [points[i][0] as f64, points[i][1] as f64];
+    greedy_nms(order, pos, grid, nms as f64, iou as f64, |_| true, usize::MAX)
+}
+
+/// Sort key of a dense candidate: ascending key = descending score (positive floats order like
+/// their bit patterns), then ascending row-major index.
+fn dense_key(score: f32, index: usize) -> u64 {
+    ((!score.to_bits()) as u64) << 32 | index as u64
 }
 
 /// NMS candidates of a dense score map (SPEC §9): every pixel with score `> 0` (NaN excluded), as
 /// `[x, y]` = (column, row) and its score, sorted by descending score, ties in row-major order.
 pub fn dense_candidates(map: &[f32], width: usize, height: usize) -> (Vec<[f32; 2]>, Vec<f32>) {
     assert_eq!(map.len(), width * height, "dense_candidates: map is not width × height");
-    let mut idx: Vec<usize> = (0..map.len()).filter(|&i| map[i] > 0.0).collect();
-    idx.sort_by(|&a, &b| map[b].total_cmp(&map[a]));
-    let points = idx.iter().map(|&i| [(i % width) as f32, (i / width) as f32]).collect();
-    let scores = idx.iter().map(|&i| map[i]).collect();
+    assert!(map.len() <= u32::MAX as usize, "dense_candidates: map too large");
+    let mut keys: Vec<u64> = (0..map.len()).filter(|&i| map[i] > 0.0).map(|i| dense_key(map[i], i)).collect();
+    keys.par_sort_unstable();
+    let idx = keys.iter().map(|&k| (k & 0xffff_ffff) as usize);
+    let points = idx.clone().map(|i| [(i % width) as f32, (i / width) as f32]).collect();
+    let scores = idx.map(|i| map[i]).collect();
     (points, scores)
 }
 
@@ -146,8 +177,11 @@ fn inside_border(p: [f32; 2], width: usize, height: usize, border: u32) -> bool 
 }
 
 /// Detections of a dense score map: [`dense_candidates`] → [`box_nms`] (side `nms`, IoU 0.1) →
-/// drop points within `border` px of the image edge (`0` keeps all) → the best `k`, best first.
-/// No descriptors are attached.
+/// drop points within `border` px of the image edge (`0` keeps all; dropped points still suppress
+/// their neighbours) → the best `k`, best first. No descriptors are attached.
+///
+/// Candidates are drawn lazily from a heap, so only as many are ordered as the first `k` survivors
+/// need.
 pub fn select_from_score_map(
     map: &[f32],
     width: usize,
@@ -156,13 +190,21 @@ pub fn select_from_score_map(
     k: usize,
     border: u32,
 ) -> Detections {
-    let (points, scores) = dense_candidates(map, width, height);
-    let kept = box_nms(&points, &scores, nms, NMS_IOU);
-    let chosen: Vec<usize> =
-        kept.into_iter().filter(|&i| inside_border(points[i], width, height, border)).take(k).collect();
+    assert_eq!(map.len(), width * height, "select_from_score_map: map is not width × height");
+    assert!(map.len() <= u32::MAX as usize, "select_from_score_map: map too large");
+    let keys: Vec<Reverse<u64>> =
+        (0..map.len()).filter(|&i| map[i] > 0.0).map(|i| Reverse(dense_key(map[i], i))).collect();
+    let mut heap = BinaryHeap::from(keys);
+    let order = std::iter::from_fn(move || heap.pop().map(|Reverse(key)| (key & 0xffff_ffff) as usize));
+    let point = |i: usize| [(i % width) as f32, (i / width) as f32];
+    let pos = |i: usize| [(i % width) as f64, (i / width) as f64];
+    let hi = [width.saturating_sub(1) as f64, height.saturating_sub(1) as f64];
+    let grid = KeptGrid::new([0.0; 2], hi, nms.max(1) as f64, width * height);
+    let wanted = |i: usize| inside_border(point(i), width, height, border);
+    let chosen = greedy_nms(order, pos, grid, nms as f64, NMS_IOU as f64, wanted, k);
     Detections {
-        points: chosen.iter().map(|&i| points[i]).collect(),
-        scores: chosen.iter().map(|&i| scores[i]).collect(),
+        points: chosen.iter().map(|&i| point(i)).collect(),
+        scores: chosen.iter().map(|&i| map[i]).collect(),
         descriptors: None,
     }
 }
@@ -352,6 +394,33 @@ mod tests {
                     assert!(sc[kept[a - 1]] >= sc[i], "best first");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn lazy_dense_selection_equals_full_pipeline() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for trial in 0..60 {
+            let (w, h) = (rng.random_range(1..40), rng.random_range(1..40));
+            // Coarse values (ties), zeros, negatives and NaN.
+            let map: Vec<f32> = (0..w * h)
+                .map(|_| match rng.random_range(0..10) {
+                    0 => f32::NAN,
+                    1 => -0.5,
+                    2 => 0.0,
+                    _ => rng.random_range(1..8) as f32 / 8.0,
+                })
+                .collect();
+            let (nms, k, border) = (rng.random_range(0..9), rng.random_range(0..50), rng.random_range(0..4));
+            let (pts, sc) = dense_candidates(&map, w, h);
+            let full: Vec<usize> = box_nms(&pts, &sc, nms, NMS_IOU)
+                .into_iter()
+                .filter(|&i| inside_border(pts[i], w, h, border))
+                .take(k)
+                .collect();
+            let got = select_from_score_map(&map, w, h, nms, k, border);
+            assert_eq!(got.points, full.iter().map(|&i| pts[i]).collect::<Vec<_>>(), "trial {trial}");
+            assert_eq!(got.scores, full.iter().map(|&i| sc[i]).collect::<Vec<_>>(), "trial {trial}");
         }
     }
 
