@@ -42,7 +42,7 @@ pub fn to_f64(p: [f32; 2]) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_mapping::Affine;
+    use crate::test_mapping::{Affine, PartlyUndefined};
 
     #[test]
     fn inside_uses_half_pixel_bounds() {
@@ -73,5 +73,14 @@ mod tests {
             Detections { points: vec![[9.0, 0.0], [9.5, 0.0]], scores: vec![0.5, 0.4], descriptors: None };
         let s = shared_in_b(&det_b, &m, 10);
         assert_eq!(s.iter().map(|x| x.0).collect::<Vec<_>>(), vec![1]);
+    }
+
+    #[test]
+    fn undefined_mapping_drops_points() {
+        let m = PartlyUndefined { inner: Affine::translation([0.0, 0.0], [50, 50], [50, 50]), cut: 10.0 };
+        let det =
+            Detections { points: vec![[5.0, 5.0], [20.0, 5.0]], scores: vec![0.9, 0.1], descriptors: None };
+        assert_eq!(shared_in_a(&det, &m, 10).iter().map(|s| s.0).collect::<Vec<_>>(), vec![1]);
+        assert_eq!(shared_in_b(&det, &m, 10).iter().map(|s| s.0).collect::<Vec<_>>(), vec![1]);
     }
 }

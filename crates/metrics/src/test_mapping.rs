@@ -33,3 +33,25 @@ impl ImageMapping for Affine {
         self.size_b
     }
 }
+
+/// `inner`, but undefined (`None`) wherever the source point has `x < cut` — like a fisheye warp
+/// beyond the model's invertible range.
+pub struct PartlyUndefined {
+    pub inner: Affine,
+    pub cut: f64,
+}
+
+impl ImageMapping for PartlyUndefined {
+    fn forward(&self, a: [f64; 2]) -> Option<[f64; 2]> {
+        (a[0] >= self.cut).then(|| self.inner.forward(a)).flatten()
+    }
+    fn inverse(&self, b: [f64; 2]) -> Option<[f64; 2]> {
+        (b[0] >= self.cut).then(|| self.inner.inverse(b)).flatten()
+    }
+    fn size_a(&self) -> [u32; 2] {
+        self.inner.size_a
+    }
+    fn size_b(&self) -> [u32; 2] {
+        self.inner.size_b
+    }
+}
