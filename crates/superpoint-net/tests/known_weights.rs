@@ -86,7 +86,11 @@ fn write(path: &Path, t: &Named) {
 #[test]
 fn hand_set_weights_give_hand_computed_outputs() {
     let (w, h) = (24usize, 16usize);
-    let pix: Vec<f32> = (0..w * h).map(|i| ((i % w * 7 + i / w * 3) % 17) as f32 / 16.0 * 0.9).collect();
+    // per-cell contrast so that some cell maxima fall in (0.25, 0.5), where the BN order matters
+    let scale = [0.3f32, 0.6, 0.9, 0.4, 1.0, 0.2];
+    let pix: Vec<f32> = (0..w * h)
+        .map(|i| ((i % w * 7 + i / w * 3) % 17) as f32 / 16.0 * scale[(i / w / 8) * 3 + i % w / 8])
+        .collect();
     let x = Tensor::from_slice(&pix).view([1, 1, h as i64, w as i64]);
     let dir = tempfile::tempdir().unwrap();
     for layout in [Layout::MagicLeap, Layout::Rpautrat] {
