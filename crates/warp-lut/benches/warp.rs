@@ -5,11 +5,15 @@
 //!   `benches/cv2_remap_peer.py` times `cv2.remap` on the same maps and images in the same run.
 //! - `lut/build_2000_256`: the 2000-warp bank at 256×256 built and written to a LUT file.
 //! - `lut/load_2000_256`: opening (mmap) and fully verifying that file.
+//! - `lut/compute_2000_256`: the maps of the same bank computed in memory only (no file), to
+//!   separate computing from writing.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use fisheye_camera::FisheyeCamera;
+use fisheye_camera::{Camera, FisheyeCamera};
 use image::{GrayImage, Luma};
+use rayon::prelude::*;
 use std::path::PathBuf;
+use warp_lut::lut::fill_maps;
 use warp_lut::{
     remap_f32, remap_u8, FisheyeWarp, GrayF32, LutFile, PixelMapBuf, WarpBank, WarpParams, WarpSampling,
 };
@@ -75,6 +79,21 @@ fn lut(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("build_2000_256", |b| b.iter(|| LutFile::build(&path, &cam, &bank).unwrap()));
     g.bench_function("load_2000_256", |b| b.iter(|| LutFile::open_for(&path, &cam, &bank).unwrap().len()));
+    let rays = cam.unproject_grid_f64();
+    let warps: Vec<FisheyeWarp> =
+        bank.warps.iter().map(|&p| FisheyeWarp::new(cam.clone(), p).unwrap()).collect();
+    g.bench_function("compute_2000_256", |b| {
+        b.iter(|| {
+            warps.par_iter().for_each_init(
+                || vec![[0f32; 2]; 2 * rays.len()],
+                |buf, w| {
+                    let (wm, um) = buf.split_at_mut(rays.len());
+                    fill_maps(w, &rays, wm, um);
+                    black_box(&buf[0]);
+                },
+            )
+        })
+    });
     g.finish();
 }
 
