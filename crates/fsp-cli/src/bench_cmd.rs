@@ -594,11 +594,24 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
             datasets::pairs::export(dir, &pairs)?;
             eprintln!("exported {} pairs to {}", pairs.len(), dir.display());
         }
+        let warp_figure =
+            pairs.iter().find(|p| p.warp.is_some() && p.size() == [args.rep_side; 2]).map(|p| {
+                let warp = warp_lut::FisheyeWarp::new(p.camera.clone(), p.warp.expect("viewpoint pair"))?;
+                let (fig, mean) = crate::warp_cmd::figure3(&p.image_a, &warp);
+                eprintln!(
+                    "Figure 3 ({}): mean |original − unwarped| inside the mask {mean:.2} grey levels",
+                    p.name
+                );
+                anyhow::Ok(("figure3_warp.png".to_string(), image::DynamicImage::ImageLuma8(fig).to_rgb8()))
+            });
         let p256 = robotcar_pairs(pairs.clone(), args.rep_side)?;
         let p512 = robotcar_pairs(pairs, args.match_side)?;
         let rep =
             evaluate(&methods, &p256, "robotcar", Protocol::Repeatability, &[4, 8], 300, common, &clock)?;
-        let mc = evaluate(&methods, &p512, "robotcar", Protocol::Matching, &[8], 300, common, &clock)?;
+        let mut mc = evaluate(&methods, &p512, "robotcar", Protocol::Matching, &[8], 300, common, &clock)?;
+        if let Some(fig) = warp_figure {
+            mc.figures.push(fig?);
+        }
         Ok((rep, mc))
     })?;
     let config = serde_json::json!({

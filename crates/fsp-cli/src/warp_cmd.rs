@@ -207,10 +207,17 @@ fn concat_horizontal(panels: &[GrayImage], gap: u32) -> GrayImage {
     out
 }
 
+/// The paper's Figure 3 as one image (original | warped | unwarped | |difference|) and the mean
+/// |original − unwarped| inside the mask, grey levels.
+pub fn figure3(grey: &GrayImage, warp: &FisheyeWarp) -> (GrayImage, f64) {
+    let (panels, mean) = figure_panels(grey, warp);
+    (concat_horizontal(&panels, 4), mean)
+}
+
 pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
-    let (panels, mean) = figure_panels(&grey, &warp);
-    write_png(&args.out, &concat_horizontal(&panels, 4))?;
+    let (figure, mean) = figure3(&grey, &warp);
+    write_png(&args.out, &figure)?;
     println!(
         "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
         args.out.display()

@@ -114,6 +114,7 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     // The identity warp goes through π(π⁻¹(x)): exact to the solver's precision.
     assert!(value(&r, "sift", "viewpoint", "RMSE", 8) < 1e-6);
     assert!(exported.join("pairs.json").is_file());
+    assert!(rc_out.join("figure3_warp.png").is_file(), "the Figure 3 warp figure is part of the report");
 
     // Same inputs and seed → identical report.json.
     let again = tmp.path().join("rc2");
