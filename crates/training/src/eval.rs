@@ -110,6 +110,32 @@ pub fn evaluate(
     })
 }
 
+/// A Markdown table: one row per method, AP of the whole set then per shape type (`–` where a type
+/// has no ground truth), then precision/recall with every detection kept.
+pub fn markdown_table(results: &[MethodResult]) -> String {
+    let kinds: Vec<ShapeKind> = ShapeKind::ALL
+        .into_iter()
+        .filter(|k| results.iter().any(|r| r.per_type.get(k).is_some_and(|s| s.ground_truth > 0)))
+        .collect();
+    let fmt =
+        |s: Option<&PrSummary>| s.and_then(|s| s.ap).map(|v| format!("{v:.3}")).unwrap_or_else(|| "–".into());
+    let mut out = String::from("| method | mAP (all) |");
+    for k in &kinds {
+        out.push_str(&format!(" {k} |"));
+    }
+    out.push_str(" precision | recall |\n|---|---|");
+    out.push_str(&"---|".repeat(kinds.len() + 2));
+    out.push('\n');
+    for r in results {
+        out.push_str(&format!("| {} | {} |", r.method, fmt(Some(&r.all))));
+        for k in &kinds {
+            out.push_str(&format!(" {} |", fmt(r.per_type.get(k))));
+        }
+        out.push_str(&format!(" {:.3} | {:.3} |\n", r.all.precision, r.all.recall));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

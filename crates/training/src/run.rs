@@ -3,7 +3,7 @@
 //! resume, and at the end the final weights, the loss curve and the held-out evaluation.
 //!
 //! Run directory: `config.json`, `log.jsonl`, `checkpoints/`, `magicpoint.safetensors`,
-//! `loss_curve.png`, `eval.json`, `report.json`.
+//! `loss_curve.png`, `eval.json` + `eval.md` (AP table), `report.json`.
 
 use crate::adam::Adam;
 use crate::checkpoint;
@@ -182,6 +182,7 @@ fn finish(
     let eval = if cfg.eval.enable { Some(run_eval(cfg, net)?) } else { None };
     if let Some(e) = &eval {
         atomic_file::write_bytes(&run.join("eval.json"), &serde_json::to_vec_pretty(e)?)?;
+        atomic_file::write_bytes(&run.join("eval.md"), crate::eval::markdown_table(e).as_bytes())?;
     }
     let imgs = (n as usize * cfg.batch) as f64;
     let report = Report {
