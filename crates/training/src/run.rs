@@ -30,11 +30,11 @@ pub struct Report {
     pub final_loss: f64,
     /// Mean loss of the last 10 % of the steps.
     pub final_loss_mean: f64,
-    /// Images per second of the train step alone (waiting for data excluded), over this session.
+    /// Images per second of the train step alone (waiting for data excluded), over the whole log.
     pub train_images_per_s: f64,
-    /// Images per second of the generator on its thread, over this session.
+    /// Images per second of the generator on its own thread, over the whole log.
     pub generator_images_per_s: f64,
-    /// Fraction of step time spent waiting for data, over this session.
+    /// Fraction of step time spent waiting for data, over the whole log.
     pub data_wait_fraction: f64,
     pub wall_seconds: f64,
     pub eval: Option<Vec<MethodResult>>,
@@ -122,7 +122,6 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_position(start);
-    let (mut train_s, mut wait_s, mut gen_s, mut n_steps) = (0.0f64, 0.0f64, 0.0f64, 0u64);
     if start < cfg.steps {
         let producer = shapes_producer(cfg.data.clone(), cfg.seed, cfg.batch, start, cfg.steps, cfg.prefetch);
         for step in start..cfg.steps {
@@ -150,10 +149,6 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
                 data_wait_seconds: wait,
                 gen_seconds: batch.gen_seconds,
             })?;
-            train_s += step_seconds - wait;
-            wait_s += wait;
-            gen_s += batch.gen_seconds;
-            n_steps += 1;
             bar.set_message(format!("loss {value:.4}"));
             bar.inc(1);
             if (step + 1) % cfg.checkpoint_every == 0 || step + 1 == cfg.steps {
@@ -162,17 +157,10 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
         }
     }
     bar.finish();
-    finish(&cfg, run, &mut net, t0, (train_s, wait_s, gen_s, n_steps))
+    finish(&cfg, run, &mut net, t0)
 }
 
-fn finish(
-    cfg: &TrainConfig,
-    run: &Path,
-    net: &mut SuperPointNet,
-    t0: Instant,
-    times: (f64, f64, f64, u64),
-) -> Result<Report> {
-    let (train_s, wait_s, gen_s, n) = times;
+fn finish(cfg: &TrainConfig, run: &Path, net: &mut SuperPointNet, t0: Instant) -> Result<Report> {
     net.save(&run.join("magicpoint.safetensors"))?;
     let records = log::read(&run.join("log.jsonl"))?;
     let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
@@ -184,7 +172,10 @@ fn finish(
         atomic_file::write_bytes(&run.join("eval.json"), &serde_json::to_vec_pretty(e)?)?;
         atomic_file::write_bytes(&run.join("eval.md"), crate::eval::markdown_table(e).as_bytes())?;
     }
-    let imgs = (n as usize * cfg.batch) as f64;
+    let imgs = (records.len() * cfg.batch) as f64;
+    let wait_s: f64 = records.iter().map(|r| r.data_wait_seconds).sum();
+    let train_s: f64 = records.iter().map(|r| r.step_seconds).sum::<f64>() - wait_s;
+    let gen_s: f64 = records.iter().map(|r| r.gen_seconds).sum();
     let report = Report {
         steps: cfg.steps,
         batch: cfg.batch,
