@@ -22,6 +22,9 @@ pub struct DemoArgs {
     /// JSON overrides of the demo preset (as `train --config`).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// MagicPoint weights to label with instead of training MagicPoint first.
+    #[arg(long)]
+    pub magicpoint: Option<PathBuf>,
     /// Continue an interrupted demo in `--out`.
     #[arg(long)]
     pub resume: bool,
@@ -80,7 +83,7 @@ pub fn demo(args: DemoArgs) -> Result<()> {
 
     let t = Instant::now();
     eprintln!("== 1/4 train FisheyeSuperPoint (fisheye mode)");
-    let fish = run_train(&train_args(&args, Mode::Fisheye, out.join("fisheye"), None))?;
+    let fish = run_train(&train_args(&args, Mode::Fisheye, out.join("fisheye"), args.magicpoint.clone()))?;
     lap("train_fisheye_s", t);
     let t = Instant::now();
     eprintln!("== 2/4 train the SuperPoint baseline (homographic mode, same MagicPoint)");

@@ -297,8 +297,9 @@ fn superpoint_stage(
         Some((_, c)) => Some(c.square_resized(sp.size)?),
         None => None,
     };
-    let validator = match (&data.camera, sp.validation.every > 0 || sp.validation.images > 0) {
-        (Some((_, cam)), true) if sp.validation.images > 0 => {
+    // validation pairs are fisheye pairs: they need the camera (any mode)
+    let validator = match &data.camera {
+        Some((_, cam)) if sp.validation.images > 0 => {
             let pool = if data.held_out.is_empty() { &data.train } else { &data.held_out };
             if data.held_out.is_empty() {
                 eprintln!("validation: no held-out images (--every 1); validating on training images");
@@ -333,8 +334,8 @@ fn superpoint_stage(
     };
     let report = train_superpoint(job, dir, RunOptions { resume, progress: !args.quiet })?;
     eprintln!(
-        "SuperPoint: final loss {:.4}, {:.2} images/s (train step, 256² equivalent at this size)",
-        report.final_loss, report.train_images_per_s
+        "SuperPoint: final loss {:.4}; train step {:.2} network images/s at {}² (2 per pair)",
+        report.final_loss, report.train_images_per_s, sp.size
     );
     Ok(report)
 }

@@ -79,20 +79,20 @@ impl PipelineConfig {
         PipelineConfig {
             rounds: 1,
             magicpoint: TrainConfig {
-                steps: 300,
+                steps: 200,
                 batch: 8,
-                checkpoint_every: 100,
+                checkpoint_every: 50,
                 eval: crate::config::EvalConfig { count: 50, ..paper.magicpoint.eval.clone() },
                 ..paper.magicpoint
             },
             adaptation: AdaptStageConfig { num: 10, ..AdaptStageConfig::default() },
             superpoint: SuperPointConfig {
-                steps: 120,
+                steps: 100,
                 batch: 1,
-                checkpoint_every: 40,
+                checkpoint_every: 50,
                 bank_warps: 60,
                 init_from_detector: true,
-                validation: ValidationConfig { every: 60, images: 4, ..ValidationConfig::default() },
+                validation: ValidationConfig { every: 50, images: 4, ..ValidationConfig::default() },
                 ..SuperPointConfig::default()
             },
         }
