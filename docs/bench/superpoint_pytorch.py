@@ -11,7 +11,9 @@ conv -> ReLU -> BatchNorm(eps 1e-3) blocks), same outputs and losses:
       descriptor hinge loss with rpautrat's dot-product normalisation (lambda_d 0.05, lambda 1e4),
       backward, Adam step.
 
-Run:  $FSP_PYTHON docs/bench/superpoint_pytorch.py [--samples 10] [--channels-last]
+Run:  $FSP_PYTHON docs/bench/superpoint_pytorch.py [--samples 10] [--channels-last] [--threads N]
+(the training step runs half as many samples). Wall and process CPU time are printed; the Rust
+counterpart of the CPU-time figures is `cargo run --release -p superpoint-net --example bench_cpu`.
 """
 import argparse
 import statistics
@@ -73,14 +75,22 @@ def descriptor_loss(da, db, positive, mask, lambda_d=0.05, mp=1.0, mn=0.2):
 
 
 def timeit(fn, samples, warmup=2):
+    """(median wall, mean wall, mean process CPU time) per call, seconds."""
     for _ in range(warmup):
         fn()
     ts = []
+    c0 = time.process_time()
     for _ in range(samples):
         t0 = time.perf_counter()
         fn()
         ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), statistics.mean(ts)
+    cpu = (time.process_time() - c0) / samples
+    return statistics.median(ts), statistics.mean(ts), cpu
+
+
+def report(name, t):
+    med, mean, cpu = t
+    print(f"{name:24s} median {med * 1e3:8.1f} ms   mean {mean * 1e3:8.1f} ms   cpu {cpu * 1e3:8.1f} ms")
 
 
 def main():
@@ -88,7 +98,10 @@ def main():
     ap.add_argument("--samples", type=int, default=10)
     ap.add_argument("--channels-last", action="store_true", help="channels-last memory format")
     ap.add_argument("--only", default="", help="comma-separated case names (default: all)")
+    ap.add_argument("--threads", type=int, default=0, help="torch.set_num_threads (default: torch's)")
     args = ap.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     fmt = torch.channels_last if args.channels_last else torch.contiguous_format
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, format {fmt}")
@@ -104,8 +117,7 @@ def main():
             with torch.no_grad():
                 dense(model, x)
 
-        med, mean = timeit(fwd, args.samples)
-        print(f"{name:24s} median {med * 1e3:8.1f} ms   mean {mean * 1e3:8.1f} ms")
+        report(name, timeit(fwd, args.samples))
 
     name = "train_step/b8_120x160"
     if only and name not in only:
@@ -130,8 +142,7 @@ def main():
         loss.backward()
         opt.step()
 
-    med, mean = timeit(step, args.samples)
-    print(f"{name:24s} median {med * 1e3:8.1f} ms   mean {mean * 1e3:8.1f} ms")
+    report(name, timeit(step, max(1, (args.samples + 1) // 2)))
 
 
 if __name__ == "__main__":

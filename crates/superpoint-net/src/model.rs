@@ -32,7 +32,7 @@ impl Block {
     fn forward_t(&self, x: &Tensor, train: bool) -> Tensor {
         let mut y = self.conv.forward(x);
         if self.spec.relu {
-            y = y.relu();
+            y = y.relu_();
         }
         if let Some(bn) = &self.bn {
             y = bn.forward_t(&y, train);

@@ -45,28 +45,43 @@ pub struct Trainer {
     pub net: SuperPointNet,
     pub opt: nn::Optimizer,
     pub loss: LossConfig,
+    channels_last: bool,
 }
 
 impl Trainer {
     /// Adam (β = 0.9, 0.999, no weight decay) with learning rate `lr` (rpautrat: 1e-3 MagicPoint, 1e-4 SuperPoint).
     pub fn new(net: SuperPointNet, lr: f64, loss: LossConfig) -> Result<Trainer> {
-        // channels-last weights and inputs: PyTorch measures about half the step time on this CPU
+        let opt = nn::Adam::default().build(&net.vs, lr)?;
+        Ok(Trainer { net, opt, loss, channels_last: false })
+    }
+
+    /// Train in channels-last memory (weights and inputs). Off by default: on this 2-core CPU the
+    /// single-thread step took about 10 % more CPU time than NCHW (2.65–3.25 s vs 2.46–2.72 s, batch 8
+    /// at 120×160), while inference gains from it.
+    pub fn with_channels_last(mut self) -> Trainer {
         tch::no_grad(|| {
-            for mut v in net.vs.trainable_variables() {
+            for mut v in self.net.vs.trainable_variables() {
                 if v.dim() == 4 {
                     let cl = to_channels_last(&v);
                     v.set_data(&cl);
                 }
             }
         });
-        let opt = nn::Adam::default().build(&net.vs, lr)?;
-        Ok(Trainer { net, opt, loss })
+        self.channels_last = true;
+        self
     }
 
     /// Losses of a batch in training mode (batch-norm uses batch statistics), with gradients.
     pub fn losses(&self, batch: &TrainBatch) -> Result<(Tensor, StepLosses)> {
         let dev = self.net.device();
-        let input = |t: &Tensor| to_channels_last(&t.to_device(dev).to_kind(Kind::Float));
+        let input = |t: &Tensor| {
+            let t = t.to_device(dev).to_kind(Kind::Float);
+            if self.channels_last {
+                to_channels_last(&t)
+            } else {
+                t
+            }
+        };
         let out_a = self.net.forward_t(&input(&batch.a.image), true);
         let det_a =
             detector_loss(&out_a.logits, &batch.a.labels.to_device(dev), &batch.a.valid.to_device(dev));
