@@ -11,15 +11,22 @@ use rayon::prelude::*;
 pub type GrayF32 = ImageBuffer<Luma<f32>, Vec<f32>>;
 
 /// Outputs with at least this many pixels are remapped on several threads (row blocks).
-const PARALLEL_MIN_PIXELS: usize = 1 << 17;
-/// Rows per rayon task.
-const ROWS_PER_TASK: usize = 32;
+const PARALLEL_MIN_PIXELS: usize = 1 << 13;
+/// Map entries per rayon task (at most; small outputs are split into at least [`MIN_TASKS`] tasks).
+const ENTRIES_PER_TASK: usize = 1 << 15;
+/// Tasks a parallel remap is split into at least, so that every thread gets work.
+const MIN_TASKS: usize = 8;
 
 /// A pixel type that can be interpolated.
 pub trait Sample: Copy + Send + Sync + Default + 'static {
     fn to_f32(self) -> f32;
     /// From an interpolated value (for `u8`: `floor(v + 0.5)`, saturating).
     fn from_f32(v: f32) -> Self;
+    /// [`Sample::from_f32`] of a bilinear blend of four finite samples (the interior fast path).
+    #[inline(always)]
+    fn from_blend(v: f32) -> Self {
+        Self::from_f32(v)
+    }
 }
 
 /// `u8 → f32` by table: a load is cheaper than an integer-to-float conversion in the hot loop.
@@ -47,6 +54,14 @@ impl Sample for u8 {
         } else {
             r as u8 // saturating
         }
+    }
+    #[inline(always)]
+    fn from_blend(v: f32) -> Self {
+        // A convex blend of values in [0, 255] lies in [0, 255] up to rounding, so 0.5 ≤ r < 256.
+        let r = v + 0.5;
+        debug_assert!((0.0..256.0).contains(&r));
+        // SAFETY: r is finite and in [0, 256) (see above); truncation = floor for r ≥ 0.
+        unsafe { r.to_int_unchecked::<i32>() as u8 }
     }
 }
 
@@ -78,16 +93,16 @@ pub fn remap_f32(src: &GrayF32, map: PixelMap<'_>) -> GrayF32 {
 }
 
 /// Remap the row-major `src` (`src_size = [W, H]`) into `out` (length = the map's W·H).
-/// Large outputs run on rayon row blocks.
+/// All but tiny outputs run on rayon blocks of rows.
 pub fn remap_into<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>, out: &mut [T]) {
     let [sw, sh] = src_size;
     assert_eq!(src.len(), sw as usize * sh as usize, "remap: source length is not W·H");
     let xy = map.as_slice();
     assert_eq!(out.len(), xy.len(), "remap: output length differs from the map's");
-    let row = map.size()[0].max(1) as usize;
     if xy.len() >= PARALLEL_MIN_PIXELS {
-        out.par_chunks_mut(row * ROWS_PER_TASK)
-            .zip(xy.par_chunks(row * ROWS_PER_TASK))
+        let chunk = xy.len().div_ceil(MIN_TASKS).min(ENTRIES_PER_TASK);
+        out.par_chunks_mut(chunk)
+            .zip(xy.par_chunks(chunk))
             .for_each(|(o, m)| remap_run(src, sw as usize, sh as usize, m, o));
     } else {
         remap_run(src, sw as usize, sh as usize, xy, out);
@@ -143,7 +158,7 @@ fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: 
             let (fx, fy) = (wx[i], wy[i]);
             let top = a + (b - a) * fx;
             let bottom = c + (d - c) * fx;
-            *o = T::from_f32(top + (bottom - top) * fy);
+            *o = T::from_blend(top + (bottom - top) * fy);
         }
     }
 }
