@@ -79,7 +79,7 @@ impl PipelineConfig {
         PipelineConfig {
             rounds: 1,
             magicpoint: TrainConfig {
-                steps: 200,
+                steps: 100,
                 batch: 8,
                 checkpoint_every: 50,
                 eval: crate::config::EvalConfig { count: 50, ..paper.magicpoint.eval.clone() },
