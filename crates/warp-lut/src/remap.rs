@@ -29,21 +29,10 @@ pub trait Sample: Copy + Send + Sync + Default + 'static {
     }
 }
 
-/// `u8 → f32` by table: a load is cheaper than an integer-to-float conversion in the hot loop.
-static U8_TO_F32: [f32; 256] = {
-    let mut t = [0f32; 256];
-    let mut i = 0;
-    while i < 256 {
-        t[i] = i as f32;
-        i += 1;
-    }
-    t
-};
-
 impl Sample for u8 {
     #[inline(always)]
     fn to_f32(self) -> f32 {
-        U8_TO_F32[self as usize]
+        self as f32
     }
     #[inline(always)]
     fn from_f32(v: f32) -> Self {
@@ -109,44 +98,66 @@ pub fn remap_into<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>, o
     }
 }
 
-/// Map entries per block of the kernel's two passes.
+/// Map entries per block of the kernel's passes.
 const BLOCK: usize = 256;
-/// Marks an entry that is not on the fast path.
-const SLOW: u32 = u32::MAX;
 
-/// The single-threaded kernel over a run of map entries, in blocks of two passes: the first
-/// (branch-free, vectorisable) computes the top-left tap index and the weights of every entry whose
-/// four taps are inside the source (`0 ≤ x < W−1`, `0 ≤ y < H−1`; NaN fails), the second gathers
-/// and interpolates; other entries take [`border_sample`].
+/// The single-threaded kernel over a run of map entries: the AVX2 build of [`remap_kernel`] where
+/// the CPU has it, the baseline build otherwise (same operations, no fused multiply-add: same results).
 fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
-    if sw == 0 || sh == 0 {
-        out.fill(T::default());
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { remap_run_avx2(src, sw, sh, map, out) };
+    }
+    remap_kernel(src, sw, sh, map, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn remap_run_avx2<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
+    remap_kernel(src, sw, sh, map, out)
+}
+
+/// The kernel, in blocks of three passes: the first (branch-free, vectorisable) computes the
+/// top-left tap index and the weights of every entry whose four taps are inside the source
+/// (`0 ≤ x < W−1`, `0 ≤ y < H−1`; NaN fails; other entries get tap 0 and are flagged), the second
+/// (branch-free) gathers and interpolates every entry, the third redoes the flagged ones with
+/// [`border_sample`].
+#[inline(always)]
+fn remap_kernel<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
+    if sw < 2 || sh < 2 {
+        // No entry has four taps inside.
+        for (o, &[x, y]) in out.iter_mut().zip(map) {
+            *o = border_sample(src, sw, sh, x, y);
+        }
         return;
     }
-    assert!(sw * sh < SLOW as usize, "source image too large for 32-bit tap indices");
+    assert!(sw * sh < u32::MAX as usize, "source image too large for 32-bit tap indices");
     let (xmax, ymax) = ((sw - 1) as f32, (sh - 1) as f32);
     let mut idx = [0u32; BLOCK];
+    let mut slow = [false; BLOCK];
     let mut wx = [0f32; BLOCK];
     let mut wy = [0f32; BLOCK];
     for (m, o) in map.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-        for (((&[x, y], k), fx), fy) in m.iter().zip(idx.iter_mut()).zip(wx.iter_mut()).zip(wy.iter_mut()) {
+        let mut any_slow = false;
+        for ((((&[x, y], k), fx), fy), sl) in
+            m.iter().zip(idx.iter_mut()).zip(wx.iter_mut()).zip(wy.iter_mut()).zip(slow.iter_mut())
+        {
             let fast = (x >= 0.0) & (y >= 0.0) & (x < xmax) & (y < ymax);
             let (xs, ys) = if fast { (x, y) } else { (0.0, 0.0) };
             // SAFETY: 0 ≤ xs < W − 1 and 0 ≤ ys < H − 1 are finite and fit in i32.
             let (x0, y0) = unsafe { (xs.to_int_unchecked::<i32>(), ys.to_int_unchecked::<i32>()) };
             *fx = xs - x0 as f32;
             *fy = ys - y0 as f32;
-            *k = if fast { y0 as u32 * sw as u32 + x0 as u32 } else { SLOW };
+            *k = y0 as u32 * sw as u32 + x0 as u32;
+            *sl = !fast;
+            any_slow |= !fast;
         }
-        for (i, (o, &[x, y])) in o.iter_mut().zip(m).enumerate() {
-            let k = idx[i];
-            if k == SLOW {
-                *o = border_sample(src, sw, sh, x, y);
-                continue;
-            }
-            let k = k as usize;
+        for (i, o) in o.iter_mut().enumerate() {
+            let k = idx[i] as usize;
             debug_assert!(k + sw + 1 < src.len());
-            // SAFETY: the fast test gave x0 + 1 < W and y0 + 1 < H, so every index is below W·H.
+            // SAFETY: fast entries have x0 + 1 < W and y0 + 1 < H, the others tap 0 (W, H ≥ 2), so
+            // every index is below W·H.
             let (a, b, c, d) = unsafe {
                 (
                     src.get_unchecked(k).to_f32(),
@@ -159,6 +170,11 @@ fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: 
             let top = a + (b - a) * fx;
             let bottom = c + (d - c) * fx;
             *o = T::from_blend(top + (bottom - top) * fy);
+        }
+        if any_slow {
+            for ((o, &[x, y]), _) in o.iter_mut().zip(m).zip(&slow).filter(|(_, &s)| s) {
+                *o = border_sample(src, sw, sh, x, y);
+            }
         }
     }
 }
@@ -241,6 +257,10 @@ mod tests {
         let mut seq = vec![0f32; (w * h) as usize];
         remap_run(img.as_raw(), w as usize, h as usize, map.view().as_slice(), &mut seq);
         assert_eq!(par, seq);
+        // The baseline build (used where the CPU lacks AVX2) gives the same results.
+        let mut base = vec![0f32; (w * h) as usize];
+        remap_kernel(img.as_raw(), w as usize, h as usize, map.view().as_slice(), &mut base);
+        assert_eq!(base, seq);
         for (i, &[x, y]) in map.view().as_slice().iter().enumerate() {
             let b: f32 = border_sample(img.as_raw(), w as usize, h as usize, x, y);
             assert!((b - seq[i]).abs() < 1e-3, "pixel {i}: {b} vs {}", seq[i]);
