@@ -456,36 +456,43 @@ fn size_of(results: &[ResultRecord], metric: &str) -> String {
         .map_or("–".into(), |r| format!("{}×{}", r.size[1], r.size[0]))
 }
 
-fn hpatches_tables(results: &[ResultRecord]) -> String {
-    let col = |h: &str, subset: &str, metric: &str, nms: u32| Column {
-        header: h.into(),
-        dataset: "hpatches".into(),
+/// A table column of `dataset`.
+fn col(dataset: &str, header: &str, subset: &str, metric: &str, nms: u32) -> Column {
+    Column {
+        header: header.into(),
+        dataset: dataset.into(),
         subset: subset.into(),
         metric: metric.into(),
         nms,
-    };
-    let t1 = markdown_table(
-        &format!(
-            "Table 1 — detector repeatability, HPatches ({}, k = 300)",
-            size_of(results, "repeatability")
-        ),
-        results,
-        &[
-            col("illum. NMS=4", "illumination", "repeatability", 4),
-            col("illum. NMS=8", "illumination", "repeatability", 8),
-            col("viewp. NMS=4", "viewpoint", "repeatability", 4),
-            col("viewp. NMS=8", "viewpoint", "repeatability", 8),
-        ],
-    );
+    }
+}
+
+/// Table 1 of the paper for one dataset: repeatability, illumination and viewpoint, NMS 4 and 8.
+fn repeatability_table(dataset: &str, label: &str, results: &[ResultRecord]) -> String {
+    let title =
+        format!("Table 1 — detector repeatability, {label} ({}, k = 300)", size_of(results, "repeatability"));
+    let columns: Vec<Column> = [("illum.", "illumination"), ("viewp.", "viewpoint")]
+        .iter()
+        .flat_map(|&(h, subset)| {
+            [4, 8].map(|nms| col(dataset, &format!("{h} NMS={nms}"), subset, "repeatability", nms))
+        })
+        .collect();
+    markdown_table(&title, results, &columns)
+}
+
+fn hpatches_tables(results: &[ResultRecord]) -> String {
     let t2 = markdown_table(
         &format!(
             "Table 2 — homography estimation correctness H_c, HPatches ({}, NMS = 8, k = 1000)",
             size_of(results, "H_c")
         ),
         results,
-        &[col("illumination", "illumination", "H_c", 8), col("viewpoint", "viewpoint", "H_c", 8)],
+        &[
+            col("hpatches", "illumination", "illumination", "H_c", 8),
+            col("hpatches", "viewpoint", "viewpoint", "H_c", 8),
+        ],
     );
-    format!("{t1}\n{t2}")
+    format!("{}\n{t2}", repeatability_table("hpatches", "HPatches", results))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -640,26 +647,6 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
 }
 
 fn robotcar_tables(results: &[ResultRecord]) -> String {
-    let col = |h: &str, subset: &str, metric: &str, nms: u32| Column {
-        header: h.into(),
-        dataset: "robotcar".into(),
-        subset: subset.into(),
-        metric: metric.into(),
-        nms,
-    };
-    let t1 = markdown_table(
-        &format!(
-            "Table 1 — detector repeatability, RobotCar ({}, k = 300)",
-            size_of(results, "repeatability")
-        ),
-        results,
-        &[
-            col("illum. NMS=4", "illumination", "repeatability", 4),
-            col("illum. NMS=8", "illumination", "repeatability", 8),
-            col("viewp. NMS=4", "viewpoint", "repeatability", 4),
-            col("viewp. NMS=8", "viewpoint", "repeatability", 8),
-        ],
-    );
     let t2 = markdown_table(
         &format!(
             "Table 2 — matching correctness M_c and RMSE (px), RobotCar ({}, NMS = 8, k = 300)",
@@ -667,13 +654,13 @@ fn robotcar_tables(results: &[ResultRecord]) -> String {
         ),
         results,
         &[
-            col("M_c illum.", "illumination", "M_c", 8),
-            col("M_c viewp.", "viewpoint", "M_c", 8),
-            col("RMSE illum.", "illumination", "RMSE", 8),
-            col("RMSE viewp.", "viewpoint", "RMSE", 8),
+            col("robotcar", "M_c illum.", "illumination", "M_c", 8),
+            col("robotcar", "M_c viewp.", "viewpoint", "M_c", 8),
+            col("robotcar", "RMSE illum.", "illumination", "RMSE", 8),
+            col("robotcar", "RMSE viewp.", "viewpoint", "RMSE", 8),
         ],
     );
-    format!("{t1}\n{t2}")
+    format!("{}\n{t2}", repeatability_table("robotcar", "RobotCar", results))
 }
 
 #[allow(clippy::too_many_arguments)]
