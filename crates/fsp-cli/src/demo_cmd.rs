@@ -14,6 +14,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use superpoint_net::DeviceChoice;
 
+/// The project's CPU-trained MagicPoint (`data/magicpoint/`), found from the source tree.
+const DEFAULT_MAGICPOINT: &str =
+    concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/magicpoint/magicpoint.safetensors");
+
 #[derive(Args, Clone)]
 pub struct DemoArgs {
     /// Output folder (training runs and reports).
@@ -22,7 +26,8 @@ pub struct DemoArgs {
     /// JSON overrides of the demo preset (as `train --config`).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// MagicPoint weights to label with instead of training MagicPoint first.
+    /// MagicPoint weights to label with (default: the project's committed MagicPoint when present,
+    /// else MagicPoint is trained first).
     #[arg(long)]
     pub magicpoint: Option<PathBuf>,
     /// Continue an interrupted demo in `--out`.
@@ -83,7 +88,11 @@ pub fn demo(args: DemoArgs) -> Result<()> {
 
     let t = Instant::now();
     eprintln!("== 1/4 train FisheyeSuperPoint (fisheye mode)");
-    let fish = run_train(&train_args(&args, Mode::Fisheye, out.join("fisheye"), args.magicpoint.clone()))?;
+    let magicpoint = args.magicpoint.clone().or_else(|| {
+        let p = Path::new(DEFAULT_MAGICPOINT);
+        p.exists().then(|| p.to_path_buf())
+    });
+    let fish = run_train(&train_args(&args, Mode::Fisheye, out.join("fisheye"), magicpoint))?;
     lap("train_fisheye_s", t);
     let t = Instant::now();
     eprintln!("== 2/4 train the SuperPoint baseline (homographic mode, same MagicPoint)");
