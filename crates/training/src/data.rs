@@ -106,3 +106,17 @@ pub fn shapes_producer(
 ) -> Prefetch<Batch> {
     Prefetch::start(start, end, capacity, move |step| make_batch(&cfg, seed, batch, step))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prefetch_yields_in_order_and_stops_at_the_first_error() {
+        let p = Prefetch::start(3, 7, 2, |s| if s == 5 { anyhow::bail!("bad {s}") } else { Ok(s * 10) });
+        assert_eq!(p.next().unwrap(), 30);
+        assert_eq!(p.next().unwrap(), 40);
+        assert!(p.next().unwrap_err().to_string().contains("bad 5"));
+        assert!(p.next().is_err());
+    }
+}

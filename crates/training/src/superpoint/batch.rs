@@ -2,9 +2,6 @@
 //! prepares the batches of steps `start..end` ahead of the training step.
 
 use super::pairs::Pair;
-use anyhow::Result;
-use std::sync::mpsc::{sync_channel, Receiver};
-use std::thread::JoinHandle;
 use superpoint_net::loss::{cell_labels, cell_valid, keypoint_map, pair_mask, stack_correspondences};
 use superpoint_net::tch::{Device, Kind, Tensor};
 use superpoint_net::train::DetTargets;
@@ -63,52 +60,6 @@ impl ShallowCopy for superpoint_net::loss::CellCorrespondence {
     }
 }
 
-/// A background producer of `make(step)` for `step` in `start..end`, in order, at most `capacity`
-/// results waiting. The first error stops it (and is returned by [`Prefetch::next`]). Dropping it
-/// stops the thread.
-pub struct Prefetch<T> {
-    rx: Option<Receiver<Result<T>>>,
-    handle: Option<JoinHandle<()>>,
-}
-
-impl<T: Send + 'static> Prefetch<T> {
-    pub fn start<F>(start: u64, end: u64, capacity: usize, make: F) -> Prefetch<T>
-    where
-        F: Fn(u64) -> Result<T> + Send + 'static,
-    {
-        let (tx, rx) = sync_channel(capacity.max(1));
-        let handle = std::thread::Builder::new()
-            .name("pair-producer".into())
-            .spawn(move || {
-                for step in start..end {
-                    let r = make(step);
-                    let failed = r.is_err();
-                    if tx.send(r).is_err() || failed {
-                        return;
-                    }
-                }
-            })
-            .expect("spawning the data thread");
-        Prefetch { rx: Some(rx), handle: Some(handle) }
-    }
-
-    /// The next result (blocks until it is ready).
-    pub fn next(&self) -> Result<T> {
-        let rx = self.rx.as_ref().expect("receiver present until drop");
-        rx.recv().map_err(|_| anyhow::anyhow!("the data thread stopped early"))?
-    }
-}
-
-impl<T> Drop for Prefetch<T> {
-    fn drop(&mut self) {
-        // Dropping the receiver makes a blocked `send` fail, so the thread ends.
-        self.rx.take();
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -147,14 +98,5 @@ mod tests {
         assert_eq!(pos.size(), vec![2, 16, 16]);
         // pair mask = every A cell × valid B cells: 16 × 8
         assert_eq!(mask.get(0).sum(Kind::Float).double_value(&[]), 16.0 * 8.0);
-    }
-
-    #[test]
-    fn prefetch_yields_in_order_and_stops_at_the_first_error() {
-        let p = Prefetch::start(3, 7, 2, |s| if s == 5 { anyhow::bail!("bad {s}") } else { Ok(s * 10) });
-        assert_eq!(p.next().unwrap(), 30);
-        assert_eq!(p.next().unwrap(), 40);
-        assert!(p.next().unwrap_err().to_string().contains("bad 5"));
-        assert!(p.next().is_err());
     }
 }

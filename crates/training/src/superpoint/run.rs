@@ -8,13 +8,14 @@
 //! Run directory: `config.json` (what the run depends on), `log.jsonl`, `checkpoints/`,
 //! `superpoint.safetensors`, `loss_curve.png`, `report.json`.
 
-use super::batch::{batch_tensors, Prefetch};
+use super::batch::batch_tensors;
 use super::config::SuperPointConfig;
 use super::images::TrainImage;
 use super::pairs::{step_pairs, Warper};
 use super::validate::{ValidationScores, Validator};
 use crate::adam::Adam;
 use crate::checkpoint;
+use crate::data::Prefetch;
 use crate::log::{self, LogWriter, Stepped};
 use crate::run::RunOptions;
 use anyhow::{bail, Context, Result};
