@@ -70,6 +70,6 @@ mod tests {
         assert_eq!(*fig.get_pixel(1, 2), GREEN);
         assert_eq!(*fig.get_pixel(13, 5), GREEN);
         assert_eq!(*fig.get_pixel(10, 0), RED);
-        assert_eq!(*fig.get_pixel(5, 7), Rgb([0, 0, 0]), "pixels off every line stay black");
+        assert_eq!(*fig.get_pixel(2, 7), Rgb([0, 0, 0]), "pixels off every line and mark stay black");
     }
 }
