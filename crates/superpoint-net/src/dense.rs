@@ -21,8 +21,16 @@ fn depth_to_space(p: &Tensor, n: i64, hc: i64, wc: i64) -> Tensor {
 
 /// The same values in channels-last memory (NHWC strides, NCHW sizes): what oneDNN convolutions
 /// run fastest on (PyTorch measures 0.73× the NCHW time for this network).
+///
+/// The strides are always PyTorch's canonical channels-last ones, `[C·H·W, 1, W·C, C]`, also for
+/// size-1 dimensions. (A permute–contiguous–permute round trip leaves a 1-channel kernel with
+/// NCHW-looking strides `[9, 9, 3, 1]`; libtorch then does not treat it as channels-last, and the
+/// first convolution of a training step fell back to a slow path: the whole MagicPoint step took
+/// about 1.3× PyTorch's instead of 0.9×.)
 pub fn to_channels_last(t: &Tensor) -> Tensor {
-    t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
+    let size = t.size();
+    let [_, c, h, w] = size[..] else { panic!("to_channels_last needs a 4-D tensor, got {size:?}") };
+    t.permute([0, 2, 3, 1]).contiguous().as_strided(size.as_slice(), [c * h * w, 1, w * c, c], None)
 }
 
 /// L2-normalise along dim 1 (`x / max(‖x‖, 1e-12)`, as `torch.nn.functional.normalize`).
@@ -66,8 +74,23 @@ mod tests {
         let ps = t.softmax(1, Kind::Float).narrow(1, 0, 64).pixel_shuffle(8).squeeze_dim(1);
         assert!(ps.allclose(&p, 1e-6, 1e-7, false));
         // channels-last input gives the same map
-        let cl = t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2]);
+        let cl = to_channels_last(&t);
         assert!(logits_to_prob(&cl).equal(&p));
+    }
+
+    #[test]
+    fn channels_last_has_canonical_strides_and_same_values() {
+        for size in [[2i64, 3, 4, 5], [64, 1, 3, 3], [3, 7, 1, 1], [1, 1, 5, 6]] {
+            let t = Tensor::randn(size, (Kind::Float, Device::Cpu));
+            let cl = to_channels_last(&t);
+            let [_, c, h, w] = size;
+            assert_eq!(cl.stride(), vec![c * h * w, 1, w * c, c], "{size:?}");
+            assert_eq!(cl.size(), t.size());
+            assert!(cl.equal(&t));
+            // idempotent, also on a tensor that already is channels-last
+            assert_eq!(to_channels_last(&cl).stride(), cl.stride());
+            assert!(to_channels_last(&cl).equal(&t));
+        }
     }
 
     #[test]

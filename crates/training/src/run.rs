@@ -17,6 +17,7 @@ use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 use superpoint_net::arch::{Arch, Layout};
+use superpoint_net::dense::to_channels_last as channels_last;
 use superpoint_net::loss::detector_loss;
 use superpoint_net::tch::{self, Tensor};
 use superpoint_net::{InferenceNet, SuperPointDetector, SuperPointNet};
@@ -45,10 +46,6 @@ pub struct Report {
 pub struct RunOptions {
     pub resume: bool,
     pub progress: bool,
-}
-
-fn channels_last(t: &Tensor) -> Tensor {
-    t.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
 }
 
 /// Store every 4-D variable (the convolution kernels) in channels-last memory, so the
