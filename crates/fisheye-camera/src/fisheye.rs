@@ -88,31 +88,54 @@ impl FisheyeCamera {
     }
 }
 
+/// Points per block of [`FisheyeCamera::project_block`].
+pub const PROJECT_BLOCK: usize = 64;
+
+impl FisheyeCamera {
+    /// [`Camera::project`] as straight-line arithmetic: `[NaN, NaN]` where `project` gives `None`
+    /// (the same values otherwise, bit for bit: `project` is this). Branch-free, so loops over it
+    /// vectorise.
+    #[inline(always)]
+    pub fn project_lane(&self, p: [f64; 3]) -> [f64; 2] {
+        let [x, y, z] = p;
+        let chi = (x * x + y * y).sqrt();
+        let [cx, cy] = self.principal_point;
+        // θ = 0 on the axis in front, π behind it; NaN at the origin and for non-finite input
+        // (which also fails `θ ≤ θ_max`)
+        let theta = crate::angle::incidence_angle(chi, z);
+        let finite = chi.is_finite() & z.is_finite();
+        let valid = finite & (theta <= self.poly.theta_max());
+        // ρ/χ, and anything finite on the axis (there X = Y = 0: the principal point)
+        let s = if chi > 0.0 { self.poly.eval(theta) / chi } else { 0.0 };
+        let (u, v) = (cx + s * x, cy + self.aspect_ratio * s * y);
+        if valid {
+            [u, v]
+        } else {
+            [f64::NAN; 2]
+        }
+    }
+
+    /// [`FisheyeCamera::project_lane`] of `n ≤` [`PROJECT_BLOCK`] points given as coordinate
+    /// arrays (`x[i], y[i], z[i]`), into `u, v` (pixels; NaN where invalid). All slices must have
+    /// the same length.
+    #[inline]
+    pub fn project_block(&self, x: &[f64], y: &[f64], z: &[f64], u: &mut [f64], v: &mut [f64]) {
+        let n = x.len();
+        assert!(n <= PROJECT_BLOCK && y.len() == n && z.len() == n && u.len() == n && v.len() == n);
+        for i in 0..n {
+            [u[i], v[i]] = self.project_lane([x[i], y[i], z[i]]);
+        }
+    }
+}
+
 impl Camera for FisheyeCamera {
     /// SPEC §2 projection. `None` for a non-finite point, the origin, or `θ > θ_max`. On the optical
     /// axis (`χ = 0`) the result is the principal point: in front of the camera always, behind it
     /// (`θ = π`) only when the model reaches `θ_max = π`.
     #[inline]
     fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
-        let [x, y, z] = p;
-        let chi = (x * x + y * y).sqrt();
-        let [cx, cy] = self.principal_point;
-        if !(chi.is_finite() && z.is_finite()) {
-            return None;
-        }
-        if chi == 0.0 {
-            return if z > 0.0 || (z < 0.0 && self.theta_max() >= std::f64::consts::PI) {
-                Some([cx, cy])
-            } else {
-                None
-            };
-        }
-        let theta = chi.atan2(z);
-        if theta > self.theta_max() {
-            return None;
-        }
-        let s = self.poly.eval(theta) / chi;
-        Some([cx + s * x, cy + self.aspect_ratio * s * y])
+        let [u, v] = self.project_lane(p);
+        (!u.is_nan()).then_some([u, v])
     }
 
     /// SPEC §2 unprojection to a unit ray. `None` for a non-finite pixel or `ρ > p(θ_max)`.

@@ -13,6 +13,7 @@
 //! [`io`] (our camera JSON, WoodScape calibrations, RobotCar models folders — readers and writers) and
 //! [`fit`] (the radial polynomial fitted to a RobotCar distortion LUT).
 
+mod angle;
 mod camera;
 mod fisheye;
 pub mod fit;
@@ -20,8 +21,9 @@ pub mod io;
 mod pinhole;
 mod poly;
 
+pub use angle::incidence_angle;
 pub use camera::{inside_image, Camera};
-pub use fisheye::FisheyeCamera;
+pub use fisheye::{FisheyeCamera, PROJECT_BLOCK};
 pub use fit::{fit_lut, FitReport};
 pub use io::load_camera;
 pub use pinhole::PinholeCamera;
