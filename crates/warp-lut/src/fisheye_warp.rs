@@ -86,29 +86,38 @@ impl<C: Camera> FisheyeWarp<C> {
     /// F applied to a unit ray `d = π⁻¹(x)` of image A: `π(R·d + t)`, pixels of B.
     #[inline]
     pub fn forward_ray(&self, d: [f64; 3]) -> Option<[f64; 2]> {
-        let r = &self.r;
-        let x = [dot(r[0], d) + self.t[0], dot(r[1], d) + self.t[1], dot(r[2], d) + self.t[2]];
-        self.camera.project(x)
+        self.camera.project(self.forward_point(d))
     }
 
     /// F⁻¹ applied to a unit ray `d = π⁻¹(x')` of image B: `λ = d·t + √((d·t)² − |t|² + 1)`,
     /// `X = Rᵀ(λ·d − t)` (a point of the unit sphere), `π(X)`, pixels of A.
     #[inline]
     pub fn inverse_ray(&self, d: [f64; 3]) -> Option<[f64; 2]> {
+        self.camera.project(self.inverse_point(d))
+    }
+
+    /// The point F projects for a ray `d` of A: `R·d + t` (camera frame of B).
+    #[inline(always)]
+    pub fn forward_point(&self, d: [f64; 3]) -> [f64; 3] {
+        let r = &self.r;
+        [dot(r[0], d) + self.t[0], dot(r[1], d) + self.t[1], dot(r[2], d) + self.t[2]]
+    }
+
+    /// The point F⁻¹ projects for a ray `d` of B: `Rᵀ(λ·d − t)` (camera frame of A); NaN where the
+    /// ray does not meet the translated sphere (`(d·t)² − |t|² + 1 < 0`, only for non-unit or NaN
+    /// rays since `|t| < 1`). Straight-line arithmetic.
+    #[inline(always)]
+    pub fn inverse_point(&self, d: [f64; 3]) -> [f64; 3] {
         let dt = dot(d, self.t);
-        let disc = dt * dt - self.t2_minus_1;
-        if disc.is_nan() || disc < 0.0 {
-            return None;
-        }
-        let lambda = dt + disc.sqrt();
+        // √ of a negative number is NaN, which every later step keeps
+        let lambda = dt + (dt * dt - self.t2_minus_1).sqrt();
         let p = [lambda * d[0] - self.t[0], lambda * d[1] - self.t[1], lambda * d[2] - self.t[2]];
         let r = &self.r;
-        let x = [
+        [
             r[0][0] * p[0] + r[1][0] * p[1] + r[2][0] * p[2],
             r[0][1] * p[0] + r[1][1] * p[1] + r[2][1] * p[2],
             r[0][2] * p[0] + r[1][2] * p[1] + r[2][2] * p[2],
-        ];
-        self.camera.project(x)
+        ]
     }
 }
 

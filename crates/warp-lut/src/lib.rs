@@ -17,6 +17,8 @@ mod pixel_map;
 mod points;
 pub mod preprocess;
 mod remap;
+#[cfg(target_arch = "x86_64")]
+mod remap_avx2;
 
 #[cfg(test)]
 pub(crate) mod test_support;

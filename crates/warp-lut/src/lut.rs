@@ -30,9 +30,9 @@
 //! Loading checks everything in the header, the file length and both checksums; using a file
 //! with another camera, size or bank is refused ([`LutFile::ensure_matches`]).
 
-use crate::{camera_fingerprint, to_f32, FisheyeWarp, PixelMap, WarpBank};
+use crate::{camera_fingerprint, FisheyeWarp, PixelMap, WarpBank};
 use anyhow::{bail, ensure, Context, Result};
-use fisheye_camera::{Camera, FisheyeCamera};
+use fisheye_camera::{Camera, FisheyeCamera, PROJECT_BLOCK};
 use memmap2::Mmap;
 use rayon::prelude::*;
 use std::io::{Seek, SeekFrom, Write};
@@ -127,6 +127,9 @@ pub fn lut_path(dir: &Path, split: &str, size: [u32; 2]) -> PathBuf {
 
 /// Fill the warp map (`F⁻¹` per pixel of B) and the unwarp map (`F` per pixel of A) of `warp` from
 /// the camera's pixel rays (`Camera::unproject_grid_f64`, NaN where invalid); both grids are the camera's.
+/// The values are those of [`FisheyeWarp::inverse_ray`] and [`FisheyeWarp::forward_ray`] (NaN for
+/// `None`), computed in blocks of straight-line arithmetic that the compiler vectorises (AVX2 where
+/// the CPU has it; no fused multiply-add, so every build gives the same bytes).
 pub fn fill_maps(
     warp: &FisheyeWarp,
     rays: &[[f64; 3]],
@@ -134,14 +137,59 @@ pub fn fill_maps(
     unwarp_map: &mut [[f32; 2]],
 ) {
     assert!(rays.len() == warp_map.len() && rays.len() == unwarp_map.len(), "fill_maps: lengths differ");
-    for ((d, wm), um) in rays.iter().zip(warp_map.iter_mut()).zip(unwarp_map.iter_mut()) {
-        if d[0].is_nan() {
-            *wm = crate::INVALID;
-            *um = crate::INVALID;
-        } else {
-            *wm = to_f32(warp.inverse_ray(*d));
-            *um = to_f32(warp.forward_ray(*d));
-        }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { fill_maps_avx2(warp, rays, warp_map, unwarp_map) };
+    }
+    fill_maps_kernel(warp, rays, warp_map, unwarp_map)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fill_maps_avx2(
+    warp: &FisheyeWarp,
+    rays: &[[f64; 3]],
+    warp_map: &mut [[f32; 2]],
+    unwarp_map: &mut [[f32; 2]],
+) {
+    fill_maps_kernel(warp, rays, warp_map, unwarp_map)
+}
+
+#[inline(always)]
+fn fill_maps_kernel(
+    warp: &FisheyeWarp,
+    rays: &[[f64; 3]],
+    warp_map: &mut [[f32; 2]],
+    unwarp_map: &mut [[f32; 2]],
+) {
+    let blocks = rays
+        .chunks(PROJECT_BLOCK)
+        .zip(warp_map.chunks_mut(PROJECT_BLOCK))
+        .zip(unwarp_map.chunks_mut(PROJECT_BLOCK));
+    for ((d, wm), um) in blocks {
+        project_block_into(warp.camera(), d, wm, |r| warp.inverse_point(r));
+        project_block_into(warp.camera(), d, um, |r| warp.forward_point(r));
+    }
+}
+
+/// `out[i] = π(point(rays[i]))` (f32, NaN where invalid) for one block of rays.
+#[inline(always)]
+fn project_block_into(
+    cam: &FisheyeCamera,
+    rays: &[[f64; 3]],
+    out: &mut [[f32; 2]],
+    point: impl Fn([f64; 3]) -> [f64; 3],
+) {
+    const B: usize = PROJECT_BLOCK;
+    let n = rays.len();
+    let ([mut x, mut y, mut z], [mut u, mut v]) = ([[0f64; B]; 3], [[0f64; B]; 2]);
+    for i in 0..n {
+        [x[i], y[i], z[i]] = point(rays[i]);
+    }
+    cam.project_block(&x[..n], &y[..n], &z[..n], &mut u[..n], &mut v[..n]);
+    for (o, (&ui, &vi)) in out.iter_mut().zip(u.iter().zip(&v)) {
+        *o = [ui as f32, vi as f32];
     }
 }
 
@@ -360,7 +408,8 @@ mod tests {
 
     #[test]
     fn maps_equal_the_mapping_and_files_are_deterministic() {
-        let (cam, bank) = setup(48, 5, 1);
+        // 50² = 39 blocks of 64 rays and 4 more: the block remainder is covered
+        let (cam, bank) = setup(50, 5, 1);
         let dir = tempfile::tempdir().unwrap();
         let (p1, p2) = (dir.path().join("a.lut"), dir.path().join("b.lut"));
         let h = LutFile::build(&p1, &cam, &bank).unwrap();
@@ -368,7 +417,7 @@ mod tests {
         let bytes = std::fs::read(&p1).unwrap();
         assert_eq!(bytes, std::fs::read(&p2).unwrap(), "same bank → byte-identical LUT files");
         assert_eq!(bytes.len() as u64, h.file_len());
-        assert_eq!(bytes.len(), 64 + 5 * 2 * 48 * 48 * 8);
+        assert_eq!(bytes.len(), 64 + 5 * 2 * 50 * 50 * 8);
         let lut = LutFile::open_for(&p1, &cam, &bank).unwrap();
         assert_eq!(*lut.header(), h);
         for (i, &params) in bank.warps.iter().enumerate() {
@@ -386,7 +435,7 @@ mod tests {
             assert!((v[0] as f64 - e[0]).abs() < 1e-4 && (v[1] as f64 - e[1]).abs() < 1e-4);
         }
         // Another bank gives another file.
-        let (_, other) = setup(48, 5, 2);
+        let (_, other) = setup(50, 5, 2);
         LutFile::build(&p2, &cam, &other).unwrap();
         assert_ne!(bytes, std::fs::read(&p2).unwrap());
     }

@@ -27,6 +27,23 @@ pub trait Sample: Copy + Send + Sync + Default + 'static {
     fn from_blend(v: f32) -> Self {
         Self::from_f32(v)
     }
+    /// Remap a prefix of `map` into `out` with this type's explicit AVX2 kernel; returns the
+    /// prefix's length (0 where there is none). Bit-identical to the scalar kernel.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2; `src.len() = sw·sh < 2³¹`, `sw, sh ≥ 2`.
+    #[doc(hidden)]
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn remap_avx2_prefix(
+        src: &[Self],
+        sw: usize,
+        sh: usize,
+        map: &[[f32; 2]],
+        out: &mut [Self],
+    ) -> usize {
+        let _ = (src, sw, sh, map, out);
+        0
+    }
 }
 
 impl Sample for u8 {
@@ -52,6 +69,10 @@ impl Sample for u8 {
         // SAFETY: r is finite and in [0, 256) (see above); truncation = floor for r ≥ 0.
         unsafe { r.to_int_unchecked::<i32>() as u8 }
     }
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn remap_avx2_prefix(src: &[u8], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [u8]) -> usize {
+        crate::remap_avx2::remap_u8(src, sw, sh, map, out)
+    }
 }
 
 impl Sample for f32 {
@@ -62,6 +83,16 @@ impl Sample for f32 {
     #[inline(always)]
     fn from_f32(v: f32) -> Self {
         v
+    }
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn remap_avx2_prefix(
+        src: &[f32],
+        sw: usize,
+        sh: usize,
+        map: &[[f32; 2]],
+        out: &mut [f32],
+    ) -> usize {
+        crate::remap_avx2::remap_f32(src, sw, sh, map, out)
     }
 }
 
@@ -101,8 +132,9 @@ pub fn remap_into<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>, o
 /// Map entries per block of the kernel's passes.
 const BLOCK: usize = 256;
 
-/// The single-threaded kernel over a run of map entries: the AVX2 build of [`remap_kernel`] where
-/// the CPU has it, the baseline build otherwise (same operations, no fused multiply-add: same results).
+/// The single-threaded kernel over a run of map entries: where the CPU has AVX2, the explicit AVX2
+/// kernel of `T` for the bulk and the AVX2 build of [`remap_kernel`] for the rest; the baseline build
+/// of [`remap_kernel`] otherwise (same operations, no fused multiply-add: same results).
 fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -115,7 +147,12 @@ fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn remap_run_avx2<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
-    remap_kernel(src, sw, sh, map, out)
+    let done = if sw >= 2 && sh >= 2 && src.len() < i32::MAX as usize {
+        T::remap_avx2_prefix(src, sw, sh, map, out)
+    } else {
+        0
+    };
+    remap_kernel(src, sw, sh, &map[done..], &mut out[done..])
 }
 
 /// The kernel, in blocks of three passes: the first (branch-free, vectorisable) computes the
@@ -181,7 +218,7 @@ fn remap_kernel<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], ou
 
 /// Bilinear sample with zero outside the source (and for NaN positions).
 #[inline]
-fn border_sample<T: Sample>(src: &[T], sw: usize, sh: usize, x: f32, y: f32) -> T {
+pub(crate) fn border_sample<T: Sample>(src: &[T], sw: usize, sh: usize, x: f32, y: f32) -> T {
     if !(x > -1.0 && y > -1.0 && x < sw as f32 && y < sh as f32) {
         return T::default();
     }
@@ -240,6 +277,54 @@ mod tests {
         let expected = [25.0, 12.5, 5.0, 20.0, 0.0, 0.0, 25.0];
         for (a, b) in outf.as_raw().iter().zip(expected) {
             assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+        }
+    }
+
+    /// The explicit SIMD kernels give exactly the scalar kernel's values on entries of every kind:
+    /// interior, the fringe, the last row and column, outside, NaN, odd lengths.
+    #[test]
+    fn simd_and_scalar_kernels_agree_bit_for_bit() {
+        let (w, h) = (37u32, 23u32);
+        let img = GrayImage::from_fn(w, h, |x, y| Luma([((x * 37 + y * 101) % 256) as u8]));
+        let imgf = GrayF32::from_fn(w, h, |x, y| Luma([((x * 37 + y * 101) % 256) as f32 * 0.37 - 9.0]));
+        let mut pts = Vec::new();
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for _ in 0..3000 {
+            pts.push([next() * (w as f32 + 4.0) - 2.0, next() * (h as f32 + 4.0) - 2.0]);
+        }
+        let (xm, ym) = ((w - 1) as f32, (h - 1) as f32);
+        for p in [
+            [xm, ym],
+            [xm - 0.5, ym - 0.5],
+            [xm - 1.0, ym - 1.0],
+            [xm - 2.0, ym - 0.01],
+            [0.0, 0.0],
+            [f32::NAN, 1.0],
+            [1.0, f32::NAN],
+            [f32::INFINITY, 0.0],
+            [-0.0, -0.0],
+            [xm - 1e-6, 3.0],
+        ] {
+            pts.push(p);
+        }
+        pts.extend((0..h).flat_map(|y| (0..w).map(move |x| [x as f32 + 0.25, y as f32 + 0.75])));
+        for len in [pts.len(), pts.len() - 3, 7] {
+            let map = &pts[..len];
+            let (mut a, mut b) = (vec![0u8; len], vec![0u8; len]);
+            remap_run(img.as_raw(), w as usize, h as usize, map, &mut a);
+            remap_kernel(img.as_raw(), w as usize, h as usize, map, &mut b);
+            assert_eq!(a, b);
+            let (mut a, mut b) = (vec![0f32; len], vec![0f32; len]);
+            remap_run(imgf.as_raw(), w as usize, h as usize, map, &mut a);
+            remap_kernel(imgf.as_raw(), w as usize, h as usize, map, &mut b);
+            assert_eq!(
+                a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
         }
     }
 

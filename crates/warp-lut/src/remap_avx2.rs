@@ -1,0 +1,149 @@
+//! Explicit AVX2 kernels for the interior of [`crate::remap_into`]: 8 map entries per step, taps
+//! fetched with hardware gathers (`f32`: four gathers; `u8`: two 32-bit gathers, each bringing a
+//! tap and its right neighbour), the same bilinear formula in the same operation order as the
+//! scalar kernel (`top = a + (b − a)·fx`, …, no fused multiply-add), so the results are bit-identical
+//! to it. Entries whose taps are not all inside the source (and NaN entries) are redone one by one
+//! with the scalar border sampler.
+
+use crate::remap::border_sample;
+use std::arch::x86_64::*;
+
+/// Map entries per step.
+const LANES: usize = 8;
+
+/// What a step needs for 8 entries: the fast-lane mask (all bits set where the four taps are
+/// inside), the top-left tap index (0 for the other lanes) and the two weights.
+struct Step {
+    fast: __m256,
+    idx: __m256i,
+    fx: __m256,
+    fy: __m256,
+}
+
+/// Deinterleave 8 `[x, y]` entries at `p` and compute their taps; `xmax = W − 1`, `ymax = H − 1`.
+#[inline(always)]
+unsafe fn step(p: *const f32, xmax: __m256, ymax: __m256, sw: __m256i) -> Step {
+    let lo = _mm256_loadu_ps(p); // x0 y0 x1 y1 | x2 y2 x3 y3
+    let hi = _mm256_loadu_ps(p.add(LANES)); // x4 y4 x5 y5 | x6 y6 x7 y7
+                                            // x0 x1 x4 x5 | x2 x3 x6 x7 → x0 … x7 (64-bit lanes 0 2 1 3)
+    let order = |v: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)));
+    let x = order(_mm256_shuffle_ps::<0b10_00_10_00>(lo, hi));
+    let y = order(_mm256_shuffle_ps::<0b11_01_11_01>(lo, hi));
+    let zero = _mm256_setzero_ps();
+    // ordered comparisons: NaN is never fast
+    let fast = _mm256_and_ps(
+        _mm256_and_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(x, zero), _mm256_cmp_ps::<_CMP_GE_OQ>(y, zero)),
+        _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(x, xmax), _mm256_cmp_ps::<_CMP_LT_OQ>(y, ymax)),
+    );
+    let (xs, ys) = (_mm256_and_ps(fast, x), _mm256_and_ps(fast, y));
+    let (x0, y0) = (_mm256_cvttps_epi32(xs), _mm256_cvttps_epi32(ys));
+    Step {
+        fast,
+        idx: _mm256_add_epi32(_mm256_mullo_epi32(y0, sw), x0),
+        fx: _mm256_sub_ps(xs, _mm256_cvtepi32_ps(x0)),
+        fy: _mm256_sub_ps(ys, _mm256_cvtepi32_ps(y0)),
+    }
+}
+
+/// `top + (bottom − top)·fy` with `top = a + (b − a)·fx`, `bottom = c + (d − c)·fx`.
+#[inline(always)]
+unsafe fn blend(a: __m256, b: __m256, c: __m256, d: __m256, fx: __m256, fy: __m256) -> __m256 {
+    let top = _mm256_add_ps(a, _mm256_mul_ps(_mm256_sub_ps(b, a), fx));
+    let bottom = _mm256_add_ps(c, _mm256_mul_ps(_mm256_sub_ps(d, c), fx));
+    _mm256_add_ps(top, _mm256_mul_ps(_mm256_sub_ps(bottom, top), fy))
+}
+
+/// Redo the lanes of `mask` (bit j = entry j is not fast) with the border sampler.
+#[cold]
+fn redo_slow<T: crate::Sample>(src: &[T], sw: usize, sh: usize, m: &[[f32; 2]], o: &mut [T], mask: i32) {
+    for j in 0..LANES {
+        if mask & (1 << j) != 0 {
+            let [x, y] = m[j];
+            o[j] = border_sample(src, sw, sh, x, y);
+        }
+    }
+}
+
+/// Remap the first `8·⌊n/8⌋` entries of `map` into `out` (`f32` source `sw × sh`, both ≥ 2);
+/// returns how many entries were done.
+///
+/// # Safety
+/// The CPU must support AVX2; `src.len() = sw·sh < 2³¹`.
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn remap_f32(
+    src: &[f32],
+    sw: usize,
+    sh: usize,
+    map: &[[f32; 2]],
+    out: &mut [f32],
+) -> usize {
+    debug_assert!(sw >= 2 && sh >= 2 && src.len() == sw * sh && src.len() < i32::MAX as usize);
+    let n = map.len().min(out.len()) / LANES * LANES;
+    let (xmax, ymax) = (_mm256_set1_ps((sw - 1) as f32), _mm256_set1_ps((sh - 1) as f32));
+    let swv = _mm256_set1_epi32(sw as i32);
+    let base = src.as_ptr();
+    for i in (0..n).step_by(LANES) {
+        let s = step(map.as_ptr().add(i) as *const f32, xmax, ymax, swv);
+        // SAFETY: fast lanes have x0 + 1 < W and y0 + 1 < H, the others tap 0 (W, H ≥ 2): every
+        // index + offset is below W·H.
+        let a = _mm256_i32gather_ps::<4>(base, s.idx);
+        let b = _mm256_i32gather_ps::<4>(base.add(1), s.idx);
+        let c = _mm256_i32gather_ps::<4>(base.add(sw), s.idx);
+        let d = _mm256_i32gather_ps::<4>(base.add(sw + 1), s.idx);
+        _mm256_storeu_ps(out.as_mut_ptr().add(i), blend(a, b, c, d, s.fx, s.fy));
+        let slow = !_mm256_movemask_ps(s.fast) & 0xff;
+        if slow != 0 {
+            redo_slow(src, sw, sh, &map[i..i + LANES], &mut out[i..i + LANES], slow);
+        }
+    }
+    n
+}
+
+/// [`remap_f32`] for `u8` (rounding `floor(v + 0.5)`). A gather reads 4 bytes from the tap on, so
+/// a lane is fast only when that stays inside the source (`idx + W + 3 < W·H`; the last two
+/// pixels' entries go to the scalar sampler). Returns 0 for sources too small for that.
+///
+/// # Safety
+/// The CPU must support AVX2; `src.len() = sw·sh < 2³¹`.
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn remap_u8(src: &[u8], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [u8]) -> usize {
+    debug_assert!(sw >= 2 && sh >= 2 && src.len() == sw * sh && src.len() < i32::MAX as usize);
+    if src.len() < sw + 8 {
+        return 0;
+    }
+    let n = map.len().min(out.len()) / LANES * LANES;
+    let (xmax, ymax) = (_mm256_set1_ps((sw - 1) as f32), _mm256_set1_ps((sh - 1) as f32));
+    let swv = _mm256_set1_epi32(sw as i32);
+    // idx < len − W − 3  ⇔  the 4-byte reads at idx and idx + W stay inside
+    let limit = _mm256_set1_epi32((src.len() - sw - 3) as i32);
+    let byte = _mm256_set1_epi32(0xff);
+    let half = _mm256_set1_ps(0.5);
+    // dword 0 of each 128-bit lane (bytes r0..r3 and r4..r7 after packing) to dwords 0 and 1
+    let gather_lo = _mm256_setr_epi32(0, 4, 0, 0, 0, 0, 0, 0);
+    let base = src.as_ptr() as *const i32;
+    let below = src.as_ptr().add(sw) as *const i32;
+    for i in (0..n).step_by(LANES) {
+        let mut s = step(map.as_ptr().add(i) as *const f32, xmax, ymax, swv);
+        let inside = _mm256_castsi256_ps(_mm256_cmpgt_epi32(limit, s.idx));
+        s.fast = _mm256_and_ps(s.fast, inside);
+        let idx = _mm256_and_si256(s.idx, _mm256_castps_si256(s.fast));
+        // SAFETY: fast lanes read [idx, idx + 4) and [idx + W, idx + W + 4) below W·H (limit);
+        // the others read the same at index 0, inside since W·H ≥ W + 8.
+        let top = _mm256_i32gather_epi32::<1>(base, idx);
+        let bottom = _mm256_i32gather_epi32::<1>(below, idx);
+        let lo_byte = |v: __m256i| _mm256_cvtepi32_ps(_mm256_and_si256(v, byte));
+        let hi_byte = |v: __m256i| _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<8>(v), byte));
+        let v = blend(lo_byte(top), hi_byte(top), lo_byte(bottom), hi_byte(bottom), s.fx, s.fy);
+        // A convex blend of values in [0, 255]: 0.5 ≤ v + 0.5 < 256, truncation = floor.
+        let r = _mm256_cvttps_epi32(_mm256_add_ps(v, half));
+        let w16 = _mm256_packus_epi32(r, r);
+        let w8 = _mm256_packus_epi16(w16, w16);
+        let packed = _mm256_permutevar8x32_epi32(w8, gather_lo);
+        _mm_storel_epi64(out.as_mut_ptr().add(i) as *mut __m128i, _mm256_castsi256_si128(packed));
+        let slow = !_mm256_movemask_ps(s.fast) & 0xff;
+        if slow != 0 {
+            redo_slow(src, sw, sh, &map[i..i + LANES], &mut out[i..i + LANES], slow);
+        }
+    }
+    n
+}
