@@ -82,27 +82,19 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     let rc = samples.join("robotcar");
     let (images, models) = (rc.join("mono_left"), rc.join("models"));
     let exported = tmp.path().join("pairs");
-    fsp(&[
-        "eval-robotcar",
-        "--robotcar",
-        images.to_str().unwrap(),
-        "--models",
-        models.to_str().unwrap(),
-        "--camera",
-        "mono_left",
-        "--test-bank",
-        bank.to_str().unwrap(),
-        "--methods",
-        "fast,harris,sift",
-        "--rep-side",
-        "64",
-        "--match-side",
-        "96",
-        "--export-pairs",
-        exported.to_str().unwrap(),
-        "--out",
-        rc_out.to_str().unwrap(),
-    ]);
+    let (images, models, bank) = (images.to_str().unwrap(), models.to_str().unwrap(), bank.to_str().unwrap());
+    // The same evaluation every time: identity test bank, three classical methods, small sides.
+    let rc_args = |out: &Path, extra: &[&str]| {
+        let base = ["eval-robotcar", "--robotcar", images, "--models", models, "--test-bank", bank];
+        let sides = ["--methods", "fast,harris,sift", "--rep-side", "64", "--match-side", "96"];
+        let out = out.to_str().unwrap().to_string();
+        let mut all: Vec<String> = base.iter().chain(&sides).chain(extra).map(|s| s.to_string()).collect();
+        all.extend(["--out".to_string(), out]);
+        all
+    };
+    let exported_arg = exported.to_str().unwrap();
+    let first = rc_args(&rc_out, &["--camera", "mono_left", "--export-pairs", exported_arg]);
+    fsp(&first.iter().map(String::as_str).collect::<Vec<_>>());
     let r = report(&rc_out);
     check_records(&r, "robotcar");
     for m in ["fast", "harris"] {
@@ -118,23 +110,7 @@ fn hpatches_and_robotcar_on_tiny_samples() {
 
     // Same inputs and seed → identical report.json.
     let again = tmp.path().join("rc2");
-    fsp(&[
-        "eval-robotcar",
-        "--robotcar",
-        images.to_str().unwrap(),
-        "--models",
-        models.to_str().unwrap(),
-        "--test-bank",
-        bank.to_str().unwrap(),
-        "--methods",
-        "fast,harris,sift",
-        "--rep-side",
-        "64",
-        "--match-side",
-        "96",
-        "--out",
-        again.to_str().unwrap(),
-    ]);
+    fsp(&rc_args(&again, &[]).iter().map(String::as_str).collect::<Vec<_>>());
     let a = std::fs::read(rc_out.join("report.json")).unwrap();
     let b = std::fs::read(again.join("report.json")).unwrap();
     assert_eq!(a, b, "report.json must not depend on anything but the inputs and the seed");
@@ -143,7 +119,7 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     let feats = tmp.path().join("feats");
     std::fs::create_dir_all(&feats).unwrap();
     let err = Command::new(env!("CARGO_BIN_EXE_fsp"))
-        .args(["eval-robotcar", "--robotcar", images.to_str().unwrap(), "--models", models.to_str().unwrap()])
+        .args(["eval-robotcar", "--robotcar", images, "--models", models])
         .args([
             "--methods",
             &format!("features={}", feats.display()),
