@@ -13,6 +13,7 @@ mod homography;
 pub mod lut;
 mod mapping;
 mod mask;
+mod par_blocks;
 mod pixel_map;
 mod points;
 pub mod preprocess;

@@ -274,6 +274,10 @@ impl LutFile {
                         crc.update(bytes);
                         w.write_all(bytes)?;
                     }
+                    // Hand each batch to the disk now, while the next one is computed, instead of
+                    // leaving gigabytes for the final sync.
+                    w.flush()?;
+                    w.get_ref().sync_data()?;
                 }
                 Ok(())
             })?;

@@ -3,19 +3,17 @@
 //! half-pixel fringe blends with the zero border), undefined (NaN) entries give 0. `u8` output is
 //! `floor(v + 0.5)` of the exact bilinear value (SPEC §9). Output size = the map's size.
 
+use crate::par_blocks::for_each_chunk_mut;
 use crate::PixelMap;
 use image::{GrayImage, ImageBuffer, Luma};
-use rayon::prelude::*;
 
 /// A grey `f32` image (any value range).
 pub type GrayF32 = ImageBuffer<Luma<f32>, Vec<f32>>;
 
-/// Outputs with at least this many pixels are remapped on several threads (row blocks).
+/// Outputs with at least this many pixels are remapped on several threads.
 const PARALLEL_MIN_PIXELS: usize = 1 << 13;
-/// Map entries per rayon task (at most; small outputs are split into at least [`MIN_TASKS`] tasks).
-const ENTRIES_PER_TASK: usize = 1 << 15;
-/// Tasks a parallel remap is split into at least, so that every thread gets work.
-const MIN_TASKS: usize = 8;
+/// Map entries per parallel block (a few microseconds of work).
+const ENTRIES_PER_BLOCK: usize = 1 << 12;
 
 /// A pixel type that can be interpolated.
 pub trait Sample: Copy + Send + Sync + Default + 'static {
@@ -113,17 +111,16 @@ pub fn remap_f32(src: &GrayF32, map: PixelMap<'_>) -> GrayF32 {
 }
 
 /// Remap the row-major `src` (`src_size = [W, H]`) into `out` (length = the map's W·H).
-/// All but tiny outputs run on rayon blocks of rows.
+/// All but tiny outputs run in blocks on this thread and the rayon pool's (see `par_blocks`).
 pub fn remap_into<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>, out: &mut [T]) {
     let [sw, sh] = src_size;
     assert_eq!(src.len(), sw as usize * sh as usize, "remap: source length is not W·H");
     let xy = map.as_slice();
     assert_eq!(out.len(), xy.len(), "remap: output length differs from the map's");
     if xy.len() >= PARALLEL_MIN_PIXELS {
-        let chunk = xy.len().div_ceil(MIN_TASKS).min(ENTRIES_PER_TASK);
-        out.par_chunks_mut(chunk)
-            .zip(xy.par_chunks(chunk))
-            .for_each(|(o, m)| remap_run(src, sw as usize, sh as usize, m, o));
+        for_each_chunk_mut(out, ENTRIES_PER_BLOCK, |start, o| {
+            remap_run(src, sw as usize, sh as usize, &xy[start..start + o.len()], o)
+        });
     } else {
         remap_run(src, sw as usize, sh as usize, xy, out);
     }
