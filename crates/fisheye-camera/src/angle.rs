@@ -7,6 +7,8 @@
 //! and the octant folds `π/2 − ·` and `π − ·`, each constant with its low-order correction. Absolute
 //! error ≤ 1e-15 rad against libm (tested); straight-line code the compiler can keep in registers.
 
+// The published coefficients, digit for digit (more than f64 holds).
+#[allow(clippy::excessive_precision)]
 const P: [f64; 5] = [
     -8.750608600031904122785e-1,
     -1.615753718733365076637e1,
@@ -14,6 +16,7 @@ const P: [f64; 5] = [
     -1.228866684490136173410e2,
     -6.485021904942025371773e1,
 ];
+#[allow(clippy::excessive_precision)]
 const Q: [f64; 5] = [
     2.485846490142306297962e1,
     1.650270098316988542046e2,
@@ -22,6 +25,7 @@ const Q: [f64; 5] = [
     1.945506571482613964425e2,
 ];
 /// `π/2 − fl(π/2)`: what the f64 constant lacks.
+#[allow(clippy::excessive_precision)]
 const PIO2_LO: f64 = 6.123233995736765886130e-17;
 
 /// `atan(a)` for `a ∈ [0, 1]`.

@@ -6,6 +6,7 @@
 use crate::par_blocks::for_each_chunk_mut;
 use crate::PixelMap;
 use image::{GrayImage, ImageBuffer, Luma};
+use std::mem::MaybeUninit;
 
 /// A grey `f32` image (any value range).
 pub type GrayF32 = ImageBuffer<Luma<f32>, Vec<f32>>;
@@ -37,7 +38,7 @@ pub trait Sample: Copy + Send + Sync + Default + 'static {
         sw: usize,
         sh: usize,
         map: &[[f32; 2]],
-        out: &mut [Self],
+        out: &mut [MaybeUninit<Self>],
     ) -> usize {
         let _ = (src, sw, sh, map, out);
         0
@@ -68,8 +69,18 @@ impl Sample for u8 {
         unsafe { r.to_int_unchecked::<i32>() as u8 }
     }
     #[cfg(target_arch = "x86_64")]
-    unsafe fn remap_avx2_prefix(src: &[u8], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [u8]) -> usize {
-        crate::remap_avx2::remap_u8(src, sw, sh, map, out)
+    unsafe fn remap_avx2_prefix(
+        src: &[u8],
+        sw: usize,
+        sh: usize,
+        map: &[[f32; 2]],
+        out: &mut [MaybeUninit<u8>],
+    ) -> usize {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            crate::remap_avx2::avx512::remap_u8(src, sw, sh, map, out)
+        } else {
+            crate::remap_avx2::remap_u8(src, sw, sh, map, out)
+        }
     }
 }
 
@@ -88,31 +99,54 @@ impl Sample for f32 {
         sw: usize,
         sh: usize,
         map: &[[f32; 2]],
-        out: &mut [f32],
+        out: &mut [MaybeUninit<f32>],
     ) -> usize {
-        crate::remap_avx2::remap_f32(src, sw, sh, map, out)
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            crate::remap_avx2::avx512::remap_f32(src, sw, sh, map, out)
+        } else {
+            crate::remap_avx2::remap_f32(src, sw, sh, map, out)
+        }
     }
 }
 
 /// Remap a `u8` image. See the module doc for the exact semantics.
 pub fn remap_u8(src: &GrayImage, map: PixelMap<'_>) -> GrayImage {
     let [w, h] = map.size();
-    let mut out = GrayImage::new(w, h);
-    remap_into(src.as_raw(), [src.width(), src.height()], map, &mut out);
-    out
+    let out = remap_new(src.as_raw(), [src.width(), src.height()], map);
+    GrayImage::from_raw(w, h, out).expect("the map's size")
 }
 
 /// Remap an `f32` image. See the module doc for the exact semantics.
 pub fn remap_f32(src: &GrayF32, map: PixelMap<'_>) -> GrayF32 {
     let [w, h] = map.size();
-    let mut out = GrayF32::new(w, h);
-    remap_into(src.as_raw(), [src.width(), src.height()], map, &mut out);
+    let out = remap_new(src.as_raw(), [src.width(), src.height()], map);
+    GrayF32::from_raw(w, h, out).expect("the map's size")
+}
+
+/// The remapped image in a new buffer, which is not zeroed first: the kernels write every entry.
+fn remap_new<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>) -> Vec<T> {
+    let n = map.as_slice().len();
+    let mut out = Vec::with_capacity(n);
+    remap_uninit(src, src_size, map, &mut out.spare_capacity_mut()[..n]);
+    // SAFETY: `remap_uninit` wrote all n entries.
+    unsafe { out.set_len(n) };
     out
 }
 
 /// Remap the row-major `src` (`src_size = [W, H]`) into `out` (length = the map's W·H).
 /// All but tiny outputs run in blocks on this thread and the rayon pool's (see `par_blocks`).
 pub fn remap_into<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>, out: &mut [T]) {
+    remap_uninit(src, src_size, map, as_uninit(out))
+}
+
+/// A slice of values viewed as slots to overwrite (writing valid `T`s keeps it initialised).
+fn as_uninit<T>(s: &mut [T]) -> &mut [MaybeUninit<T>] {
+    // SAFETY: same layout; callers only store valid values of T through the view.
+    unsafe { &mut *(s as *mut [T] as *mut [MaybeUninit<T>]) }
+}
+
+/// [`remap_into`] into slots that need not be initialised; writes every one of them.
+fn remap_uninit<T: Sample>(src: &[T], src_size: [u32; 2], map: PixelMap<'_>, out: &mut [MaybeUninit<T>]) {
     let [sw, sh] = src_size;
     assert_eq!(src.len(), sw as usize * sh as usize, "remap: source length is not W·H");
     let xy = map.as_slice();
@@ -132,7 +166,7 @@ const BLOCK: usize = 256;
 /// The single-threaded kernel over a run of map entries: where the CPU has AVX2, the explicit AVX2
 /// kernel of `T` for the bulk and the AVX2 build of [`remap_kernel`] for the rest; the baseline build
 /// of [`remap_kernel`] otherwise (same operations, no fused multiply-add: same results).
-fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
+fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [MaybeUninit<T>]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
@@ -143,7 +177,13 @@ fn remap_run<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: 
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn remap_run_avx2<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
+unsafe fn remap_run_avx2<T: Sample>(
+    src: &[T],
+    sw: usize,
+    sh: usize,
+    map: &[[f32; 2]],
+    out: &mut [MaybeUninit<T>],
+) {
     let done = if sw >= 2 && sh >= 2 && src.len() < i32::MAX as usize {
         T::remap_avx2_prefix(src, sw, sh, map, out)
     } else {
@@ -158,11 +198,11 @@ unsafe fn remap_run_avx2<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32
 /// (branch-free) gathers and interpolates every entry, the third redoes the flagged ones with
 /// [`border_sample`].
 #[inline(always)]
-fn remap_kernel<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [T]) {
+fn remap_kernel<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], out: &mut [MaybeUninit<T>]) {
     if sw < 2 || sh < 2 {
         // No entry has four taps inside.
         for (o, &[x, y]) in out.iter_mut().zip(map) {
-            *o = border_sample(src, sw, sh, x, y);
+            o.write(border_sample(src, sw, sh, x, y));
         }
         return;
     }
@@ -203,11 +243,11 @@ fn remap_kernel<T: Sample>(src: &[T], sw: usize, sh: usize, map: &[[f32; 2]], ou
             let (fx, fy) = (wx[i], wy[i]);
             let top = a + (b - a) * fx;
             let bottom = c + (d - c) * fx;
-            *o = T::from_blend(top + (bottom - top) * fy);
+            o.write(T::from_blend(top + (bottom - top) * fy));
         }
         if any_slow {
             for ((o, &[x, y]), _) in o.iter_mut().zip(m).zip(&slow).filter(|(_, &s)| s) {
-                *o = border_sample(src, sw, sh, x, y);
+                o.write(border_sample(src, sw, sh, x, y));
             }
         }
     }
@@ -311,17 +351,32 @@ mod tests {
         pts.extend((0..h).flat_map(|y| (0..w).map(move |x| [x as f32 + 0.25, y as f32 + 0.75])));
         for len in [pts.len(), pts.len() - 3, 7] {
             let map = &pts[..len];
-            let (mut a, mut b) = (vec![0u8; len], vec![0u8; len]);
-            remap_run(img.as_raw(), w as usize, h as usize, map, &mut a);
-            remap_kernel(img.as_raw(), w as usize, h as usize, map, &mut b);
-            assert_eq!(a, b);
-            let (mut a, mut b) = (vec![0f32; len], vec![0f32; len]);
-            remap_run(imgf.as_raw(), w as usize, h as usize, map, &mut a);
-            remap_kernel(imgf.as_raw(), w as usize, h as usize, map, &mut b);
-            assert_eq!(
-                a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-                b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-            );
+            let (sw, sh) = (w as usize, h as usize);
+            let (mut got8, mut want8) = (vec![0u8; len], vec![0u8; len]);
+            remap_run(img.as_raw(), sw, sh, map, as_uninit(&mut got8));
+            remap_kernel(img.as_raw(), sw, sh, map, as_uninit(&mut want8));
+            assert_eq!(got8, want8);
+            let (mut got, mut want) = (vec![0f32; len], vec![0f32; len]);
+            remap_run(imgf.as_raw(), sw, sh, map, as_uninit(&mut got));
+            remap_kernel(imgf.as_raw(), sw, sh, map, as_uninit(&mut want));
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want));
+            // The AVX2 kernels too (the dispatcher prefers AVX-512 where the CPU has it).
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut c = vec![0u8; len];
+                // SAFETY: AVX2 is present (checked above); the source is 37×23.
+                let done =
+                    unsafe { crate::remap_avx2::remap_u8(img.as_raw(), sw, sh, map, as_uninit(&mut c)) };
+                remap_kernel(img.as_raw(), sw, sh, &map[done..], as_uninit(&mut c[done..]));
+                assert_eq!(c, want8);
+                let mut d = vec![0f32; len];
+                // SAFETY: as above.
+                let done =
+                    unsafe { crate::remap_avx2::remap_f32(imgf.as_raw(), sw, sh, map, as_uninit(&mut d)) };
+                remap_kernel(imgf.as_raw(), sw, sh, &map[done..], as_uninit(&mut d[done..]));
+                assert_eq!(bits(&d), bits(&want));
+            }
         }
     }
 
@@ -337,11 +392,11 @@ mod tests {
         let mut par = vec![0f32; (w * h) as usize];
         remap_into(img.as_raw(), [w, h], map.view(), &mut par);
         let mut seq = vec![0f32; (w * h) as usize];
-        remap_run(img.as_raw(), w as usize, h as usize, map.view().as_slice(), &mut seq);
+        remap_run(img.as_raw(), w as usize, h as usize, map.view().as_slice(), as_uninit(&mut seq));
         assert_eq!(par, seq);
         // The baseline build (used where the CPU lacks AVX2) gives the same results.
         let mut base = vec![0f32; (w * h) as usize];
-        remap_kernel(img.as_raw(), w as usize, h as usize, map.view().as_slice(), &mut base);
+        remap_kernel(img.as_raw(), w as usize, h as usize, map.view().as_slice(), as_uninit(&mut base));
         assert_eq!(base, seq);
         for (i, &[x, y]) in map.view().as_slice().iter().enumerate() {
             let b: f32 = border_sample(img.as_raw(), w as usize, h as usize, x, y);
