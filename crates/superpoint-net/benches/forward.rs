@@ -22,7 +22,8 @@ fn forward(c: &mut Criterion) {
 fn train_step(c: &mut Criterion) {
     tch::manual_seed(0);
     let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
-    let mut t = Trainer::new(net, 1e-4, LossConfig::rpautrat()).unwrap();
+    // channels-last, as the training runs use it
+    let mut t = Trainer::new(net, 1e-4, LossConfig::rpautrat()).unwrap().with_channels_last();
     let batch = synthetic_batch(8, 120, 160, Device::Cpu);
     let mut g = c.benchmark_group("train_step");
     g.sample_size(10).warm_up_time(Duration::from_secs(2)).measurement_time(Duration::from_secs(8));

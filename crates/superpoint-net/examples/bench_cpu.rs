@@ -42,14 +42,15 @@ fn main() {
             net.forward(&x);
         });
     }
-    let mut t = Trainer::new(
-        SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu),
-        1e-4,
-        LossConfig::rpautrat(),
-    )
-    .unwrap();
     let batch = synthetic_batch(8, 120, 160, Device::Cpu);
-    time("train_step/b8_120x160", iters.div_ceil(2), || {
-        t.step(&batch).unwrap();
-    });
+    for channels_last in [false, true] {
+        tch::manual_seed(0);
+        let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
+        let t = Trainer::new(net, 1e-4, LossConfig::rpautrat()).unwrap();
+        let mut t = if channels_last { t.with_channels_last() } else { t };
+        let name = if channels_last { "train_step/b8 (cl)" } else { "train_step/b8 (nchw)" };
+        time(name, iters.div_ceil(2), || {
+            t.step(&batch).unwrap();
+        });
+    }
 }

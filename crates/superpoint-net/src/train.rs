@@ -55,9 +55,8 @@ impl Trainer {
         Ok(Trainer { net, opt, loss, channels_last: false })
     }
 
-    /// Train in channels-last memory (weights and inputs). Off by default: on this 2-core CPU the
-    /// single-thread step took about 10 % more CPU time than NCHW (2.65–3.25 s vs 2.46–2.72 s, batch 8
-    /// at 120×160), while inference gains from it.
+    /// Train in channels-last memory (weights and inputs), oneDNN's fast layout on CPU. Off unless
+    /// asked for here; the training crate's runs turn it on by default.
     pub fn with_channels_last(mut self) -> Trainer {
         tch::no_grad(|| {
             for mut v in self.net.vs.trainable_variables() {

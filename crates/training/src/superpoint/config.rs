@@ -73,6 +73,8 @@ pub struct SuperPointConfig {
     pub prefetch: usize,
     /// libtorch intra-op threads (0 = libtorch's default). Fixed so that resumed runs compute the same.
     pub threads: usize,
+    /// Convolution kernels and inputs in channels-last memory (oneDNN's fast layout on CPU).
+    pub channels_last: bool,
     /// Loss weights (default: rpautrat's, SPEC §7).
     pub loss: LossConfig,
     /// Batch-norm on the 65 detector logits (the rpautrat layout has it).
@@ -134,6 +136,7 @@ impl Default for SuperPointConfig {
             checkpoint_every: 5000,
             prefetch: 4,
             threads: 0,
+            channels_last: true,
             loss: LossConfig::rpautrat(),
             logits_bn: true,
             init_from_detector: false,

@@ -209,6 +209,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
         }
     };
     let trainer = Trainer::new(net, cfg.lr, cfg.loss)?;
+    let trainer = if cfg.channels_last { trainer.with_channels_last() } else { trainer };
     let t0 = Instant::now();
     let mut writer = LogWriter::open(&log_path)?;
     let bar = if opts.progress { ProgressBar::new(cfg.steps) } else { ProgressBar::hidden() };
