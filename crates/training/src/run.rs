@@ -19,7 +19,7 @@ use std::time::Instant;
 use superpoint_net::arch::{Arch, Layout};
 use superpoint_net::dense::to_channels_last as channels_last;
 use superpoint_net::loss::detector_loss;
-use superpoint_net::tch::{self, Tensor};
+use superpoint_net::tch;
 use superpoint_net::{InferenceNet, SuperPointDetector, SuperPointNet};
 
 /// What a finished run reports (also written to `report.json`).
