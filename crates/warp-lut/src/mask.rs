@@ -66,10 +66,14 @@ impl Mask {
             .filter(|&(dx, dy)| dx * dx + dy * dy <= r * r)
             .collect();
         let mut out = self.data.clone();
+        let set = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h && self.data[(y * w + x) as usize];
         for y in 0..h {
             for x in 0..w {
                 let i = (y * w + x) as usize;
-                if self.data[i] {
+                // Only unset pixels with a set 4-neighbour can clear anything: the unset pixel
+                // nearest to a set one always has one (its step towards the set pixel is nearer
+                // still, so it is set). Interior unset pixels are skipped, with the same result.
+                if self.data[i] || !(set(x - 1, y) || set(x + 1, y) || set(x, y - 1) || set(x, y + 1)) {
                     continue;
                 }
                 // An unset pixel clears its disk.
@@ -114,6 +118,38 @@ mod tests {
         // A full mask stays full, whatever the radius.
         assert_eq!(Mask::new([4, 4], vec![true; 16]).eroded(3).count(), 16);
         assert_eq!(Mask::new([4, 4], vec![true; 16]).eroded(0).count(), 16);
+    }
+
+    /// Against the definition (a set pixel survives iff no unset pixel lies within r), on random
+    /// blobs and holes.
+    #[test]
+    fn erosion_matches_the_definition_on_random_masks() {
+        let (w, h) = (41i64, 29i64);
+        let mut state = 77u64;
+        for r in [1u32, 2, 3, 5] {
+            let data: Vec<bool> = (0..w * h)
+                .map(|i| {
+                    state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    let (x, y) = (i % w, i / w);
+                    // a disk-shaped valid region with random holes
+                    ((x - 20).pow(2) + (y - 14).pow(2) < 150) && (state >> 60) != 0
+                })
+                .collect();
+            let m = Mask::new([w as u32, h as u32], data.clone());
+            let e = m.eroded(r);
+            let r = r as i64;
+            for y in 0..h {
+                for x in 0..w {
+                    let survives = data[(y * w + x) as usize]
+                        && (0..h).all(|yy| {
+                            (0..w).all(|xx| {
+                                data[(yy * w + xx) as usize] || (xx - x).pow(2) + (yy - y).pow(2) > r * r
+                            })
+                        });
+                    assert_eq!(e.get(x as u32, y as u32), survives, "r {r} ({x}, {y})");
+                }
+            }
+        }
     }
 
     #[test]
