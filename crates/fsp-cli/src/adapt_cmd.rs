@@ -220,7 +220,10 @@ pub fn adapt_images(args: &AdaptArgs, selected: &[PathBuf]) -> Result<AdaptTimin
         ProgressStyle::with_template("adapt [{bar:30}] {pos}/{len} {elapsed}/{eta} {msg}").expect("template"),
     );
     let (mut forward, start) = (Duration::ZERO, Instant::now());
-    for (i, path) in todo {
+    let homographic = fisheye.is_none();
+    // A loader thread reads, crops and scales the next image (and samples its homographies) while
+    // the current one is adapted, so only the network's passes remain on the critical path.
+    let prepare = |i: usize, path: &PathBuf| -> Result<Prepared> {
         let grey = read_grey(path, kind)?;
         let img = &square_images(&grey, &[args.size])?[0];
         let img = GrayF32::from_raw(
@@ -231,18 +234,35 @@ pub fn adapt_images(args: &AdaptArgs, selected: &[PathBuf]) -> Result<AdaptTimin
         .expect("same size");
         // Image index in the whole (unsharded) list: the choice of mappings does not depend on sharding.
         let global = (i * shards + shard) as u64;
-        let mut detect = prob_fn(&net, &mut forward);
-        let result = match &fisheye {
-            Some((_, lut)) => adapt(&img, &LutMapSource::new(lut), &mut detect, &config, global)?,
-            None => {
-                let source = homographies(&img, args.num, args.seed, global)?;
-                adapt(&img, &source, &mut detect, &config, global)?
+        let source = if homographic { Some(homographies(&img, args.num, args.seed, global)?) } else { None };
+        Ok(Prepared { img, global, source })
+    };
+    std::thread::scope(|scope| -> Result<()> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(&PathBuf, Result<Prepared>)>(1);
+        let todo = &todo;
+        scope.spawn(move || {
+            for &(i, path) in todo {
+                let prepared = prepare(i, path);
+                let failed = prepared.is_err();
+                if tx.send((path, prepared)).is_err() || failed {
+                    return;
+                }
             }
-        };
-        write_labels(&label_path(&args.out, path), &result.keypoints)?;
-        bar.inc(1);
-        bar.set_message(format!("{} keypoints", result.keypoints.len()));
-    }
+        });
+        for (path, prepared) in rx {
+            let Prepared { img, global, source } = prepared?;
+            let mut detect = prob_fn(&net, &mut forward);
+            let result = match (&fisheye, &source) {
+                (Some((_, lut)), _) => adapt(&img, &LutMapSource::new(lut), &mut detect, &config, global)?,
+                (None, Some(source)) => adapt(&img, source, &mut detect, &config, global)?,
+                (None, None) => unreachable!("homographic images come with their homographies"),
+            };
+            write_labels(&label_path(&args.out, path), &result.keypoints)?;
+            bar.inc(1);
+            bar.set_message(format!("{} keypoints", result.keypoints.len()));
+        }
+        Ok(())
+    })?;
     bar.finish_and_clear();
     let total = start.elapsed().as_secs_f64();
     eprintln!(
@@ -252,6 +272,15 @@ pub fn adapt_images(args: &AdaptArgs, selected: &[PathBuf]) -> Result<AdaptTimin
         if forward.as_secs_f64() > 0.0 { total / forward.as_secs_f64() } else { f64::NAN }
     );
     Ok(AdaptTiming { images: images.len(), total_s: total, forward_s: forward.as_secs_f64() })
+}
+
+/// One image ready for adaptation.
+struct Prepared {
+    img: GrayF32,
+    /// Index in the whole (unsharded) list.
+    global: u64,
+    /// Its homographies' maps (homographic mode).
+    source: Option<OwnedMapSource>,
 }
 
 fn homographies(img: &GrayF32, num: usize, seed: u64, index: u64) -> Result<OwnedMapSource> {
