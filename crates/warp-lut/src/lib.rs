@@ -19,7 +19,7 @@ mod points;
 pub mod preprocess;
 mod remap;
 #[cfg(target_arch = "x86_64")]
-mod remap_avx2;
+mod remap_simd;
 
 #[cfg(test)]
 pub(crate) mod test_support;

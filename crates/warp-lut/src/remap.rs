@@ -26,14 +26,15 @@ pub trait Sample: Copy + Send + Sync + Default + 'static {
     fn from_blend(v: f32) -> Self {
         Self::from_f32(v)
     }
-    /// Remap a prefix of `map` into `out` with this type's explicit AVX2 kernel; returns the
-    /// prefix's length (0 where there is none). Bit-identical to the scalar kernel.
+    /// Remap a prefix of `map` into `out` with this type's explicit SIMD kernel (AVX-512 where the
+    /// CPU has it, else AVX2); returns the prefix's length (0 where there is none). Bit-identical to
+    /// the scalar kernel.
     ///
     /// # Safety
     /// The CPU must support AVX2; `src.len() = sw·sh < 2³¹`, `sw, sh ≥ 2`.
     #[doc(hidden)]
     #[cfg(target_arch = "x86_64")]
-    unsafe fn remap_avx2_prefix(
+    unsafe fn remap_simd_prefix(
         src: &[Self],
         sw: usize,
         sh: usize,
@@ -69,7 +70,7 @@ impl Sample for u8 {
         unsafe { r.to_int_unchecked::<i32>() as u8 }
     }
     #[cfg(target_arch = "x86_64")]
-    unsafe fn remap_avx2_prefix(
+    unsafe fn remap_simd_prefix(
         src: &[u8],
         sw: usize,
         sh: usize,
@@ -77,9 +78,9 @@ impl Sample for u8 {
         out: &mut [MaybeUninit<u8>],
     ) -> usize {
         if std::arch::is_x86_feature_detected!("avx512f") {
-            crate::remap_avx2::avx512::remap_u8(src, sw, sh, map, out)
+            crate::remap_simd::avx512::remap_u8(src, sw, sh, map, out)
         } else {
-            crate::remap_avx2::remap_u8(src, sw, sh, map, out)
+            crate::remap_simd::remap_u8(src, sw, sh, map, out)
         }
     }
 }
@@ -94,7 +95,7 @@ impl Sample for f32 {
         v
     }
     #[cfg(target_arch = "x86_64")]
-    unsafe fn remap_avx2_prefix(
+    unsafe fn remap_simd_prefix(
         src: &[f32],
         sw: usize,
         sh: usize,
@@ -102,9 +103,9 @@ impl Sample for f32 {
         out: &mut [MaybeUninit<f32>],
     ) -> usize {
         if std::arch::is_x86_feature_detected!("avx512f") {
-            crate::remap_avx2::avx512::remap_f32(src, sw, sh, map, out)
+            crate::remap_simd::avx512::remap_f32(src, sw, sh, map, out)
         } else {
-            crate::remap_avx2::remap_f32(src, sw, sh, map, out)
+            crate::remap_simd::remap_f32(src, sw, sh, map, out)
         }
     }
 }
@@ -185,7 +186,7 @@ unsafe fn remap_run_avx2<T: Sample>(
     out: &mut [MaybeUninit<T>],
 ) {
     let done = if sw >= 2 && sh >= 2 && src.len() < i32::MAX as usize {
-        T::remap_avx2_prefix(src, sw, sh, map, out)
+        T::remap_simd_prefix(src, sw, sh, map, out)
     } else {
         0
     };
@@ -367,13 +368,13 @@ mod tests {
                 let mut c = vec![0u8; len];
                 // SAFETY: AVX2 is present (checked above); the source is 37×23.
                 let done =
-                    unsafe { crate::remap_avx2::remap_u8(img.as_raw(), sw, sh, map, as_uninit(&mut c)) };
+                    unsafe { crate::remap_simd::remap_u8(img.as_raw(), sw, sh, map, as_uninit(&mut c)) };
                 remap_kernel(img.as_raw(), sw, sh, &map[done..], as_uninit(&mut c[done..]));
                 assert_eq!(c, want8);
                 let mut d = vec![0f32; len];
                 // SAFETY: as above.
                 let done =
-                    unsafe { crate::remap_avx2::remap_f32(imgf.as_raw(), sw, sh, map, as_uninit(&mut d)) };
+                    unsafe { crate::remap_simd::remap_f32(imgf.as_raw(), sw, sh, map, as_uninit(&mut d)) };
                 remap_kernel(imgf.as_raw(), sw, sh, &map[done..], as_uninit(&mut d[done..]));
                 assert_eq!(bits(&d), bits(&want));
             }

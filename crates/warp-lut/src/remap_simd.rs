@@ -1,9 +1,9 @@
-//! Explicit AVX2 kernels for the interior of [`crate::remap_into`]: 8 map entries per step, taps
-//! fetched with hardware gathers that bring each tap with its right neighbour (`f32`: four 64-bit
-//! gathers of 4 lanes; `u8`: two 32-bit gathers of 8 lanes), the same bilinear formula in the same operation order as the
-//! scalar kernel (`top = a + (b − a)·fx`, …, no fused multiply-add), so the results are bit-identical
-//! to it. Entries whose taps are not all inside the source (and NaN entries) are redone one by one
-//! with the scalar border sampler.
+//! Explicit SIMD kernels for the interior of [`crate::remap_into`]: AVX2 (8 map entries per step)
+//! and, in [`avx512`], AVX-512F (16 per step). Taps come from hardware gathers that bring each tap
+//! with its right neighbour (`f32`: 64-bit gathers; `u8`: 32-bit gathers). The bilinear formula is
+//! the scalar kernel's in the same operation order (`top = a + (b − a)·fx`, …, no fused
+//! multiply-add), so the results are bit-identical to it. Entries whose taps are not all inside the
+//! source (and NaN entries) are redone one by one with the scalar border sampler.
 
 use crate::remap::border_sample;
 use std::arch::x86_64::*;
