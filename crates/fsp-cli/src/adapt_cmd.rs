@@ -16,6 +16,31 @@ use superpoint_net::tch::{Kind, Tensor};
 use superpoint_net::{DeviceChoice, InferenceNet, LayoutChoice};
 use warp_lut::{lut, sample_homography, GrayF32, HomographyConfig, LutFile, WarpBank, WarpSampling};
 
+/// How to read a folder of training images (shared by `adapt` and `train`).
+#[derive(Args, Clone, Debug, Default)]
+pub struct FolderOptions {
+    /// The images are raw Bayer RGGB mosaics (RobotCar): demosaic first.
+    #[arg(long)]
+    pub bayer: bool,
+    /// Use every N-th image of the sorted folder (RobotCar training: 10); `train` holds the others
+    /// out for validation.
+    #[arg(long, default_value_t = 1)]
+    pub every: usize,
+    /// Camera file of the full-size images (our JSON or WoodScape's); needed for fisheye mode.
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
+}
+
+impl FolderOptions {
+    pub fn kind(&self) -> ImageKind {
+        if self.bayer {
+            ImageKind::BayerRggb
+        } else {
+            ImageKind::Plain
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
@@ -39,15 +64,8 @@ pub struct AdaptArgs {
     /// Folder of training images (png/jpg; RobotCar raw Bayer PNGs with --bayer).
     #[arg(long)]
     pub images: PathBuf,
-    /// The images are raw Bayer RGGB mosaics (RobotCar): demosaic first.
-    #[arg(long)]
-    pub bayer: bool,
-    /// Use every N-th image of the sorted folder (RobotCar training: 10).
-    #[arg(long, default_value_t = 1)]
-    pub every: usize,
-    /// Camera of the full-size images (our JSON or WoodScape's); required for --mode fisheye.
-    #[arg(long)]
-    pub camera: Option<PathBuf>,
+    #[command(flatten)]
+    pub folder: FolderOptions,
     /// Label folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -162,9 +180,9 @@ pub fn prob_fn<'a>(
 }
 
 pub fn run_adapt(args: AdaptArgs) -> Result<()> {
-    ensure!(args.every >= 1, "--every must be ≥ 1");
+    ensure!(args.folder.every >= 1, "--every must be ≥ 1");
     let all = list_images(&args.images)?;
-    let selected: Vec<PathBuf> = all.iter().step_by(args.every).cloned().collect();
+    let selected: Vec<PathBuf> = all.iter().step_by(args.folder.every).cloned().collect();
     adapt_images(&args, &selected).map(|_| ())
 }
 
@@ -187,7 +205,7 @@ pub fn adapt_images(args: &AdaptArgs, selected: &[PathBuf]) -> Result<AdaptTimin
     let (shard, shards) = parse_shard(&args.shard)?;
     let images: Vec<PathBuf> =
         selected.iter().enumerate().filter(|(i, _)| i % shards == shard).map(|(_, p)| p.clone()).collect();
-    let kind = if args.bayer { ImageKind::BayerRggb } else { ImageKind::Plain };
+    let kind = args.folder.kind();
     let net = InferenceNet::load(&args.weights, LayoutChoice::Auto, args.device.resolve()?)?;
     let config = AdaptationConfig {
         num: args.num,
@@ -199,7 +217,7 @@ pub fn adapt_images(args: &AdaptArgs, selected: &[PathBuf]) -> Result<AdaptTimin
     };
     let fisheye = match args.mode {
         Mode::Fisheye => {
-            let cam_path = args.camera.as_ref().context("--mode fisheye needs --camera")?;
+            let cam_path = args.folder.camera.as_ref().context("--mode fisheye needs --camera")?;
             let camera = fisheye_camera::io::load_camera(cam_path)?;
             Some(fisheye_luts(&camera, args.bank.as_deref(), args.luts.as_deref(), args.size, args.seed)?)
         }

@@ -4,7 +4,7 @@
 //! classical methods. Layout of `--out`: `fisheye/` and `homographic/` (training runs),
 //! `eval-robotcar/`, `bench-hpatches/` (reports), `demo.json` (where everything is, wall times).
 
-use crate::adapt_cmd::Mode;
+use crate::adapt_cmd::{FolderOptions, Mode};
 use crate::bench_cmd::{bench_hpatches, eval_robotcar, BenchHpatchesArgs, CommonArgs, EvalRobotcarArgs};
 use crate::train_cmd::{run_train, PresetArg, StageArg, TrainArgs};
 use anyhow::{Context, Result};
@@ -47,9 +47,7 @@ fn train_args(args: &DemoArgs, mode: Mode, out: PathBuf, magicpoint: Option<Path
         config: args.config.clone(),
         mode: Some(mode),
         images: None,
-        bayer: false,
-        every: 1,
-        camera: None,
+        folder: FolderOptions { every: 1, ..Default::default() },
         out,
         resume: args.resume,
         device: args.device,

@@ -8,7 +8,7 @@
 //! Every stage resumes: `--resume` continues a stage from its last checkpoint, skips a finished one
 //! and lets adaptation skip the images it already labelled.
 
-use crate::adapt_cmd::{adapt_images, AdaptArgs, AdaptTiming, Mode};
+use crate::adapt_cmd::{adapt_images, AdaptArgs, AdaptTiming, FolderOptions, Mode};
 use anyhow::{bail, ensure, Context, Result};
 use clap::{Args, ValueEnum};
 use datasets::robotcar::{even_sample, list_images, load_base_images, ImageKind};
@@ -62,16 +62,8 @@ pub struct TrainArgs {
     /// Folder of training images (default: the embedded RobotCar-layout sample images).
     #[arg(long)]
     pub images: Option<PathBuf>,
-    /// The images are raw Bayer RGGB mosaics (RobotCar).
-    #[arg(long)]
-    pub bayer: bool,
-    /// Train on every N-th image of the sorted folder (RobotCar: 10); the others are held out for
-    /// validation.
-    #[arg(long, default_value_t = 1)]
-    pub every: usize,
-    /// Camera file of the full-size images (our JSON or WoodScape's); needed for fisheye mode.
-    #[arg(long)]
-    pub camera: Option<PathBuf>,
+    #[command(flatten)]
+    pub folder: FolderOptions,
     /// Run directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -146,17 +138,22 @@ fn config(args: &TrainArgs) -> Result<PipelineConfig> {
 }
 
 fn data(args: &TrainArgs, cfg: &PipelineConfig) -> Result<TrainData> {
-    ensure!(args.every >= 1, "--every must be ≥ 1");
+    ensure!(args.folder.every >= 1, "--every must be ≥ 1");
     let (folder, kind, camera_file, sample) = match &args.images {
         Some(dir) => {
-            let kind = if args.bayer { ImageKind::BayerRggb } else { ImageKind::Plain };
-            (dir.clone(), kind, args.camera.clone(), samples::is_sample_data(dir))
+            let kind = args.folder.kind();
+            (dir.clone(), kind, args.folder.camera.clone(), samples::is_sample_data(dir))
         }
         None => {
             let root = samples::default_root();
             eprintln!("no --images given: training on the embedded sample images in {}", root.display());
             let (p, _) = samples::ensure(&root, &SampleConfig::new(0))?;
-            (p.robotcar_images, ImageKind::BayerRggb, Some(args.camera.clone().unwrap_or(p.camera)), true)
+            (
+                p.robotcar_images,
+                ImageKind::BayerRggb,
+                Some(args.folder.camera.clone().unwrap_or(p.camera)),
+                true,
+            )
         }
     };
     let camera = match camera_file {
@@ -167,7 +164,7 @@ fn data(args: &TrainArgs, cfg: &PipelineConfig) -> Result<TrainData> {
         bail!("fisheye training needs --camera (the camera file of the training images)");
     }
     let all = list_images(&folder)?;
-    let selected: Vec<PathBuf> = all.iter().step_by(args.every).cloned().collect();
+    let selected: Vec<PathBuf> = all.iter().step_by(args.folder.every).cloned().collect();
     let held_out: Vec<PathBuf> = all.iter().filter(|p| !selected.contains(p)).cloned().collect();
     // every training image is checked before anything trains
     let train = screen_images(&selected, kind, cfg.superpoint.size, args.skip_bad)?;
@@ -214,7 +211,7 @@ fn write_run_files(out: &Path, args: &TrainArgs, cfg: &PipelineConfig, data: &Tr
             "images": data.folder,
             "sample_data": data.sample,
             "bayer": data.kind == ImageKind::BayerRggb,
-            "every": args.every,
+            "every": args.folder.every,
             "training_images": data.train.len(),
             "held_out_images": data.held_out.len(),
             "camera": data.camera.as_ref().map(|c| c.0.clone()),
@@ -252,9 +249,11 @@ fn adapt_stage(
     let adapt_args = AdaptArgs {
         weights: detector.to_path_buf(),
         images: data.folder.clone(),
-        bayer: data.kind == ImageKind::BayerRggb,
-        every: 1,
-        camera: data.camera.as_ref().map(|c| c.0.clone()),
+        folder: FolderOptions {
+            bayer: data.kind == ImageKind::BayerRggb,
+            every: 1,
+            camera: data.camera.as_ref().map(|c| c.0.clone()),
+        },
         out: labels.to_path_buf(),
         mode: mode_of(cfg.superpoint.mode),
         num: a.num,
