@@ -11,7 +11,9 @@ conv -> ReLU -> BatchNorm(eps 1e-3) blocks), same outputs and losses:
       descriptor hinge loss with rpautrat's dot-product normalisation (lambda_d 0.05, lambda 1e4),
       backward, Adam step.
 
-Run:  $FSP_PYTHON docs/bench/superpoint_pytorch.py [--samples 10] [--channels-last] [--threads N]
+Run:  $FSP_PYTHON docs/bench/superpoint_pytorch.py [--samples 10] [--channels-last] [--bf16] [--threads N]
+(--bf16: torch.autocast('cpu', dtype=torch.bfloat16) around the forward passes and losses, with
+channels-last memory, the way PyTorch users run bf16 on CPU; suffixes the case names with _bf16)
 (the training step runs half as many samples). Wall and process CPU time are printed; the Rust
 counterpart of the CPU-time figures is `cargo run --release -p superpoint-net --example bench_cpu`.
 """
@@ -99,27 +101,35 @@ def main():
     ap.add_argument("--channels-last", action="store_true", help="channels-last memory format")
     ap.add_argument("--only", default="", help="comma-separated case names (default: all)")
     ap.add_argument("--threads", type=int, default=0, help="torch.set_num_threads (default: torch's)")
+    ap.add_argument("--bf16", action="store_true", help="bf16 autocast (implies --channels-last)")
     args = ap.parse_args()
+    if args.bf16:
+        args.channels_last = True
+    suffix = "_bf16" if args.bf16 else ""
+
+    def autocast():
+        return torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.bf16)
+
     if args.threads:
         torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     fmt = torch.channels_last if args.channels_last else torch.contiguous_format
-    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, format {fmt}")
+    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, format {fmt}, bf16 {args.bf16}")
     only = set(filter(None, args.only.split(",")))
     model = SuperPoint().eval().to(memory_format=fmt)
     for h, w in [(240, 320), (256, 256), (480, 640)]:
-        name = f"forward/cpu_{h}x{w}"
+        name = f"forward/cpu_{h}x{w}{suffix}"
         if only and name not in only:
             continue
         x = torch.rand(1, 1, h, w).contiguous(memory_format=fmt)
 
         def fwd():
-            with torch.no_grad():
+            with torch.no_grad(), autocast():
                 dense(model, x)
 
         report(name, timeit(fwd, args.samples))
 
-    name = "train_step/b8_120x160"
+    name = f"train_step/b8_120x160{suffix}"
     if only and name not in only:
         return
     net = SuperPoint().train().to(memory_format=fmt)
@@ -134,10 +144,11 @@ def main():
     mask = torch.ones_like(positive)
 
     def step():
-        la_, da = net(ia)
-        lb_, db = net(ib)
-        loss = detector_loss(la_, la, valid) + detector_loss(lb_, lb, valid)
-        loss = loss + 1e4 * descriptor_loss(da, db, positive, mask)
+        with autocast():
+            la_, da = net(ia)
+            lb_, db = net(ib)
+            loss = detector_loss(la_, la, valid) + detector_loss(lb_, lb, valid)
+            loss = loss + 1e4 * descriptor_loss(da, db, positive, mask)
         opt.zero_grad()
         loss.backward()
         opt.step()

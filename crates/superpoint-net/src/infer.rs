@@ -12,10 +12,17 @@
 //! - If a remainder has a negative scale before a max-pool, it stays an explicit affine step.
 //!
 //! Results equal the unfolded network to float rounding (tested ≤ 1e-5).
+//!
+//! In bf16 ([`Precision::Bf16`]) the folding is done in fp32 and the folded weights are then
+//! rounded to bf16 once; activations are bf16 from the first convolution's output to the heads,
+//! whose outputs are cast back to fp32 before the softmax and the descriptor normalisation. The
+//! first convolution and the detector's logits convolution compute in fp32
+//! ([`Precision::for_layer`]).
 
 use crate::arch::{Arch, LayerSpec, Part};
 use crate::dense::{l2_normalize, logits_to_prob, to_channels_last as channels_last};
 use crate::model::{SuperPointNet, BN_EPS};
+use crate::precision::Precision;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use tch::{Device, Kind, Tensor};
@@ -35,6 +42,7 @@ struct FoldedConv {
     w: Tensor,
     b: Tensor,
     /// `[O, 1, k, k]` = Σ_i W[o, i]·t_i of a shift folded in from the previous layer (for the border fix).
+    /// Kept in fp32 whatever the precision (the border correction is computed from it once per size).
     shift_kernel: Option<Tensor>,
     /// Explicit `(scale, shift)` `[1, C, 1, 1]` after ReLU, for batch-norms that could not be folded.
     post: Option<(Tensor, Tensor)>,
@@ -45,6 +53,7 @@ struct FoldedConv {
 pub struct InferenceNet {
     pub arch: Arch,
     device: Device,
+    precision: Precision,
     layers: Vec<FoldedConv>,
     /// The two 3×3 head convolutions (detector, descriptor) read the same features: one
     /// 128 → 512 convolution does both (outputs `[0, 256)` detector, `[256, 512)` descriptor).
@@ -103,10 +112,31 @@ fn fuse_heads(layers: &[FoldedConv]) -> Option<FoldedConv> {
 }
 
 impl InferenceNet {
-    /// Fold a network's current weights (batch-norm in eval mode). `fold = false` keeps every
-    /// batch-norm as an explicit affine step (the reference for tests).
+    /// Fold a network's current weights (batch-norm in eval mode), in the network's precision.
+    /// `fold = false` keeps every batch-norm as an explicit affine step (the reference for tests).
     pub fn new(net: &SuperPointNet, fold: bool) -> InferenceNet {
-        tch::no_grad(|| Self::build(net, fold))
+        tch::no_grad(|| Self::build(net, fold)).with_precision(net.precision())
+    }
+
+    /// Compute in `p`: the folded weights are rounded to bf16 (from fp32: call this on a network
+    /// built in fp32 to round only once), or widened back to fp32.
+    pub fn with_precision(mut self, p: Precision) -> InferenceNet {
+        tch::no_grad(|| {
+            for l in self.layers.iter_mut().chain(self.fused_heads.iter_mut()) {
+                let p = p.for_layer(&l.spec);
+                l.w = p.cast(&l.w);
+                l.b = p.cast(&l.b);
+                l.post = l.post.as_ref().map(|(s, t)| (p.cast(s), p.cast(t)));
+            }
+        });
+        self.precision = p;
+        self.border.borrow_mut().clear();
+        self
+    }
+
+    /// The precision this network computes in.
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
     fn build(net: &SuperPointNet, fold: bool) -> InferenceNet {
@@ -165,6 +195,7 @@ impl InferenceNet {
         InferenceNet {
             arch: net.arch,
             device: net.device(),
+            precision: Precision::Fp32,
             layers,
             fused_heads,
             border: RefCell::new(HashMap::new()),
@@ -192,8 +223,9 @@ impl InferenceNet {
         let mut cache = self.border.borrow_mut();
         let corr = cache.entry((i, h, w)).or_insert_with(|| {
             let ones = Tensor::ones([1, 1, h, w], (Kind::Float, self.device));
-            ones.conv2d(k, None::<Tensor>, [1, 1], [p, p], [1, 1], 1)
-                - k.sum_dim_intlist([1i64, 2, 3].as_slice(), false, Kind::Float).view([1, -1, 1, 1])
+            let c = ones.conv2d(k, None::<Tensor>, [1, 1], [p, p], [1, 1], 1)
+                - k.sum_dim_intlist([1i64, 2, 3].as_slice(), false, Kind::Float).view([1, -1, 1, 1]);
+            self.precision.for_layer(&l.spec).cast(&c)
         });
         if h <= 2 * p || w <= 2 * p {
             *y += &*corr;
@@ -215,6 +247,7 @@ impl InferenceNet {
 
     /// One folded convolution; `key` names it in the border-correction cache.
     fn apply(&self, l: &FoldedConv, key: usize, x: &Tensor) -> Tensor {
+        let x = &self.precision.for_layer(&l.spec).cast(x);
         let p = l.spec.k / 2;
         let mut y = x.conv2d(&l.w, Some(&l.b), [1, 1], [p, p], [1, 1], 1);
         self.fix_border(l, key, &mut y);
@@ -237,9 +270,17 @@ impl InferenceNet {
     }
 
     /// Raw outputs `(logits [N,65,Hc,Wc], descriptors before normalisation)` for `[N, 1, H, W]`
-    /// images in `[0, 1]` with `H`, `W` multiples of 8.
+    /// images in `[0, 1]` with `H`, `W` multiples of 8; fp32 in every precision.
     pub fn forward_raw(&self, x: &Tensor) -> (Tensor, Option<Tensor>) {
+        let fp32 = |t: Tensor| if t.kind() == Kind::Float { t } else { t.to_kind(Kind::Float) };
+        let (logits, desc) = self.forward_compute(x);
+        (fp32(logits), desc.map(fp32))
+    }
+
+    /// The head outputs in the compute precision.
+    fn forward_compute(&self, x: &Tensor) -> (Tensor, Option<Tensor>) {
         tch::no_grad(|| {
+            // each layer casts its input to its own precision (the first one reads the image in fp32)
             let x = channels_last(&x.to_device(self.device).to_kind(Kind::Float));
             let f = self.run(Part::Encoder, &x);
             if let Some(h) = &self.fused_heads {

@@ -10,6 +10,8 @@
 //! - [`SuperPointDetector`]: the [`keypoints::Detector`] implementation; any image size (padded or
 //!   cropped to a multiple of 8), keypoints in input-image pixels (SPEC §1).
 //! - [`loss`], [`train`]: detector / descriptor losses (both weightings), Adam step.
+//! - [`precision`]: fp32 or bf16 (`auto` = bf16 where the CPU has AMX-BF16 / AVX512-BF16), for
+//!   inference and mixed-precision training alike.
 //!
 //! Weights are safetensors with PyTorch state_dict names. Convert a `.pth` state_dict once with
 //!
@@ -25,6 +27,7 @@ pub mod device;
 pub mod infer;
 pub mod loss;
 pub mod model;
+pub mod precision;
 pub mod train;
 pub mod weights;
 
@@ -35,6 +38,7 @@ pub use device::DeviceChoice;
 pub use infer::{Dense, InferenceNet};
 pub use loss::LossConfig;
 pub use model::SuperPointNet;
+pub use precision::{Precision, PrecisionChoice};
 /// The `tch` version this crate is built on (devices, tensors for callers).
 pub use tch;
 pub use train::{StepLosses, TrainBatch, Trainer};

@@ -3,8 +3,9 @@
 //! [`crate::InferenceNet`], which folds batch-norm; this module is the reference (unfolded) path.
 
 use crate::arch::{Arch, LayerSpec, Layout, Part};
-use tch::nn::{self, Module, ModuleT};
-use tch::{Device, Tensor};
+use crate::precision::Precision;
+use tch::nn::{self, ModuleT};
+use tch::{Device, Kind, Tensor};
 
 /// rpautrat's `BatchNorm2d(eps=0.001)`.
 pub const BN_EPS: f64 = 1e-3;
@@ -29,8 +30,16 @@ impl Block {
         Block { spec: spec.clone(), conv, bn }
     }
 
-    fn forward_t(&self, x: &Tensor, train: bool) -> Tensor {
-        let mut y = self.conv.forward(x);
+    /// The block computes in `p.for_layer(spec)` (input cast when needed). In bf16 the convolution runs on bf16 copies of the
+    /// fp32 master weights (the cast is differentiable, so gradients reach the fp32 variables);
+    /// batch-norm takes the bf16 activations with its fp32 parameters and statistics (libtorch
+    /// accumulates in fp32) and returns bf16.
+    fn forward_t(&self, x: &Tensor, train: bool, p: Precision) -> Tensor {
+        let p = p.for_layer(&self.spec);
+        let x = &p.cast(x);
+        let pad = self.spec.k / 2;
+        let bias = self.conv.bs.as_ref().map(|b| p.cast(b));
+        let mut y = x.conv2d(&p.cast(&self.conv.ws), bias.as_ref(), [1, 1], [pad, pad], [1, 1], 1);
         if self.spec.relu {
             y = y.relu_();
         }
@@ -60,6 +69,8 @@ pub struct SuperPointNet {
     pub arch: Arch,
     pub vs: nn::VarStore,
     pub(crate) blocks: Vec<Block>,
+    /// Compute precision of [`SuperPointNet::forward_t`] (the variables are always fp32).
+    precision: Precision,
 }
 
 impl SuperPointNet {
@@ -68,7 +79,17 @@ impl SuperPointNet {
         crate::device::cuda_link_anchor();
         let vs = nn::VarStore::new(device);
         let blocks = arch.layers().iter().map(|s| Block::new(&vs.root(), arch.layout, s)).collect();
-        SuperPointNet { arch, vs, blocks }
+        SuperPointNet { arch, vs, blocks, precision: Precision::Fp32 }
+    }
+
+    /// Compute in `p` from now on (mixed precision for bf16: fp32 master weights, bf16
+    /// convolutions, fp32 outputs). Inference networks built from this one inherit it.
+    pub fn set_precision(&mut self, p: Precision) {
+        self.precision = p;
+    }
+
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
     pub fn device(&self) -> Device {
@@ -79,15 +100,18 @@ impl SuperPointNet {
         self.blocks
             .iter()
             .filter(|b| b.spec.part == part)
-            .fold(x.shallow_clone(), |y, b| b.forward_t(&y, train))
+            .fold(x.shallow_clone(), |y, b| b.forward_t(&y, train, self.precision))
     }
 
     /// Forward pass on `[N, 1, H, W]` grey images in `[0, 1]`, `H` and `W` multiples of 8.
     /// `train` selects batch statistics (and updates the running ones) for batch-norm layers.
+    /// Outputs are fp32 whatever the compute precision.
     pub fn forward_t(&self, x: &Tensor, train: bool) -> NetOutput {
+        // each block casts its input to its own precision (the first one reads the image in fp32)
         let f = self.run(Part::Encoder, x, train);
-        let logits = self.run(Part::Detector, &f, train);
-        let desc_raw = self.arch.descriptor.then(|| self.run(Part::Descriptor, &f, train));
+        let fp32 = |t: Tensor| if t.kind() == Kind::Float { t } else { t.to_kind(Kind::Float) };
+        let logits = fp32(self.run(Part::Detector, &f, train));
+        let desc_raw = self.arch.descriptor.then(|| fp32(self.run(Part::Descriptor, &f, train)));
         NetOutput { logits, desc_raw }
     }
 }

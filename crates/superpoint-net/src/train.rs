@@ -70,6 +70,13 @@ impl Trainer {
         self
     }
 
+    /// Mixed-precision training in `p` (fp32 master weights and optimiser state, bf16
+    /// convolutions, fp32 losses); see [`crate::precision`].
+    pub fn with_precision(mut self, p: crate::Precision) -> Trainer {
+        self.net.set_precision(p);
+        self
+    }
+
     /// Losses of a batch in training mode (batch-norm uses batch statistics), with gradients.
     pub fn losses(&self, batch: &TrainBatch) -> Result<(Tensor, StepLosses)> {
         let dev = self.net.device();

@@ -102,7 +102,8 @@ pub fn validate(arch: &Arch, tensors: &NamedTensors, path: &Path) -> Result<()> 
     }
     let extra: Vec<&str> =
         tensors.keys().filter(|k| !specs.iter().any(|s| &s.name == *k)).map(String::as_str).collect();
-    if missing.is_empty() && shapes.is_empty() && extra.is_empty() {
+    let values = value_problems(arch, tensors);
+    if missing.is_empty() && shapes.is_empty() && extra.is_empty() && values.is_empty() {
         return Ok(());
     }
     let mut msg = format!("weights file {} does not match the {:?} architecture:", path.display(), arch);
@@ -115,7 +116,39 @@ pub fn validate(arch: &Arch, tensors: &NamedTensors, path: &Path) -> Result<()> 
     if !shapes.is_empty() {
         msg += &format!("\n  wrong shape ({}): {}", shapes.len(), shapes.join("; "));
     }
+    if !values.is_empty() {
+        msg += &format!("\n  bad values ({}): {}", values.len(), values.join("; "));
+    }
     bail!(msg)
+}
+
+/// Values a network cannot use, one entry per tensor: integer or boolean dtypes where floats are
+/// expected (they would be converted silently), NaN or infinite values, negative batch-norm
+/// variances (their square root is NaN). `num_batches_tracked` counters are integers by design.
+fn value_problems(arch: &Arch, tensors: &NamedTensors) -> Vec<String> {
+    let mut out = Vec::new();
+    for spec in arch.tensors() {
+        let Some(t) = tensors.get(&spec.name) else { continue };
+        if spec.optional {
+            continue;
+        }
+        if !t.is_floating_point() {
+            out.push(format!("{} has dtype {:?}, expected a floating-point tensor", spec.name, t.kind()));
+            continue;
+        }
+        let t = t.to_kind(Kind::Double);
+        let finite = t.isfinite().all().int64_value(&[]) != 0;
+        if !finite {
+            let bad = t.numel() as i64 - t.isfinite().sum(Kind::Int64).int64_value(&[]);
+            out.push(format!("{} has {bad} NaN or infinite values", spec.name));
+        } else if spec.name.ends_with(".running_var") && t.numel() > 0 {
+            let min = t.min().double_value(&[]);
+            if min < 0.0 {
+                out.push(format!("{} has a negative variance ({min})", spec.name));
+            }
+        }
+    }
+    out
 }
 
 /// The architecture a file holds, given a layout choice (names decide the heads and logits BN).
@@ -236,6 +269,43 @@ mod tests {
         // forcing the other layout lists its names as missing
         let e = format!("{:#}", SuperPointNet::load(&p, LayoutChoice::Rpautrat, Device::Cpu).unwrap_err());
         assert!(e.contains("backbone.0.0.bn.running_var"), "{e}");
+    }
+
+    #[test]
+    fn non_finite_integer_and_negative_variance_tensors_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("w.safetensors");
+        let arch = Arch::superpoint(Layout::Rpautrat);
+        let net = SuperPointNet::new(arch, Device::Cpu);
+        net.save(&p).unwrap();
+        let good = read_safetensors(&p).unwrap();
+        validate(&arch, &good, &p).unwrap();
+        let mut bad = NamedTensors::new();
+        for (k, v) in &good {
+            bad.insert(k.clone(), v.copy());
+        }
+        let _ = bad.get_mut("backbone.1.0.conv.weight").unwrap().get(0).get(0).fill_(f64::NAN);
+        let _ = bad.get_mut("detector.0.conv.bias").unwrap().get(3).fill_(f64::INFINITY);
+        let _ = bad.get_mut("backbone.2.1.bn.running_var").unwrap().get(5).fill_(-0.25);
+        let int = bad["descriptor.1.conv.bias"].to_kind(Kind::Int64);
+        bad.insert("descriptor.1.conv.bias".into(), int);
+        let e = format!("{:#}", validate(&arch, &bad, &p).unwrap_err());
+        for s in [
+            "w.safetensors",
+            "backbone.1.0.conv.weight has 9 NaN or infinite values",
+            "detector.0.conv.bias has 1 NaN",
+            "backbone.2.1.bn.running_var has a negative variance (-0.25)",
+            "descriptor.1.conv.bias has dtype Int64",
+        ] {
+            assert!(e.contains(s), "{s} not in: {e}");
+        }
+        // an integer step counter is what PyTorch writes: accepted
+        let mut with_counter = good;
+        with_counter.insert(
+            "backbone.0.0.bn.num_batches_tracked".into(),
+            Tensor::scalar_tensor(7.0, (Kind::Int64, Device::Cpu)),
+        );
+        validate(&arch, &with_counter, &p).unwrap();
     }
 
     #[test]
