@@ -4,7 +4,7 @@
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use superpoint_net::DeviceChoice;
+use superpoint_net::{DeviceChoice, PrecisionChoice};
 use synthetic_shapes::{GeneratorConfig, HomographicConfig, PhotometricConfig};
 
 /// Which stage to train. Only MagicPoint (detector on synthetic shapes) lives here.
@@ -72,6 +72,9 @@ pub struct TrainConfig {
     pub channels_last: bool,
     /// Where to train (`auto` = CUDA when available).
     pub device: DeviceChoice,
+    /// Compute precision (`auto` = bf16 where the hardware runs it natively): mixed precision with
+    /// fp32 master weights and Adam state. A run records the precision it resolved to here.
+    pub precision: PrecisionChoice,
     /// Batch-norm on the 65 logits (the rpautrat layout has it; off trains much faster from scratch).
     pub logits_bn: bool,
     /// Training images: size, shape mix, augmentation (photometric + homographic on by default).
@@ -92,6 +95,7 @@ impl Default for TrainConfig {
             threads: 0,
             channels_last: true,
             device: DeviceChoice::Auto,
+            precision: PrecisionChoice::Auto,
             logits_bn: false,
             data: GeneratorConfig {
                 photometric: PhotometricConfig::default(),

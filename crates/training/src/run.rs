@@ -28,6 +28,8 @@ pub struct Report {
     pub steps: u64,
     pub batch: usize,
     pub size_hw: [usize; 2],
+    /// The compute precision the run used.
+    pub precision: superpoint_net::Precision,
     pub final_loss: f64,
     /// Mean loss of the last 10 % of the steps.
     pub final_loss_mean: f64,
@@ -65,6 +67,10 @@ fn kernels_channels_last(net: &SuperPointNet) {
 /// Train (or continue training) in `run`.
 pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> {
     cfg.validate()?;
+    let device = cfg.device.resolve()?;
+    // the run records the precision `auto` resolved to, so a resume elsewhere computes the same
+    let precision = cfg.precision.resolve(device)?;
+    let cfg = &TrainConfig { precision: precision.into(), ..cfg.clone() };
     let state = checkpoint::read_state(run)?;
     let cfg = match (&state, opts.resume) {
         (Some(s), true) => {
@@ -88,7 +94,6 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
     if cfg.threads > 0 {
         tch::set_num_threads(cfg.threads as i32);
     }
-    let device = cfg.device.resolve()?;
     let log_path = run.join("log.jsonl");
     let (mut net, mut adam, start) = match &state {
         Some(s) if opts.resume => {
@@ -111,6 +116,7 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
             (net, adam, 0)
         }
     };
+    net.set_precision(precision);
     let t0 = Instant::now();
     let mut writer = LogWriter::open(&log_path)?;
     let bar = if opts.progress { ProgressBar::new(cfg.steps) } else { ProgressBar::hidden() };
@@ -177,6 +183,7 @@ fn finish(cfg: &TrainConfig, run: &Path, net: &mut SuperPointNet, t0: Instant) -
         steps: cfg.steps,
         batch: cfg.batch,
         size_hw: [cfg.data.height, cfg.data.width],
+        precision: net.precision(),
         final_loss: losses.last().copied().unwrap_or(f64::NAN),
         final_loss_mean: losses[losses.len() - tail..].iter().sum::<f64>() / tail as f64,
         train_images_per_s: if train_s > 0.0 { imgs / train_s } else { 0.0 },

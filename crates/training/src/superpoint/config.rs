@@ -3,7 +3,7 @@
 
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
-use superpoint_net::LossConfig;
+use superpoint_net::{LossConfig, PrecisionChoice};
 use synthetic_shapes::PhotometricConfig;
 use warp_lut::{HomographyConfig, WarpSampling};
 
@@ -75,6 +75,9 @@ pub struct SuperPointConfig {
     pub threads: usize,
     /// Convolution kernels and inputs in channels-last memory (oneDNN's fast layout on CPU).
     pub channels_last: bool,
+    /// Compute precision (`auto` = bf16 where the hardware runs it natively): mixed precision with
+    /// fp32 master weights and Adam state. A run records the precision it resolved to here.
+    pub precision: PrecisionChoice,
     /// Loss weights (default: rpautrat's, SPEC §7).
     pub loss: LossConfig,
     /// Batch-norm on the 65 detector logits (the rpautrat layout has it).
@@ -137,6 +140,7 @@ impl Default for SuperPointConfig {
             prefetch: 4,
             threads: 0,
             channels_last: true,
+            precision: PrecisionChoice::Auto,
             loss: LossConfig::rpautrat(),
             logits_bn: true,
             init_from_detector: false,

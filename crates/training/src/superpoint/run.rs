@@ -86,6 +86,8 @@ impl Stepped for StepRecord {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SuperPointReport {
     pub mode: String,
+    /// The compute precision the run used.
+    pub precision: superpoint_net::Precision,
     pub steps: u64,
     pub batch: usize,
     pub size: u32,
@@ -156,8 +158,10 @@ fn initial_net(
 
 /// Train (or with `opts.resume` continue) the SuperPoint stage in `run`.
 pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Result<SuperPointReport> {
-    let cfg = job.config.clone();
-    cfg.validate()?;
+    job.config.validate()?;
+    // the run records the precision `auto` resolved to, so a resume elsewhere computes the same
+    let precision = job.config.precision.resolve(job.device)?;
+    let cfg = SuperPointConfig { precision: precision.into(), ..job.config.clone() };
     if cfg.loss.random_label_ties {
         bail!("loss.random_label_ties draws from libtorch's global generator and would break exact resume");
     }
@@ -210,6 +214,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     };
     let trainer = Trainer::new(net, cfg.lr, cfg.loss)?;
     let trainer = if cfg.channels_last { trainer.with_channels_last() } else { trainer };
+    let trainer = trainer.with_precision(precision);
     let t0 = Instant::now();
     let mut writer = LogWriter::open(&log_path)?;
     let bar = if opts.progress { ProgressBar::new(cfg.steps) } else { ProgressBar::hidden() };
@@ -288,6 +293,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     let pairs = (n_steps as usize * cfg.batch) as f64;
     let report = SuperPointReport {
         mode: cfg.mode.as_str().into(),
+        precision,
         steps: cfg.steps,
         batch: cfg.batch,
         size: cfg.size,
