@@ -13,6 +13,7 @@
 pub mod hpatches_set;
 pub mod render;
 pub mod robotcar_set;
+pub mod scene;
 pub mod sources;
 
 pub use hpatches_set::HPatchesSampleConfig;
