@@ -501,6 +501,7 @@ fn hpatches_tables(results: &[ResultRecord]) -> String {
 #[derive(Args)]
 pub struct EvalRobotcarArgs {
     /// Folder of RobotCar raw Bayer (RGGB) PNGs of one camera. Needs --models and --camera NAME.
+    /// Default (neither this nor --images): the test split of the fisheye set in the cache.
     #[arg(long, requires = "models")]
     pub robotcar: Option<PathBuf>,
     /// The RobotCar SDK `models/` folder (intrinsics + distortion LUT); the camera model is fitted to it.
@@ -570,12 +571,8 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
             (FisheyeFolder::plain(dir, Path::new(cam))?, dir.clone(), samples::is_sample_data(dir))
         }
         (None, None) => {
-            let p = sample_paths(common.seed)?;
-            (
-                FisheyeFolder::robotcar(&p.robotcar_images, &p.robotcar_models, p.robotcar_camera)?,
-                p.robotcar_images,
-                true,
-            )
+            let test = datasets::fisheye_set::ensure_default()?.test;
+            (test.folder()?, test.images, true)
         }
     };
     let test_bank = match &args.test_bank {

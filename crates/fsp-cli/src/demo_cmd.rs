@@ -107,10 +107,11 @@ pub fn demo(args: DemoArgs) -> Result<()> {
     let t = Instant::now();
     eprintln!("== 3/4 eval-robotcar");
     let robotcar = out.join("eval-robotcar");
+    let test = datasets::fisheye_set::ensure_demo()?.test;
     eval_robotcar(EvalRobotcarArgs {
-        robotcar: None,
-        models: None,
-        camera: None,
+        robotcar: Some(test.images.clone()),
+        models: test.models.clone(),
+        camera: Some(datasets::samples::robotcar_set::CAMERA_NAME.into()),
         images: None,
         count: 300,
         test_bank: None,

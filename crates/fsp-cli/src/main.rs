@@ -6,6 +6,7 @@ mod bench_cmd;
 mod camera_cmd;
 mod demo_cmd;
 mod draw;
+mod fisheye_set_cmd;
 mod methods;
 mod net_cmd;
 mod report;
@@ -54,6 +55,8 @@ enum Cmd {
     Adapt(adapt_cmd::AdaptArgs),
     /// Build (once, into the cache) the embedded HPatches- and RobotCar-layout sample sets.
     MakeSamples(samples_cmd::MakeSamplesArgs),
+    /// Build (once, into the cache) the fisheye training set: train, validation and test splits.
+    MakeFisheyeSet(fisheye_set_cmd::MakeFisheyeSetArgs),
     /// Train MagicPoint, adapt the training images, train (Fisheye)SuperPoint — or one stage alone.
     Train(train_cmd::TrainArgs),
     /// The whole project on the sample data: train both modes, evaluate, report (the README's first command).
@@ -75,6 +78,7 @@ fn main() -> ExitCode {
         Cmd::EvalRobotcar(a) => bench_cmd::eval_robotcar(a),
         Cmd::Adapt(a) => adapt_cmd::run_adapt(a),
         Cmd::MakeSamples(a) => samples_cmd::make_samples(a),
+        Cmd::MakeFisheyeSet(a) => fisheye_set_cmd::make_fisheye_set(a),
         Cmd::Train(a) => train_cmd::train(a),
         Cmd::Demo(a) => demo_cmd::demo(a),
     };

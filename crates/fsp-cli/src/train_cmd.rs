@@ -12,7 +12,7 @@ use crate::adapt_cmd::{adapt_images, AdaptArgs, AdaptTiming, FolderOptions, Mode
 use anyhow::{bail, ensure, Context, Result};
 use clap::{Args, ValueEnum};
 use datasets::robotcar::{even_sample, list_images, load_base_images, ImageKind};
-use datasets::samples::{self, SampleConfig};
+use datasets::{fisheye_set, samples};
 use fisheye_camera::FisheyeCamera;
 use serde::Serialize;
 use serde_json::json;
@@ -59,7 +59,8 @@ pub struct TrainArgs {
     /// fisheye = FisheyeSuperPoint (fisheye adaptation and pairs), homographic = the SuperPoint baseline.
     #[arg(long, value_enum)]
     pub mode: Option<Mode>,
-    /// Folder of training images (default: the embedded RobotCar-layout sample images).
+    /// Folder of training images (default: the train split of the fisheye set in the cache, built on
+    /// first use; its validation split is then the held-out set).
     #[arg(long)]
     pub images: Option<PathBuf>,
     #[command(flatten)]
@@ -139,19 +140,27 @@ fn config(args: &TrainArgs) -> Result<PipelineConfig> {
 
 fn data(args: &TrainArgs, cfg: &PipelineConfig) -> Result<TrainData> {
     ensure!(args.folder.every >= 1, "--every must be ≥ 1");
+    let mut validation = None;
     let (folder, kind, camera_file, sample) = match &args.images {
         Some(dir) => {
             let kind = args.folder.kind();
             (dir.clone(), kind, args.folder.camera.clone(), samples::is_sample_data(dir))
         }
         None => {
-            let root = samples::default_root();
-            eprintln!("no --images given: training on the embedded sample images in {}", root.display());
-            let (p, _) = samples::ensure(&root, &SampleConfig::new(0))?;
+            let set = if args.preset == PresetArg::Demo {
+                fisheye_set::ensure_demo()?
+            } else {
+                fisheye_set::ensure_default()?
+            };
+            eprintln!(
+                "no --images given: training on the fisheye set's train split {}",
+                set.train.images.display()
+            );
+            validation = Some(set.validation.list()?);
             (
-                p.robotcar_images,
-                ImageKind::BayerRggb,
-                Some(args.folder.camera.clone().unwrap_or(p.camera)),
+                set.train.images,
+                set.train.kind,
+                Some(args.folder.camera.clone().unwrap_or(set.train.camera)),
                 true,
             )
         }
@@ -165,7 +174,8 @@ fn data(args: &TrainArgs, cfg: &PipelineConfig) -> Result<TrainData> {
     }
     let all = list_images(&folder)?;
     let selected: Vec<PathBuf> = all.iter().step_by(args.folder.every).cloned().collect();
-    let held_out: Vec<PathBuf> = all.iter().filter(|p| !selected.contains(p)).cloned().collect();
+    let held_out: Vec<PathBuf> =
+        validation.unwrap_or_else(|| all.iter().filter(|p| !selected.contains(p)).cloned().collect());
     // every training image is checked before anything trains
     let train = screen_images(&selected, kind, cfg.superpoint.size, args.skip_bad)?;
     Ok(TrainData { train, held_out, folder, kind, camera, sample })

@@ -183,8 +183,8 @@ pub fn sample_root(path: &Path) -> Option<PathBuf> {
     abs.ancestors().find(|p| p.join(MARKER).is_file()).map(Path::to_path_buf)
 }
 
-/// Whether `path` lies inside a sample set (it or one of its ancestors holds the marker): reports
-/// use this to say that they ran on sample data.
+/// Whether `path` lies inside a sample set or a generated fisheye set (it or one of its ancestors
+/// holds the marker): reports use this to say that they ran on sample data.
 pub fn is_sample_data(path: &Path) -> bool {
-    sample_root(path).is_some()
+    sample_root(path).is_some() || crate::fisheye_set::set_root(path).is_some()
 }

@@ -223,11 +223,29 @@ fn normal(bits: u64) -> f32 {
 
 struct Prepared<'a> {
     params: &'a SceneParams,
-    /// (cos yaw, sin yaw) per box.
-    turns: Vec<(f32, f32)>,
+    /// (box index, cos yaw, sin yaw, least distance from the camera centre), nearest first: a ray
+    /// stops looking once the next box cannot be nearer than what it already hit.
+    order: Vec<(usize, f32, f32, f32)>,
 }
 
-impl Prepared<'_> {
+impl<'a> Prepared<'a> {
+    fn new(params: &'a SceneParams) -> Self {
+        let o = params.centre;
+        let mut order: Vec<(usize, f32, f32, f32)> = params
+            .scene
+            .boxes
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let d = (0..3).map(|k| (b.centre[k] - o[k]).powi(2)).sum::<f32>().sqrt();
+                let r = (0..3).map(|k| b.half[k].powi(2)).sum::<f32>().sqrt();
+                (i, b.yaw.cos(), b.yaw.sin(), (d - r).max(0.0))
+            })
+            .collect();
+        order.sort_by(|a, b| a.3.total_cmp(&b.3));
+        Prepared { params, order }
+    }
+
     /// Colour (0–255, linear light) seen along world ray `d` from `o`; `spread` is the pixel's angle.
     #[inline]
     fn trace(&self, o: [f32; 3], d: [f32; 3], spread: f32, textures: &[Texture]) -> [f32; 3] {
@@ -244,7 +262,11 @@ impl Prepared<'_> {
                 }
             }
         }
-        for (b, &(c, sn)) in s.boxes.iter().zip(&self.turns) {
+        for &(bi, c, sn, least) in &self.order {
+            if least >= best_t {
+                break;
+            }
+            let b = &s.boxes[bi];
             let rel = [o[0] - b.centre[0], o[1] - b.centre[1], o[2] - b.centre[2]];
             // Into the box frame (rotation by −yaw about y).
             let lo = [c * rel[0] - sn * rel[2], rel[1], sn * rel[0] + c * rel[2]];
@@ -335,12 +357,12 @@ pub enum PixelFormat {
 pub fn render(params: &SceneParams, textures: &[Texture], grid: &RayGrid, format: PixelFormat) -> GrayImage {
     assert!(!textures.is_empty(), "render: no textures");
     let [w, h] = grid.size;
-    let prepared =
-        Prepared { params, turns: params.scene.boxes.iter().map(|b| (b.yaw.cos(), b.yaw.sin())).collect() };
+    let prepared = Prepared::new(params);
     let r = params.rotation;
     let o = params.centre;
     let e = params.exposure;
     let inv_gamma = 1.0 / e.gamma;
+    let tone: Vec<f32> = (0..=1024).map(|j| 255.0 * (j as f32 / 510.0).powf(inv_gamma)).collect();
     let mut out = GrayImage::new(w, h);
     for (i, px) in out.as_mut().iter_mut().enumerate() {
         let ray = grid.rays[i];
@@ -367,8 +389,11 @@ pub fn render(params: &SceneParams, textures: &[Texture], grid: &RayGrid, format
                 c[k] * e.white_balance[k] * g
             }
         };
-        // Tone curve on [0, 255], then sensor noise.
-        let v = 255.0 * (lin.max(0.0) / 255.0).powf(inv_gamma);
+        // Tone curve on [0, 255] (tabulated every half level; beyond 512 the output saturates),
+        // then sensor noise.
+        let x = (lin.max(0.0) * 2.0).min(1023.0);
+        let j = x as usize;
+        let v = tone[j] + (x - j as f32) * (tone[j + 1] - tone[j]);
         let sigma = (e.read_noise * e.read_noise + e.shot_noise * v).sqrt();
         let v = v + sigma * normal(mix(params.noise_seed, i as u64));
         *px = (v + 0.5).floor().clamp(0.0, 255.0) as u8;
@@ -673,7 +698,7 @@ mod tests {
             },
             noise_seed: 0,
         };
-        let p = Prepared { params: &params, turns: vec![(1.0, 0.0)] };
+        let p = Prepared::new(&params);
         assert_eq!(p.trace([0.0; 3], [1.0, 0.0, 0.0], 1e-3, &textures)[0], 90.0);
         assert_eq!(p.trace([0.0; 3], [0.0, 1.0, 0.0], 1e-3, &textures)[0], 10.0);
         // Straight up: the zenith colour.
