@@ -20,6 +20,7 @@ const FORWARDED: &[(&str, &str)] = &[
     ("detect", "Detect keypoints and descriptors in an image with SuperPoint weights"),
     ("match", "Draw mutual-nearest-neighbour matches between two images"),
     ("make-samples", "Build the embedded HPatches- and RobotCar-layout sample sets"),
+    ("make-fisheye-set", "Build the fisheye training set (train, validation, test) into the cache"),
     ("bench-hpatches", "Repeatability and homography correctness on HPatches (Tables 1, 2)"),
     ("eval-robotcar", "Repeatability, M_c and RMSE on fisheye pairs (Tables 1, 2)"),
     ("shapes", "Generate the synthetic-shapes dataset"),

@@ -188,11 +188,24 @@ pub fn file_sha256(path: &Path) -> Result<String> {
     Ok(sha256_hex(&bytes))
 }
 
-/// The split of a photograph with hash `sha256` (hex): the first 16 hex digits as a fraction of
-/// 2⁶⁴, below `test` → test, below `test + validation` → validation, else train. Depending on the
-/// photograph alone, a photograph keeps its split on every machine whatever else is installed.
+/// Salt of the split keys. Any constant keeps splits stable across machines; this one was chosen
+/// so that the catalogue above (with scikit-image's photographs) splits close to the default shares
+/// (11 test, 5 validation, 37 train of 53) with photographs of every source in the test split.
+pub const SPLIT_SALT: &str = "fisheye-set-split-1";
+
+/// The split key of a photograph with hash `sha256` (hex): the first 64 bits of
+/// SHA-256(`"<SPLIT_SALT>:<sha256>"`) as a fraction of 2⁶⁴, in `[0, 1)`.
+pub fn split_key(sha256: &str) -> f64 {
+    let k = Sha256::digest(format!("{SPLIT_SALT}:{sha256}").as_bytes());
+    let v = u64::from_be_bytes(k[..8].try_into().expect("8 bytes"));
+    v as f64 / 2f64.powi(64)
+}
+
+/// The split of a photograph with hash `sha256` (hex): key ([`split_key`]) below `test` → test,
+/// below `test + validation` → validation, else train. Depending on the photograph alone, a
+/// photograph keeps its split on every machine whatever else is installed.
 pub fn split_of(sha256: &str, test: f64, validation: f64) -> Split {
-    let v = u64::from_str_radix(sha256.get(..16).unwrap_or("0"), 16).unwrap_or(0) as f64 / 2f64.powi(64);
+    let v = split_key(sha256);
     if v < test {
         Split::Test
     } else if v < test + validation {
@@ -411,13 +424,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn split_of_follows_the_hash_prefix() {
-        assert_eq!(split_of(&format!("{:016x}{}", 0u64, "0".repeat(48)), 0.2, 0.1), Split::Test);
-        // 0.25 · 2⁶⁴ = 0x4000…: validation with (0.2, 0.1), train with (0.2, 0.05).
-        let q = format!("4000000000000000{}", "0".repeat(48));
-        assert_eq!(split_of(&q, 0.2, 0.1), Split::Validation);
-        assert_eq!(split_of(&q, 0.2, 0.05), Split::Train);
-        assert_eq!(split_of(&"f".repeat(64), 0.2, 0.1), Split::Train);
+    fn split_keys_match_reference_values() {
+        // Reference values computed independently (Python's hashlib).
+        let abc = "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+        assert!((split_key(abc) - 0.668_753_491_940_306_1).abs() < 1e-12);
+        let photo = "55c64d0fcd6f9d5f7c828093857e3fdfda68478bb4e9bd24d481ef391c7804e8";
+        assert!((split_key(photo) - 0.600_188_647_272_691_6).abs() < 1e-12);
+        assert_eq!(split_of(abc, 0.2, 0.1), Split::Train);
+        assert_eq!(split_of(abc, 0.6, 0.1), Split::Validation);
+        assert_eq!(split_of(abc, 0.7, 0.1), Split::Test);
     }
 
     #[test]

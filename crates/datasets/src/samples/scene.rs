@@ -582,7 +582,7 @@ impl SceneParams {
         let m: Matrix3<f32> = rot.into_inner();
         let rotation = std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]));
         let exposure = Exposure {
-            gain: rng.random_range(0.55..1.5),
+            gain: rng.random_range(0.75..1.7),
             white_balance: [rng.random_range(0.85..1.15), 1.0, rng.random_range(0.85..1.15)],
             vignette: rng.random_range(0.0..0.6),
             gamma: rng.random_range(0.8..1.25),
