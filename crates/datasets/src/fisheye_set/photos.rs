@@ -404,7 +404,7 @@ pub fn shrink(img: &RgbImage, max_side: u32) -> RgbImage {
         return img.clone();
     }
     let (nw, nh) = ((w / f).max(1), (h / f).max(1));
-    let n = (f * f) as u32;
+    let n = f * f;
     RgbImage::from_fn(nw, nh, |x, y| {
         let mut acc = [0u32; 3];
         for dy in 0..f {

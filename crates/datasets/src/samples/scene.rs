@@ -23,14 +23,15 @@ pub struct Texture {
 struct Level {
     w: i32,
     h: i32,
-    px: Vec<[f32; 3]>,
+    /// 8-bit texels (a quarter of the memory of floats; photographs are many and large).
+    px: Vec<[u8; 3]>,
 }
 
 impl Texture {
     /// The texture of a picture, with every mip level down to a few pixels.
     pub fn new(img: &RgbImage) -> Texture {
         let (w, h) = img.dimensions();
-        let px: Vec<[f32; 3]> = img.pixels().map(|p| p.0.map(|v| v as f32)).collect();
+        let px: Vec<[u8; 3]> = img.pixels().map(|p| p.0).collect();
         let mut levels = vec![Level { w: w.max(1) as i32, h: h.max(1) as i32, px }];
         loop {
             let last = levels.last().expect("level 0");
@@ -43,7 +44,10 @@ impl Texture {
                 for x in 0..nw {
                     let at = |dx: i32, dy: i32| last.px[((2 * y + dy) * last.w + 2 * x + dx) as usize];
                     let (a, b, c, d) = (at(0, 0), at(1, 0), at(0, 1), at(1, 1));
-                    px.push([0, 1, 2].map(|k| 0.25 * (a[k] + b[k] + c[k] + d[k])));
+                    px.push(
+                        [0, 1, 2]
+                            .map(|k| ((a[k] as u16 + b[k] as u16 + c[k] as u16 + d[k] as u16 + 2) / 4) as u8),
+                    );
                 }
             }
             levels.push(Level { w: nw, h: nh, px });
@@ -71,8 +75,13 @@ impl Texture {
         let x1 = if x0 + 1 == l.w { 0 } else { x0 + 1 };
         let y1 = if y0 + 1 == l.h { 0 } else { y0 + 1 };
         let (r0, r1) = ((y0 * l.w) as usize, (y1 * l.w) as usize);
-        let (a, b, c, d) =
-            (l.px[r0 + x0 as usize], l.px[r0 + x1 as usize], l.px[r1 + x0 as usize], l.px[r1 + x1 as usize]);
+        let f = |p: [u8; 3]| p.map(|v| v as f32);
+        let (a, b, c, d) = (
+            f(l.px[r0 + x0 as usize]),
+            f(l.px[r0 + x1 as usize]),
+            f(l.px[r1 + x0 as usize]),
+            f(l.px[r1 + x1 as usize]),
+        );
         [0, 1, 2].map(|k| (1.0 - fy) * ((1.0 - fx) * a[k] + fx * b[k]) + fy * ((1.0 - fx) * c[k] + fx * d[k]))
     }
 }
@@ -663,7 +672,7 @@ mod tests {
         let img = RgbImage::from_fn(16, 16, |x, _| Rgb([if x % 2 == 0 { 0 } else { 200 }, 0, 0]));
         let t = Texture::new(&img);
         assert_eq!(t.levels.iter().map(|l| l.w).collect::<Vec<_>>(), [16, 8, 4]);
-        assert!(t.levels[1].px.iter().all(|p| p[0] == 100.0));
+        assert!(t.levels[1].px.iter().all(|p| p[0] == 100));
         // Level 0 at a texel centre; one period later the same value.
         assert_eq!(t.sample(1.5, 0.5, 1.0)[0], 200.0);
         assert_eq!(t.sample(17.5, 16.5, 1.0)[0], 200.0);
