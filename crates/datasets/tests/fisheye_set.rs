@@ -211,3 +211,18 @@ fn the_machines_photographs_split_by_hash_without_the_woodscape_photo() {
         assert!(!all.contains(h.as_str()));
     }
 }
+
+#[test]
+fn an_undecodable_photograph_is_named_and_nothing_is_left_behind() {
+    let d = tempfile::tempdir().unwrap();
+    let photos_dir = d.path().join("photos");
+    photo_folder(&photos_dir, 2);
+    std::fs::write(photos_dir.join("broken.png"), b"not a png at all").unwrap();
+    let mut cfg = FisheyeSetConfig::tiny(4);
+    cfg.photos = PhotoConfig { folder: Some(photos_dir), ..PhotoConfig::none() };
+    let root = d.path().join("set");
+    let e = fisheye_set::ensure(&root, &cfg).unwrap_err();
+    assert!(format!("{e:#}").contains("broken.png"), "{e:#}");
+    assert!(!root.exists());
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1, "a temporary folder was left behind");
+}
