@@ -113,6 +113,8 @@ fn splits_share_no_photograph_and_no_scene_seed() {
         Some(photos::file_sha256(&paths.train.manifest).unwrap().as_str())
     );
     assert_eq!(DataSummary::of_folder(&paths.train.images).unwrap(), sum);
+    let counts: Vec<usize> = paths.summaries().unwrap().iter().map(|s| s.count).collect();
+    assert_eq!(counts, [6, 2, 3]);
     let other = DataSummary::of_folder(&d.path().join("photos")).unwrap();
     assert_eq!((other.count, other.manifest_sha256), (24 + woodscape.is_some() as usize, None));
 

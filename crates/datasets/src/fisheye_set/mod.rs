@@ -266,6 +266,11 @@ impl FisheyeSetPaths {
             Split::Test => &self.test,
         }
     }
+
+    /// The summaries of the three splits (train, validation, test).
+    pub fn summaries(&self) -> Result<Vec<DataSummary>> {
+        Split::ALL.iter().map(|&s| self.split(s).summary()).collect()
+    }
 }
 
 /// Which data a run used, for reports: a name, the folder, the number of pictures and, for
@@ -585,7 +590,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn scene_seeds_of_splits_differ_and_cache_dir_follows_the_variable() {
+    fn scene_seeds_differ_between_splits_and_set_seeds() {
         let s: Vec<u64> = Split::ALL.iter().map(|&sp| scene_seed(0, sp, 0)).collect();
         assert!(s[0] != s[1] && s[1] != s[2] && s[0] != s[2]);
         assert_eq!(scene_seed(0, Split::Train, 3), scene_seed(0, Split::Train, 3));

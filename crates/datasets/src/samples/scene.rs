@@ -717,6 +717,20 @@ mod tests {
     }
 
     #[test]
+    fn ray_spread_is_the_pixel_angle() {
+        // Near the axis a pixel spans 1/p'(0) = 1/k1 radians; k1 of the sample camera at 256² is 264/4.
+        let camera = super::super::robotcar_set::sample_camera(256).unwrap();
+        let grid = RayGrid::new(&camera, Some(98f64.to_radians()));
+        let pp = camera.principal_point().map(|c| c.round() as u32);
+        let i = (pp[1] * 256 + pp[0]) as usize;
+        let want = 4.0 / 264.0;
+        assert!((grid.spread[i] - want).abs() < 0.02 * want, "{} vs {want}", grid.spread[i]);
+        assert!(grid.theta2[i] < 1e-3);
+        // Outside the 98° circle: no ray.
+        assert!(grid.rays[0][0].is_nan());
+    }
+
+    #[test]
     fn random_scenes_are_deterministic_and_render_structure() {
         let textures: Vec<Texture> = (0..3).map(|k| Texture::new(&brick_texture(64, k))).collect();
         let pool = TexturePool { photos: 1, procedural: 2 };
