@@ -10,6 +10,7 @@
 
 use crate::arch::CELL;
 use crate::dense::l2_normalize;
+use crate::precision::Precision;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 use warp_lut::ImageMapping;
@@ -166,9 +167,23 @@ pub fn descriptor_loss(
     pair_mask: &Tensor,
     cfg: &LossConfig,
 ) -> Tensor {
+    descriptor_loss_in(desc_a, desc_b, positive, pair_mask, cfg, Precision::Fp32)
+}
+
+/// [`descriptor_loss`] with the `[N, P, Q]` matrix of dot products computed in `p` (bf16 halves the
+/// cost of the largest product of a training step; the unit vectors' dot products lie in [−1, 1],
+/// where bf16 is within 0.004, against margins of 0.2 and 1). Everything else stays fp32.
+pub fn descriptor_loss_in(
+    desc_a: &Tensor,
+    desc_b: &Tensor,
+    positive: &Tensor,
+    pair_mask: &Tensor,
+    cfg: &LossConfig,
+    p: Precision,
+) -> Tensor {
     let a = l2_normalize(&desc_a.flatten(2, 3), 1); // [N, D, P]
     let b = l2_normalize(&desc_b.flatten(2, 3), 1); // [N, D, Q]
-    let mut dot = a.transpose(1, 2).matmul(&b); // [N, P, Q]
+    let mut dot = p.cast(&a).transpose(1, 2).matmul(&p.cast(&b)).to_kind(Kind::Float); // [N, P, Q]
     if cfg.normalize_dot {
         dot = l2_normalize(&l2_normalize(&dot.relu(), 2), 1);
     }

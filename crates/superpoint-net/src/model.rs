@@ -30,12 +30,13 @@ impl Block {
         Block { spec: spec.clone(), conv, bn }
     }
 
-    /// The block computes in `p.for_layer(spec)` (input cast when needed). In bf16 the convolution runs on bf16 copies of the
+    /// The block computes in `p.for_training_layer(spec)` in training mode and in `p.for_layer(spec)`
+    /// otherwise (input cast when needed). In bf16 the convolution runs on bf16 copies of the
     /// fp32 master weights (the cast is differentiable, so gradients reach the fp32 variables);
     /// batch-norm takes the bf16 activations with its fp32 parameters and statistics (libtorch
     /// accumulates in fp32) and returns bf16.
     fn forward_t(&self, x: &Tensor, train: bool, p: Precision) -> Tensor {
-        let p = p.for_layer(&self.spec);
+        let p = if train { p.for_training_layer(&self.spec) } else { p.for_layer(&self.spec) };
         let x = &p.cast(x);
         let pad = self.spec.k / 2;
         let bias = self.conv.bs.as_ref().map(|b| p.cast(b));

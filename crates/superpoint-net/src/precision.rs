@@ -73,6 +73,19 @@ impl Precision {
         }
     }
 
+    /// The precision layer `spec` computes in during a training step: only the logits convolution
+    /// stays fp32. The first convolution runs in bf16 there (its fp32 output, ReLU and batch-norm at
+    /// full resolution cost a quarter of a bf16 step), since the rounding of the input grey levels
+    /// is far below the photometric augmentation's noise; inference keeps it in fp32
+    /// ([`Self::for_layer`]), where the ranking of close keypoint scores is at stake.
+    pub fn for_training_layer(self, spec: &crate::arch::LayerSpec) -> Precision {
+        if spec.part == crate::arch::Part::Detector && !spec.relu {
+            Precision::Fp32
+        } else {
+            self
+        }
+    }
+
     /// `t` in this precision's compute kind (a no-op when it already is); strides are kept, so
     /// channels-last stays channels-last.
     pub fn cast(self, t: &Tensor) -> Tensor {

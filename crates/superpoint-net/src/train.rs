@@ -2,7 +2,7 @@
 //! backward, Adam (`tch::nn::Adam`). MagicPoint uses the detector loss of image A only.
 
 use crate::dense::to_channels_last;
-use crate::loss::{descriptor_loss, detector_loss, LossConfig};
+use crate::loss::{descriptor_loss_in, detector_loss, LossConfig};
 use crate::model::SuperPointNet;
 use anyhow::{ensure, Result};
 use tch::nn::{self, OptimizerConfig};
@@ -113,7 +113,8 @@ impl Trainer {
                 pos.size(),
                 mask.size()
             );
-            let desc = descriptor_loss(da, db, &pos.to_device(dev), &mask.to_device(dev), &self.loss);
+            let (pos, mask) = (pos.to_device(dev), mask.to_device(dev));
+            let desc = descriptor_loss_in(da, db, &pos, &mask, &self.loss, self.net.precision());
             v.det_b = det_b.double_value(&[]);
             v.desc = desc.double_value(&[]);
             total = total + det_b + desc * self.loss.lambda;
