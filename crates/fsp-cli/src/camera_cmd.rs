@@ -1,6 +1,6 @@
 //! camera-info, fit-camera.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
 use fisheye_camera::io::{load_camera_with_format, robotcar, write_camera_json, CameraFormat};
 use fisheye_camera::{fit_lut, Camera, FisheyeCamera};
@@ -57,16 +57,8 @@ pub struct FitCameraArgs {
     #[arg(long)]
     out: PathBuf,
     /// Image size WIDTHxHEIGHT; default from the camera name (mono_*: 1024x1024, stereo_*: 1280x960).
-    #[arg(long, value_parser = parse_size)]
+    #[arg(long, value_parser = crate::size::parse_camera_size)]
     size: Option<[u32; 2]>,
-}
-
-fn parse_size(s: &str) -> Result<[u32; 2]> {
-    let parsed = s.split_once('x').and_then(|(a, b)| Some([a.parse().ok()?, b.parse().ok()?]));
-    match parsed {
-        Some([w, h]) if w > 0 && h > 0 => Ok([w, h]),
-        _ => bail!("expected WIDTHxHEIGHT with positive integers, e.g. 1024x1024, found `{s}`"),
-    }
 }
 
 /// Fit the radial polynomial to a RobotCar LUT, print the report and write the camera file.
@@ -147,11 +139,5 @@ mod tests {
         let e = format!("{:#}", fit_camera(args(d.path(), &out)).unwrap_err());
         assert!(e.contains("mono_left_distortion_lut.bin") && e.contains("file size"), "{e}");
         assert!(!out.exists());
-    }
-
-    #[test]
-    fn size_argument() {
-        assert_eq!(parse_size("1280x960").unwrap(), [1280, 960]);
-        assert!(parse_size("1280").is_err() && parse_size("0x5").is_err() && parse_size("ax5").is_err());
     }
 }

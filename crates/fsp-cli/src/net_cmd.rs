@@ -3,9 +3,11 @@
 //! Keypoints are always reported in the pixels of the input image (SPEC §1), whatever `--size`
 //! resized it to and however it was padded to a multiple of 8.
 
+use crate::size::parse_wxh_8;
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
 use image::{DynamicImage, GrayImage, Rgb, RgbImage};
+use keypoints::draw::{hue, line, ring, side_by_side, Snap};
 use keypoints::npz::{write_npz, NpyArray, NpyData};
 use keypoints::{Descriptors, Detections};
 use serde::Serialize;
@@ -21,7 +23,7 @@ pub struct NetOptions {
     weights: PathBuf,
     /// Resize every image to W×H pixels (area averaging) before detection, e.g. 640x480.
     /// Keypoints are still reported in input-image pixels.
-    #[arg(long, value_parser = parse_size)]
+    #[arg(long, value_parser = parse_wxh_8)]
     size: Option<[u32; 2]>,
     /// Box NMS side in pixels (SPEC §5); with --maxpool-nms the window radius is nms/2.
     #[arg(long, default_value_t = 4)]
@@ -47,15 +49,6 @@ pub struct NetOptions {
     /// Crop sizes that are not multiples of 8 instead of zero-padding them.
     #[arg(long)]
     crop: bool,
-}
-
-fn parse_size(s: &str) -> Result<[u32; 2]> {
-    let (w, h) =
-        s.split_once(['x', 'X']).with_context(|| format!("--size {s:?}: expected WxH, e.g. 640x480"))?;
-    let p = |v: &str| v.trim().parse::<u32>().with_context(|| format!("--size {s:?}: {v:?} is not a size"));
-    let (w, h) = (p(w)?, p(h)?);
-    ensure!(w >= 8 && h >= 8, "--size {s:?}: both sides must be at least 8 px");
-    Ok([w, h])
 }
 
 fn build_detector(o: &NetOptions) -> Result<SuperPointDetector> {
@@ -191,7 +184,7 @@ pub fn detect(args: DetectArgs) -> Result<()> {
     let viz = args.viz.as_ref().map(|_| {
         let mut canvas = DynamicImage::ImageLuma8(input.grey.clone()).to_rgb8();
         for p in &det.points {
-            draw_circle(&mut canvas, *p, 2.0, Rgb([0, 255, 0]));
+            ring(&mut canvas, *p, 2.0, Rgb([0, 255, 0]));
         }
         canvas
     });
@@ -234,21 +227,15 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
     let (db, _) = detect_one(&d, &ib, &args.net)?;
     let (Some(qa), Some(qb)) = (&da.descriptors, &db.descriptors) else { bail!("no descriptors") };
     let matches = metrics::matching::mutual_matches(qa, qb)?;
-    let (wa, ha) = ia.grey.dimensions();
-    let (wb, hb) = ib.grey.dimensions();
-    let mut canvas = RgbImage::new(wa + wb, ha.max(hb));
-    for (img, x0) in [(&ia.grey, 0), (&ib.grey, wa)] {
-        for (x, y, p) in img.enumerate_pixels() {
-            canvas.put_pixel(x + x0, y, Rgb([p[0]; 3]));
-        }
-    }
+    let wa = ia.grey.width();
+    let mut canvas = side_by_side(&ia.grey, &ib.grey);
     for (i, m) in matches.iter().enumerate() {
         let c = hue(i as f32 * 0.618_034);
         let (pa, pb) = (da.points[m.a], db.points[m.b]);
         let pb = [pb[0] + wa as f32, pb[1]];
-        draw_line(&mut canvas, pa, pb, c);
-        draw_circle(&mut canvas, pa, 2.0, c);
-        draw_circle(&mut canvas, pb, 2.0, c);
+        line(&mut canvas, pa, pb, c, Snap::Centre);
+        ring(&mut canvas, pa, 2.0, c);
+        ring(&mut canvas, pb, 2.0, c);
     }
     write_png(&args.out, &canvas)?;
     eprintln!(
@@ -267,59 +254,12 @@ fn write_png(path: &Path, img: &RgbImage) -> Result<()> {
     })
 }
 
-/// Fully saturated colour of hue `h` (turns, any real).
-fn hue(h: f32) -> Rgb<u8> {
-    let h = h.rem_euclid(1.0) * 6.0;
-    let x = 1.0 - (h % 2.0 - 1.0).abs();
-    let (r, g, b) = match h as u32 {
-        0 => (1.0, x, 0.0),
-        1 => (x, 1.0, 0.0),
-        2 => (0.0, 1.0, x),
-        3 => (0.0, x, 1.0),
-        4 => (x, 0.0, 1.0),
-        _ => (1.0, 0.0, x),
-    };
-    Rgb([(r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8])
-}
-
-fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {
-    if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
-        img.put_pixel(x as u32, y as u32, c);
-    }
-}
-
-/// Ring of radius `r` px around pixel centre `p`.
-fn draw_circle(img: &mut RgbImage, p: [f32; 2], r: f32, c: Rgb<u8>) {
-    let ri = r.ceil() as i64 + 1;
-    let (cx, cy) = ((p[0] + 0.5).floor() as i64, (p[1] + 0.5).floor() as i64);
-    for dy in -ri..=ri {
-        for dx in -ri..=ri {
-            let d = ((dx * dx + dy * dy) as f32).sqrt();
-            if (d - r).abs() < 0.75 {
-                put(img, cx + dx, cy + dy, c);
-            }
-        }
-    }
-}
-
-/// Straight segment between two pixel positions (one sample per pixel step).
-fn draw_line(img: &mut RgbImage, a: [f32; 2], b: [f32; 2], c: Rgb<u8>) {
-    let n = (b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil().max(1.0) as usize;
-    for i in 0..=n {
-        let t = i as f32 / n as f32;
-        let (x, y) = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
-        put(img, (x + 0.5).floor() as i64, (y + 0.5).floor() as i64, c);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn sizes_and_output_names() {
-        assert_eq!(parse_size("640x480").unwrap(), [640, 480]);
-        assert!(parse_size("640").is_err() && parse_size("4x4").is_err() && parse_size("ax3").is_err());
+    fn output_names() {
         assert_eq!(with_ext(Path::new("d/out"), "npz"), PathBuf::from("d/out.npz"));
         assert_eq!(with_ext(Path::new("d/out.json"), "npz"), PathBuf::from("d/out.npz"));
     }

@@ -38,15 +38,6 @@ pub struct ShapesArgs {
     pub preview: usize,
 }
 
-/// Parse `HxW` (e.g. `120x160`) into `(height, width)`.
-fn parse_size(s: &str) -> Result<(usize, usize)> {
-    let parse = || -> Option<(usize, usize)> {
-        let (h, w) = s.split_once(['x', 'X'])?;
-        Some((h.trim().parse().ok()?, w.trim().parse().ok()?))
-    };
-    parse().with_context(|| format!("--size '{s}': expected HEIGHTxWIDTH, e.g. 120x160"))
-}
-
 fn parse_types(names: &[String]) -> Result<Vec<ShapeKind>> {
     names
         .iter()
@@ -69,7 +60,7 @@ pub fn shapes(args: ShapesArgs) -> Result<()> {
         None => GeneratorConfig::default(),
     };
     if let Some(size) = &args.size {
-        (cfg.height, cfg.width) = parse_size(size)?;
+        (cfg.height, cfg.width) = crate::size::parse_hxw(size)?;
     }
     if let Some(t) = &args.types {
         cfg.types = parse_types(t)?;
@@ -97,14 +88,6 @@ pub fn shapes(args: ShapesArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn size_is_height_by_width() {
-        assert_eq!(parse_size("120x160").unwrap(), (120, 160));
-        assert_eq!(parse_size("64X48").unwrap(), (64, 48));
-        assert!(parse_size("120").is_err());
-        assert!(parse_size("ax160").unwrap_err().to_string().contains("HEIGHTxWIDTH"));
-    }
 
     #[test]
     fn types_parse_and_reject_unknown_names() {

@@ -4,11 +4,11 @@ use anyhow::{ensure, Context, Result};
 use clap::Args;
 use datasets::pairs::write_png;
 use fisheye_camera::{io::load_camera, io::write_camera_json, FisheyeCamera};
-use image::{GrayImage, Luma};
+use image::GrayImage;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use warp_lut::preprocess::{grey_f32, preprocess_test_image, round_to_u8};
-use warp_lut::{lut, remap_u8, FisheyeWarp, LutFile, Mask, PixelMapBuf, WarpBank, WarpSampling};
+use warp_lut::{lut, remap_u8, FisheyeWarp, LutFile, PixelMapBuf, WarpBank, WarpSampling};
 
 #[derive(Args)]
 pub struct MakeLutsArgs {
@@ -175,48 +175,9 @@ pub struct WarpFigureArgs {
     pub out: PathBuf,
 }
 
-/// The four panels of Figure 3 and the mean |difference| inside the mask.
-fn figure_panels(grey: &GrayImage, warp: &FisheyeWarp) -> ([GrayImage; 4], f64) {
-    let warped = remap_u8(grey, PixelMapBuf::warp_map(warp).view());
-    let unwarped = remap_u8(&warped, PixelMapBuf::unwarp_map(warp).view());
-    let mask = Mask::unwarped(warp);
-    let (mut sum, mut n) = (0u64, 0u64);
-    let diff = GrayImage::from_fn(grey.width(), grey.height(), |x, y| {
-        if !mask.get(x, y) {
-            return Luma([0]);
-        }
-        let d = grey.get_pixel(x, y)[0].abs_diff(unwarped.get_pixel(x, y)[0]);
-        sum += d as u64;
-        n += 1;
-        Luma([d])
-    });
-    let mean = if n == 0 { f64::NAN } else { sum as f64 / n as f64 };
-    ([grey.clone(), warped, unwarped, diff], mean)
-}
-
-/// Panels side by side with `gap` white columns between them.
-fn concat_horizontal(panels: &[GrayImage], gap: u32) -> GrayImage {
-    let h = panels.iter().map(|p| p.height()).max().unwrap_or(0);
-    let w = panels.iter().map(|p| p.width()).sum::<u32>() + gap * panels.len().saturating_sub(1) as u32;
-    let mut out = GrayImage::from_pixel(w, h, Luma([255]));
-    let mut x0 = 0;
-    for p in panels {
-        image::imageops::replace(&mut out, p, x0 as i64, 0);
-        x0 += p.width() + gap;
-    }
-    out
-}
-
-/// The paper's Figure 3 as one image (original | warped | unwarped | |difference|) and the mean
-/// |original − unwarped| inside the mask, grey levels.
-pub fn figure3(grey: &GrayImage, warp: &FisheyeWarp) -> (GrayImage, f64) {
-    let (panels, mean) = figure_panels(grey, warp);
-    (concat_horizontal(&panels, 4), mean)
-}
-
 pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
-    let (figure, mean) = figure3(&grey, &warp);
+    let (figure, mean) = warp_lut::figure::figure3(&grey, &warp);
     write_png(&args.out, &figure)?;
     println!(
         "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
@@ -309,19 +270,5 @@ mod tests {
         args.image = dir.path().join("missing.png");
         let e = format!("{:#}", warp_image(WarpImageArgs { input: args, out }).unwrap_err());
         assert!(e.contains("missing.png"), "{e}");
-    }
-
-    #[test]
-    fn figure_of_identity_warp_has_zero_difference() {
-        let cam = FisheyeCamera::new(&[20.0], [15.5, 15.5], 1.0, [32, 32]).unwrap();
-        let warp = FisheyeWarp::new(cam, warp_lut::WarpParams::IDENTITY).unwrap();
-        let grey = GrayImage::from_fn(32, 32, |x, y| Luma([(x * 5 + y * 3) as u8]));
-        let (panels, mean) = figure_panels(&grey, &warp);
-        assert_eq!(panels[1], grey);
-        assert_eq!(panels[2], grey);
-        assert_eq!(mean, 0.0);
-        let fig = concat_horizontal(&panels, 4);
-        assert_eq!(fig.get_pixel(33, 0)[0], 255, "gap is white");
-        assert_eq!(*fig.get_pixel(36 + 3, 2), *grey.get_pixel(3, 2));
     }
 }

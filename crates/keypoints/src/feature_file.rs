@@ -1,6 +1,8 @@
-//! Feature files: one `.npz` per image in the D2-Net HPatches layout (SPEC §6, "imported features").
+//! The feature and label file format (`docs/formats.md` §2): one `.npz` per image, in the D2-Net
+//! HPatches layout. Imported features of the benchmarks, adaptation's label files and `detect`'s
+//! output all use it.
 //!
-//! Arrays: `keypoints` (N×2 `[x, y]` pixels, SPEC §1; extra columns such as D2-Net's scale are
+//! Arrays: `keypoints` (N×2 `[x, y]` pixels, `docs/conventions.md` §1; extra columns such as D2-Net's scale are
 //! ignored on reading), `scores` (N), and optionally `descriptors` (N×D, float32 → L2 descriptors,
 //! uint8 → packed binary descriptors compared by Hamming distance). Written as float32.
 
@@ -9,12 +11,50 @@ use crate::{Descriptors, Detections};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 
-/// The feature file of `image` in a features directory: `dir/<image file stem>.npz` (SPEC §6).
+/// The feature (or label) file of `image` in a folder: `dir/<image file stem>.npz`.
 pub fn feature_path(dir: &Path, image: &Path) -> Result<PathBuf> {
     let stem = image.file_stem().with_context(|| format!("{}: no file name", image.display()))?;
     let mut name = stem.to_os_string();
     name.push(".npz");
     Ok(dir.join(name))
+}
+
+/// The feature file of the image named `key` (a benchmark's image key, e.g. `v_boat_3_320x240`).
+pub fn key_path(dir: &Path, key: &str) -> PathBuf {
+    dir.join(format!("{key}.npz"))
+}
+
+/// Read the feature file of a `size = (width, height)` image; a keypoint outside the image (beyond
+/// the outer pixel edges, `docs/conventions.md` §1) is an error naming the file.
+pub fn read_for_image(path: &Path, size: (u32, u32)) -> Result<Detections> {
+    let det = Detections::read_npz(path)?;
+    let (w, h) = (size.0 as f32, size.1 as f32);
+    if let Some(p) =
+        det.points.iter().find(|p| !(p[0] >= -0.5 && p[1] >= -0.5 && p[0] < w - 0.5 && p[1] < h - 0.5))
+    {
+        bail!(
+            "{}: keypoint {p:?} lies outside the {}×{} image it belongs to",
+            path.display(),
+            size.0,
+            size.1
+        );
+    }
+    Ok(det)
+}
+
+/// Write a label file (adaptation's pseudo ground truth: `keypoints` and `scores`), refusing
+/// non-finite keypoints.
+pub fn write_labels(path: &Path, det: &Detections) -> Result<()> {
+    if det.points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        bail!("non-finite label keypoint for {}", path.display());
+    }
+    det.write_npz(path)
+}
+
+/// A label file that exists and reads back is finished (files are written atomically, so a killed
+/// run leaves none half-written).
+pub fn is_complete(path: &Path) -> bool {
+    path.exists() && Detections::read_npz(path).is_ok()
 }
 
 /// Elements of a float array as `f32` (float64 input is narrowed).

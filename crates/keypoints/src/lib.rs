@@ -4,7 +4,8 @@
 //! Points are `[x, y]` in pixels of the image the detector saw (SPEC §1: pixel centres at integers).
 
 mod detections;
-mod feature_file;
+pub mod draw;
+pub mod feature_file;
 mod nms;
 pub mod npz;
 

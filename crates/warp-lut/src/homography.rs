@@ -183,8 +183,9 @@ fn centred_map(pts: &[[f64; 2]; 4], f: impl Fn([f64; 2]) -> [f64; 2]) -> [[f64; 
     })
 }
 
-/// The homography sending the four points `from` to `to` (exactly, `h22 = 1`).
-fn homography_from_points(from: &[[f64; 2]; 4], to: &[[f64; 2]; 4]) -> Result<Matrix3<f64>> {
+/// The homography sending the four points `from[i]` to `to[i]` exactly (a direct 8×8 linear solve
+/// with `h22 = 1`); an error for points in degenerate position (three collinear).
+pub fn homography_from_points(from: &[[f64; 2]; 4], to: &[[f64; 2]; 4]) -> Result<Matrix3<f64>> {
     let mut a = SMatrix::<f64, 8, 8>::zeros();
     let mut b = SVector::<f64, 8>::zeros();
     for i in 0..4 {

@@ -7,6 +7,7 @@
 //! `_deg`, radians otherwise.
 
 mod bank;
+pub mod figure;
 mod fingerprint;
 mod fisheye_warp;
 mod homography;
@@ -29,7 +30,7 @@ mod warp_image_tests;
 pub use bank::{derive_seed, WarpBank, WarpSampling};
 pub use fingerprint::{camera_fingerprint, warps_fingerprint, Fnv64};
 pub use fisheye_warp::{FisheyeWarp, WarpParams};
-pub use homography::{sample_homography, Homography, HomographyConfig};
+pub use homography::{homography_from_points, sample_homography, Homography, HomographyConfig};
 pub use lut::{LutFile, LutHeader};
 pub use mapping::{Identity, ImageMapping};
 pub use mask::Mask;

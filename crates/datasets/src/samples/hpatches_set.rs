@@ -11,7 +11,7 @@ use super::sources::{sample_rgb, Pictures};
 use crate::hpatches;
 use anyhow::{bail, Context, Result};
 use image::{Rgb, RgbImage};
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
@@ -118,20 +118,7 @@ fn perturbed_view(
     homography_from_points(&image_corners(size), &dst)
 }
 
-/// The homography mapping the four points `src[i]` to `dst[i]` (direct linear solve with `h33 = 1`).
-pub fn homography_from_points(src: &[[f64; 2]; 4], dst: &[[f64; 2]; 4]) -> Result<Matrix3<f64>> {
-    let mut a = SMatrix::<f64, 8, 8>::zeros();
-    let mut b = SVector::<f64, 8>::zeros();
-    for i in 0..4 {
-        let ([x, y], [u, v]) = (src[i], dst[i]);
-        a.row_mut(2 * i).copy_from_slice(&[x, y, 1.0, 0.0, 0.0, 0.0, -u * x, -u * y]);
-        a.row_mut(2 * i + 1).copy_from_slice(&[0.0, 0.0, 0.0, x, y, 1.0, -v * x, -v * y]);
-        b[2 * i] = u;
-        b[2 * i + 1] = v;
-    }
-    let h = a.lu().solve(&b).context("four points in degenerate position: no homography")?;
-    Ok(Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0))
-}
+pub use warp_lut::homography_from_points;
 
 /// Sample the picture through `a` (image pixels → picture pixels), bilinear.
 fn render_view(photo: &RgbImage, a: &Matrix3<f64>, size: [u32; 2]) -> RgbImage {

@@ -6,6 +6,7 @@
 use anyhow::{bail, Context, Result};
 use datasets::robotcar::{read_grey, square_images, ImageKind};
 use image::GrayImage;
+use keypoints::feature_file::feature_path;
 use keypoints::Detections;
 use std::path::{Path, PathBuf};
 
@@ -68,7 +69,8 @@ pub fn screen_images(paths: &[PathBuf], kind: ImageKind, side: u32, skip_bad: bo
     Ok(good)
 }
 
-/// Load the images with their labels from `labels` (`<stem>.npz`, as `adapt` writes them).
+/// Load the images with their labels from `labels` (`<stem>.npz`, as adaptation writes them,
+/// `docs/formats.md` §2).
 pub fn load_training_set(
     paths: &[PathBuf],
     kind: ImageKind,
@@ -81,12 +83,10 @@ pub fn load_training_set(
         .map(|p| {
             let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
             let image = load_square(p, kind, side)?;
-            let label = labels.join(format!("{name}.npz"));
+            let label = feature_path(labels, p)?;
+            // reading refuses non-finite keypoints
             let det = Detections::read_npz(&label)
                 .with_context(|| format!("label file {} of image {}", label.display(), p.display()))?;
-            if let Some(q) = det.points.iter().find(|q| !(q[0].is_finite() && q[1].is_finite())) {
-                bail!("label file {}: non-finite keypoint {q:?}", label.display());
-            }
             Ok(TrainImage { name, image, keypoints: det.points })
         })
         .collect()

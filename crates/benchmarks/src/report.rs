@@ -1,5 +1,6 @@
-//! Benchmark reports (SPEC §6): `report.json` (flat result records + per-pair values + configuration),
-//! `report.md` (the paper's Tables 1 and 2, best value in bold), `pairs.csv`, and figures.
+//! The report model (`docs/formats.md` §4): `report.json` (flat result records + per-pair values +
+//! configuration), `report.md` (the paper's Tables 1 and 2, best value in bold), `pairs.csv`,
+//! `timing.json`, and figures.
 //!
 //! Everything is assembled in memory and written at the end, each file atomically, so a run that fails
 //! halfway leaves no partial report.
@@ -154,10 +155,27 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-/// Write `report.json`, `report.md`, `pairs.csv`, `timing.json` (seconds spent in the methods' own
-/// detection vs. the evaluation machinery; kept out of `report.json` so that the same inputs and seed
-/// give an identical `report.json`) and the given PNG figures into `dir`, each atomically.
-pub fn write_report(
+/// A finished benchmark: everything its report directory will hold.
+pub struct BenchReport {
+    pub report: Report,
+    /// `report.md`.
+    pub markdown: String,
+    /// `timing.json`: seconds spent in the methods' own detection vs. the evaluation machinery (kept
+    /// out of `report.json` so that the same inputs and seed give an identical `report.json`).
+    pub timing: BTreeMap<String, f64>,
+    /// PNG figures, by file name.
+    pub figures: Vec<(String, image::RgbImage)>,
+}
+
+impl BenchReport {
+    /// Write `report.json`, `report.md`, `pairs.csv`, `timing.json` and the figures into `dir`, each
+    /// atomically (figures are encoded first, so a failing encoder writes nothing).
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_report(dir, &self.report, &self.markdown, &self.timing, &self.figures)
+    }
+}
+
+fn write_report(
     dir: &Path,
     report: &Report,
     markdown: &str,
@@ -165,7 +183,6 @@ pub fn write_report(
     figures: &[(String, image::RgbImage)],
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating report directory {}", dir.display()))?;
-    // Encode every figure first, so a failing encoder writes nothing.
     let mut encoded = Vec::new();
     for (name, img) in figures {
         let mut bytes = Vec::new();

@@ -1,0 +1,373 @@
+//! The evaluation over pairs shared by both benchmarks: every method detects on both images of every
+//! pair (in parallel), the metric of the protocol is measured per pair, and the values are aggregated
+//! per subset into report records.
+
+use crate::method::{Method, Methods};
+use crate::progress::Progress;
+use crate::report::{BenchReport, PairRecord, Report, ResultRecord};
+use anyhow::{Context, Result};
+use datasets::Subset;
+use image::{GrayImage, RgbImage};
+use keypoints::draw::match_figure;
+use keypoints::Detections;
+use metrics::{
+    homography_accuracy, homography_accuracy_rate, matching_score, mean_matching_score, mean_repeatability,
+    repeatability, rmse, RansacParams,
+};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use warp_lut::ImageMapping;
+
+/// One pair to evaluate, whatever the dataset.
+pub struct EvalPair {
+    pub name: String,
+    pub subset: Subset,
+    pub image_a: GrayImage,
+    pub image_b: GrayImage,
+    /// Keys of the images for imported features (`<key>.npz`).
+    pub key_a: String,
+    pub key_b: String,
+    /// The ground truth from image A to image B.
+    pub mapping: Box<dyn ImageMapping>,
+}
+
+/// What to measure on a set of pairs (`docs/conventions.md` §6).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Measure {
+    Repeatability,
+    /// H_c with RANSAC (HPatches).
+    Homography,
+    /// M_c and RMSE (RobotCar).
+    Matching,
+}
+
+impl Measure {
+    fn name(self) -> &'static str {
+        match self {
+            Measure::Repeatability => "repeatability",
+            Measure::Homography => "H_c",
+            Measure::Matching => "M_c",
+        }
+    }
+}
+
+/// One evaluation of a set of pairs: which metric, with which NMS sides and k.
+pub struct Task<'a> {
+    pub dataset: &'a str,
+    pub measure: Measure,
+    /// Box-NMS sides, each evaluated on its own.
+    pub nms: &'a [u32],
+    pub k: usize,
+    /// Correct distance ε, pixels.
+    pub eps: f64,
+    /// Match figures per method and subset (matching measures only; drawn at the last NMS value).
+    pub figures: usize,
+}
+
+/// Detection time vs. total time, summed over worker threads.
+#[derive(Default)]
+pub struct Clock {
+    detect: Duration,
+    total: Duration,
+}
+
+/// What one [`Task`] produced.
+#[derive(Default)]
+pub struct Outcome {
+    pub results: Vec<ResultRecord>,
+    pub per_pair: Vec<PairRecord>,
+    pub figures: Vec<(String, RgbImage)>,
+}
+
+enum PairValues {
+    Rep(metrics::RepeatabilityPair),
+    Hom(metrics::HomographyPair),
+    Match(metrics::MatchingPair),
+}
+
+/// Evaluate every method on `pairs` (in the current rayon pool).
+pub fn evaluate(
+    methods: &Methods,
+    pairs: &[EvalPair],
+    task: &Task,
+    clock: &Mutex<Clock>,
+    progress: &dyn Progress,
+) -> Result<Outcome> {
+    let mut out = Outcome::default();
+    let Some(first) = pairs.first() else { return Ok(out) };
+    let size = [first.image_a.width(), first.image_a.height()];
+    for method in methods.iter() {
+        if task.measure != Measure::Repeatability && !method.has_descriptors() {
+            continue;
+        }
+        for &nms in task.nms {
+            let label = format!("{} {} {} nms={nms}", task.dataset, method.name(), task.measure.name());
+            progress.start(&label, pairs.len() as u64);
+            let per: Vec<Result<PairValues>> = pairs
+                .par_iter()
+                .map(|p| {
+                    let t0 = Instant::now();
+                    let det_a = method.detect(&p.image_a, &p.key_a, nms, task.k)?;
+                    let det_b = method.detect(&p.image_b, &p.key_b, nms, task.k)?;
+                    let t_det = t0.elapsed();
+                    let v = measure(task, &det_a, &det_b, p)
+                        .with_context(|| format!("pair {} with method {}", p.name, method.name()))?;
+                    let mut c = clock.lock().expect("clock lock");
+                    c.detect += t_det;
+                    c.total += t0.elapsed();
+                    progress.advance();
+                    Ok(v)
+                })
+                .collect();
+            progress.finish();
+            let per: Vec<PairValues> = per.into_iter().collect::<Result<_>>()?;
+            for subset in [Subset::Illumination, Subset::Viewpoint] {
+                let idx: Vec<usize> = (0..pairs.len()).filter(|&i| pairs[i].subset == subset).collect();
+                if idx.is_empty() {
+                    continue;
+                }
+                let cell =
+                    Cell { method: method.name(), dataset: task.dataset, subset, nms, k: task.k, size };
+                aggregate(&mut out, &cell, task.measure, &idx, pairs, &per);
+            }
+        }
+        if task.measure != Measure::Repeatability && task.figures > 0 {
+            for subset in [Subset::Illumination, Subset::Viewpoint] {
+                for p in pairs.iter().filter(|p| p.subset == subset).take(task.figures) {
+                    let nms = *task.nms.last().expect("an NMS value");
+                    let fig = figure(method, p, nms, task.k, task.eps)?;
+                    let file = format!("matches_{}_{}.png", sanitize(method.name()), sanitize(&p.name));
+                    out.figures.push((file, fig));
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn measure(task: &Task, a: &Detections, b: &Detections, p: &EvalPair) -> Result<PairValues> {
+    let (m, k, eps) = (p.mapping.as_ref(), task.k, task.eps);
+    Ok(match task.measure {
+        Measure::Repeatability => PairValues::Rep(repeatability(a, b, m, k, eps)),
+        Measure::Homography => {
+            PairValues::Hom(homography_accuracy(a, b, m, k, eps, &RansacParams::opencv(eps))?)
+        }
+        Measure::Matching => PairValues::Match(matching_score(a, b, m, k, eps)?),
+    })
+}
+
+/// Where the records of one aggregation belong.
+struct Cell<'a> {
+    method: &'a str,
+    dataset: &'a str,
+    subset: Subset,
+    nms: u32,
+    k: usize,
+    /// `[width, height]` of the evaluated images.
+    size: [u32; 2],
+}
+
+fn aggregate(
+    out: &mut Outcome,
+    c: &Cell,
+    measure: Measure,
+    idx: &[usize],
+    pairs: &[EvalPair],
+    per: &[PairValues],
+) {
+    let record = |metric: &str, n: usize, value: Option<f64>| ResultRecord {
+        method: c.method.into(),
+        dataset: c.dataset.into(),
+        subset: c.subset.as_str().into(),
+        metric: metric.into(),
+        nms: c.nms,
+        k: c.k,
+        size: c.size,
+        pairs: n,
+        value: value.unwrap_or(f64::NAN),
+    };
+    let pair_record = |i: usize, metric: &str, value: Option<f64>| PairRecord {
+        method: c.method.into(),
+        dataset: c.dataset.into(),
+        subset: c.subset.as_str().into(),
+        pair: pairs[i].name.clone(),
+        metric: metric.into(),
+        nms: c.nms,
+        k: c.k,
+        value,
+    };
+    match measure {
+        Measure::Repeatability => {
+            let v: Vec<_> = idx
+                .iter()
+                .filter_map(|&i| if let PairValues::Rep(r) = &per[i] { Some(r.clone()) } else { None })
+                .collect();
+            let used = v.iter().filter(|r| r.repeatability.is_some()).count();
+            out.results.push(record("repeatability", used, mean_repeatability(&v)));
+            for (&i, r) in idx.iter().zip(&v) {
+                out.per_pair.push(pair_record(i, "repeatability", r.repeatability));
+            }
+        }
+        Measure::Homography => {
+            let v: Vec<_> = idx
+                .iter()
+                .filter_map(|&i| if let PairValues::Hom(r) = &per[i] { Some(r.clone()) } else { None })
+                .collect();
+            out.results.push(record("H_c", v.len(), homography_accuracy_rate(&v)));
+            for (&i, r) in idx.iter().zip(&v) {
+                out.per_pair.push(pair_record(i, "H_c", Some(r.correct as u8 as f64)));
+                out.per_pair.push(pair_record(i, "corner_error", r.corner_error));
+            }
+        }
+        Measure::Matching => {
+            let v: Vec<_> = idx
+                .iter()
+                .filter_map(|&i| if let PairValues::Match(r) = &per[i] { Some(r.clone()) } else { None })
+                .collect();
+            let used = v.iter().filter(|r| r.matching_score.is_some()).count();
+            out.results.push(record("M_c", used, mean_matching_score(&v)));
+            out.results.push(record("RMSE", v.len(), rmse(&v)));
+            for (&i, r) in idx.iter().zip(&v) {
+                out.per_pair.push(pair_record(i, "M_c", r.matching_score));
+                let pair_rmse = (r.matches > 0).then(|| (r.sum_sq_distance / r.matches as f64).sqrt());
+                out.per_pair.push(pair_record(i, "RMSE", pair_rmse));
+            }
+        }
+    }
+}
+
+/// Mutual nearest-neighbour matches of one pair, green when the truth puts them within ε.
+fn figure(method: &Method, p: &EvalPair, nms: u32, k: usize, eps: f64) -> Result<RgbImage> {
+    let a = method.detect(&p.image_a, &p.key_a, nms, k)?;
+    let b = method.detect(&p.image_b, &p.key_b, nms, k)?;
+    let (Some(da), Some(db)) = (&a.descriptors, &b.descriptors) else {
+        return Ok(match_figure(&p.image_a, &p.image_b, &[]));
+    };
+    let matches = metrics::matching::mutual_matches(da, db)?;
+    let lines: Vec<([f32; 2], [f32; 2], bool)> = matches
+        .iter()
+        .map(|m| {
+            let (pa, pb) = (a.points[m.a], b.points[m.b]);
+            let ok = p.mapping.forward([pa[0] as f64, pa[1] as f64]).is_some_and(|f| {
+                ((f[0] - pb[0] as f64).powi(2) + (f[1] - pb[1] as f64).powi(2)).sqrt() <= eps
+            });
+            (pa, pb, ok)
+        })
+        .collect();
+    Ok(match_figure(&p.image_a, &p.image_b, &lines))
+}
+
+fn sanitize(s: &str) -> String {
+    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
+
+fn timing(clock: &Mutex<Clock>, wall: Duration) -> BTreeMap<String, f64> {
+    let c = clock.lock().expect("clock lock");
+    let detect = c.detect.as_secs_f64();
+    let other = (c.total.as_secs_f64() - detect).max(0.0);
+    BTreeMap::from([
+        ("wall_s".into(), wall.as_secs_f64()),
+        ("detection_s".into(), detect),
+        ("evaluation_s".into(), other),
+        ("evaluation_over_detection".into(), if detect > 0.0 { other / detect } else { f64::NAN }),
+    ])
+}
+
+/// The clocks of one benchmark run.
+pub(crate) struct Session {
+    pub clock: Mutex<Clock>,
+    start: Instant,
+}
+
+impl Session {
+    pub fn start() -> Session {
+        Session { clock: Mutex::new(Clock::default()), start: Instant::now() }
+    }
+
+    /// The report of the run: the outcomes' records and figures, `report.md` with the given tables.
+    pub fn report(
+        &self,
+        command: &str,
+        sample: bool,
+        config: serde_json::Value,
+        parts: Vec<Outcome>,
+        tables: fn(&[ResultRecord]) -> String,
+    ) -> BenchReport {
+        let mut results = Vec::new();
+        let mut per_pair = Vec::new();
+        let mut figures = Vec::new();
+        for p in parts {
+            results.extend(p.results);
+            per_pair.extend(p.per_pair);
+            figures.extend(p.figures);
+        }
+        let timing = timing(&self.clock, self.start.elapsed());
+        let mut md = format!("# {command}\n\n");
+        if sample {
+            md.push_str("**Ran on the embedded sample data**, not on the real dataset: the numbers test the pipeline, they are not the paper's.\n\n");
+        }
+        md.push_str(&tables(&results));
+        md.push_str(&format!(
+            "\nDetection took {:.1} s, the evaluation machinery (loading, warping, NMS, metrics) {:.1} s ({:.1} % of detection).\n",
+            timing["detection_s"],
+            timing["evaluation_s"],
+            100.0 * timing["evaluation_over_detection"]
+        ));
+        let report = Report {
+            command: command.into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            sample_data: sample,
+            config,
+            results,
+            per_pair,
+        };
+        BenchReport { report, markdown: md, timing, figures }
+    }
+}
+
+/// `H×W` of the images a metric was measured on (the paper's tables give sizes as H×W).
+pub(crate) fn size_of(results: &[ResultRecord], metric: &str) -> String {
+    results
+        .iter()
+        .find(|r| r.metric == metric)
+        .map_or("–".into(), |r| format!("{}×{}", r.size[1], r.size[0]))
+}
+
+/// A table column of `dataset`.
+pub(crate) fn col(
+    dataset: &str,
+    header: &str,
+    subset: &str,
+    metric: &str,
+    nms: u32,
+) -> crate::report::Column {
+    crate::report::Column {
+        header: header.into(),
+        dataset: dataset.into(),
+        subset: subset.into(),
+        metric: metric.into(),
+        nms,
+    }
+}
+
+/// Table 1 of the paper for one dataset: repeatability, illumination and viewpoint, NMS 4 and 8.
+pub(crate) fn repeatability_table(dataset: &str, label: &str, results: &[ResultRecord]) -> String {
+    let title =
+        format!("Table 1 — detector repeatability, {label} ({}, k = 300)", size_of(results, "repeatability"));
+    let columns: Vec<crate::report::Column> = [("illum.", "illumination"), ("viewp.", "viewpoint")]
+        .iter()
+        .flat_map(|&(h, subset)| {
+            [4, 8].map(|nms| col(dataset, &format!("{h} NMS={nms}"), subset, "repeatability", nms))
+        })
+        .collect();
+    crate::report::markdown_table(&title, results, &columns)
+}
+
+/// The embedded sample set, built once into the cache.
+pub(crate) fn sample_paths(seed: u64, progress: &dyn Progress) -> Result<datasets::samples::SamplePaths> {
+    let root = datasets::samples::default_root();
+    progress.note(&format!("no dataset given: using the embedded sample data in {}", root.display()));
+    Ok(datasets::samples::ensure(&root, &datasets::samples::SampleConfig::new(seed))?.0)
+}

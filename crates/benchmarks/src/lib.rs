@@ -1,0 +1,39 @@
+//! The paper's two benchmarks as a library: `bench-hpatches` (Tables 1 and 2 on HPatches) and
+//! `eval-robotcar` (Tables 1 and 2 on fisheye pairs), for any list of methods.
+//!
+//! - [`HpatchesProtocol`], [`RobotcarProtocol`]: the protocol of each benchmark as plain data
+//!   (sizes, k, NMS, ε, seeds); `Default` is the paper's.
+//! - [`Method`], [`Methods`]: classical baselines, network weights and imported features behind one
+//!   interface.
+//! - [`engine`]: the evaluation over pairs and the aggregation per subset.
+//! - [`report`]: the report model — `report.json` records, `report.md` tables, `pairs.csv`,
+//!   `timing.json`, figures ([`BenchReport::write`]).
+//! - [`Progress`]: how a caller follows the run (the library draws no progress bar).
+//!
+//! ```no_run
+//! use benchmarks::{eval_robotcar, Execution, FisheyeSource, Methods, RobotcarData, RobotcarInputs, RobotcarProtocol, Quiet};
+//! # fn main() -> anyhow::Result<()> {
+//! let protocol = RobotcarProtocol { count: 20, ..Default::default() };
+//! let methods = Methods::parse(&["fast".into(), "sift".into()], Default::default())?;
+//! let inputs = RobotcarInputs { source: FisheyeSource::Sample, test_bank: None, train_bank: None, export_pairs: None };
+//! let data = RobotcarData::open(&inputs, &protocol, &Quiet)?;
+//! let report = eval_robotcar(&protocol, &methods, &data, &Execution::default())?;
+//! report.write(std::path::Path::new("report"))?;
+//! println!("{}", report.markdown);
+//! # Ok(()) }
+//! ```
+//!
+//! The runnable version is `examples/hpatches_sample.rs`.
+
+pub mod engine;
+mod hpatches;
+mod method;
+mod progress;
+pub mod report;
+mod robotcar;
+
+pub use hpatches::{bench_hpatches, HpatchesData, HpatchesProtocol};
+pub use method::{Method, Methods, METHODS_HELP};
+pub use progress::{Execution, Progress, Quiet};
+pub use report::BenchReport;
+pub use robotcar::{eval_robotcar, FisheyeSource, RobotcarData, RobotcarInputs, RobotcarProtocol};

@@ -1,0 +1,122 @@
+//! The methods a benchmark compares: classical baselines, SuperPoint/MagicPoint weights and imported
+//! features, all reduced to one interface so that every method goes through the same NMS, top-k and
+//! metrics code.
+
+use anyhow::{bail, Context, Result};
+use image::GrayImage;
+use keypoints::{feature_file, select_points, Detections, Detector};
+use std::path::{Path, PathBuf};
+use superpoint_net::{DeviceChoice, InferenceNet, LayoutChoice, SuperPointDetector};
+
+/// The syntax of one method entry, for help texts.
+pub const METHODS_HELP: &str =
+    "Comma-separated methods: fast, harris, shi, sift, orb; NAME=WEIGHTS.safetensors \
+(SuperPoint/MagicPoint weights, reported as NAME, e.g. fisheye-superpoint=fsp.safetensors); features=DIR \
+(imported features: DIR/<image key>.npz with keypoints N×2 (x,y), scores N, optional descriptors N×D float32 \
+or uint8 bits; reported as the folder's name)";
+
+/// One evaluated method.
+pub enum Method {
+    /// Computes detections itself.
+    Detector { name: String, detector: Box<dyn Detector> },
+    /// Reads detections computed elsewhere, one feature file per image key
+    /// (`docs/formats.md` §2).
+    Features { name: String, dir: PathBuf },
+}
+
+impl Method {
+    /// A classical baseline by name (`fast`, `harris`, `shi`, `sift`, `orb`).
+    pub fn classical(name: &str) -> Result<Method> {
+        Ok(Method::Detector { name: name.to_string(), detector: cv_baselines::baseline(name)? })
+    }
+
+    /// A network from safetensors weights (either layout), reported as `name`.
+    pub fn network(name: &str, weights: &Path, device: DeviceChoice) -> Result<Method> {
+        let net = InferenceNet::load(weights, LayoutChoice::Auto, device.resolve()?)
+            .with_context(|| format!("loading weights of method {name}"))?;
+        Ok(Method::Detector {
+            name: name.to_string(),
+            detector: Box::new(SuperPointDetector::new(name, net)),
+        })
+    }
+
+    /// Imported features in `dir`, reported as the folder's name.
+    pub fn features(dir: &Path) -> Result<Method> {
+        if !dir.is_dir() {
+            bail!("features folder {} does not exist", dir.display());
+        }
+        Ok(Method::Features { name: folder_name(dir), dir: dir.to_path_buf() })
+    }
+
+    pub fn name(&self) -> &str {
+        match self {
+            Method::Detector { name, .. } | Method::Features { name, .. } => name,
+        }
+    }
+
+    /// Whether the method yields descriptors (imported features: whether the first file read has them,
+    /// unknown until then, so `true`).
+    pub fn has_descriptors(&self) -> bool {
+        match self {
+            Method::Detector { detector, .. } => detector.has_descriptors(),
+            Method::Features { .. } => true,
+        }
+    }
+
+    /// Detections on `image` (whose imported-features file is `<key>.npz`), box NMS of side `nms`,
+    /// top `k`.
+    pub fn detect(&self, image: &GrayImage, key: &str, nms: u32, k: usize) -> Result<Detections> {
+        match self {
+            Method::Detector { detector, name } => {
+                detector.detect(image, nms, k).with_context(|| format!("method {name} on image {key}"))
+            }
+            Method::Features { dir, .. } => {
+                let det =
+                    feature_file::read_for_image(&feature_file::key_path(dir, key), image.dimensions())?;
+                Ok(select_points(det, nms, k))
+            }
+        }
+    }
+}
+
+/// The methods of one benchmark run, with the entries they were parsed from (recorded in the report).
+pub struct Methods {
+    specs: Vec<String>,
+    list: Vec<Method>,
+}
+
+impl Methods {
+    /// Parse method entries: a classical name, `NAME=WEIGHTS.safetensors` or `features=DIR`
+    /// ([`METHODS_HELP`]). Names must be unique.
+    pub fn parse(specs: &[String], device: DeviceChoice) -> Result<Methods> {
+        let mut list: Vec<Method> = Vec::new();
+        for spec in specs.iter().map(|s| s.trim()).filter(|s| !s.is_empty()) {
+            let method = match spec.split_once('=') {
+                None => Method::classical(spec)?,
+                Some(("features", dir)) => Method::features(Path::new(dir))?,
+                Some((name, weights)) => Method::network(name, Path::new(weights), device)?,
+            };
+            if list.iter().any(|m| m.name() == method.name()) {
+                bail!("method name {:?} is given twice in --methods", method.name());
+            }
+            list.push(method);
+        }
+        if list.is_empty() {
+            bail!("--methods is empty");
+        }
+        Ok(Methods { specs: specs.to_vec(), list })
+    }
+
+    /// The entries as given.
+    pub fn specs(&self) -> &[String] {
+        &self.specs
+    }
+
+    pub fn iter(&self) -> std::slice::Iter<'_, Method> {
+        self.list.iter()
+    }
+}
+
+fn folder_name(dir: &Path) -> String {
+    dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "features".into())
+}

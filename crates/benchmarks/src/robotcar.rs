@@ -1,0 +1,236 @@
+//! `eval-robotcar`: repeatability (Table 1), matching correctness M_c and RMSE (Table 2) on fisheye
+//! test pairs made from RobotCar, any fisheye image folder, or the embedded sample set
+//! (`docs/conventions.md` §6, pairs as in §7).
+
+use crate::engine::{
+    col, evaluate, repeatability_table, sample_paths, size_of, EvalPair, Measure, Outcome, Session, Task,
+};
+use crate::method::Methods;
+use crate::progress::{Execution, Progress};
+use crate::report::{markdown_table, BenchReport, ResultRecord};
+use anyhow::{Context, Result};
+use datasets::pairs::{make_pairs, plan, TestPair};
+use datasets::robotcar::{even_sample, FisheyeFolder};
+use std::path::PathBuf;
+use warp_lut::{WarpBank, WarpSampling};
+
+/// The RobotCar protocol: square sides, NMS sides, k and ε of each table, the number of base images.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotcarProtocol {
+    /// Base test images, sampled evenly (all images when fewer).
+    pub count: usize,
+    /// Square side for repeatability (the paper: 256).
+    pub rep_side: u32,
+    /// Square side for M_c and RMSE (the paper: 512).
+    pub match_side: u32,
+    pub rep_nms: Vec<u32>,
+    pub rep_k: usize,
+    pub match_nms: u32,
+    pub match_k: usize,
+    /// Correct distance ε, pixels.
+    pub eps: f64,
+    /// Seed of every random choice (sample data, the default test bank, pair plans, gammas).
+    pub seed: u64,
+    /// Warps of the test bank drawn from `seed` when none is given.
+    pub test_warps: usize,
+    /// Match figures per method and subset.
+    pub figures: usize,
+}
+
+impl Default for RobotcarProtocol {
+    fn default() -> Self {
+        RobotcarProtocol {
+            count: 300,
+            rep_side: 256,
+            match_side: 512,
+            rep_nms: vec![4, 8],
+            rep_k: 300,
+            match_nms: 8,
+            match_k: 300,
+            eps: metrics::DEFAULT_EPS,
+            seed: 0,
+            test_warps: 300,
+            figures: 2,
+        }
+    }
+}
+
+/// Where the fisheye images come from.
+#[derive(Clone, Debug)]
+pub enum FisheyeSource {
+    /// RobotCar raw Bayer PNGs of one camera, the camera fitted to the SDK `models/` folder.
+    Robotcar { images: PathBuf, models: PathBuf, camera: String },
+    /// Any folder of fisheye images with a camera file (ours or WoodScape's).
+    Images { images: PathBuf, camera: PathBuf },
+    /// The embedded RobotCar-layout sample set (built into the cache).
+    Sample,
+}
+
+/// The inputs of `eval-robotcar` besides the protocol.
+#[derive(Clone, Debug)]
+pub struct RobotcarInputs {
+    pub source: FisheyeSource,
+    /// The test warp bank (JSON); `None`: `test_warps` warps drawn from the seed.
+    pub test_bank: Option<PathBuf>,
+    /// A training warp bank the test warps must not overlap (checked).
+    pub train_bank: Option<PathBuf>,
+    /// Also write the generated test set (PNGs + pairs.json) to this folder, for external methods.
+    pub export_pairs: Option<PathBuf>,
+}
+
+/// The opened inputs: the image folder with its camera and the test bank.
+pub struct RobotcarData {
+    pub inputs: RobotcarInputs,
+    pub folder: FisheyeFolder,
+    /// The images' folder.
+    pub images: PathBuf,
+    pub sample: bool,
+    pub test_bank: WarpBank,
+}
+
+impl RobotcarData {
+    /// Open the folder and the banks, checking that the test bank is disjoint from the training bank.
+    pub fn open(
+        inputs: &RobotcarInputs,
+        protocol: &RobotcarProtocol,
+        progress: &dyn Progress,
+    ) -> Result<Self> {
+        let (folder, images, sample) = match &inputs.source {
+            FisheyeSource::Robotcar { images, models, camera } => (
+                FisheyeFolder::robotcar(images, models, camera)?,
+                images.clone(),
+                datasets::samples::is_sample_data(images),
+            ),
+            FisheyeSource::Images { images, camera } => (
+                FisheyeFolder::plain(images, camera)?,
+                images.clone(),
+                datasets::samples::is_sample_data(images),
+            ),
+            FisheyeSource::Sample => {
+                let p = sample_paths(protocol.seed, progress)?;
+                (
+                    FisheyeFolder::robotcar(&p.robotcar_images, &p.robotcar_models, p.robotcar_camera)?,
+                    p.robotcar_images,
+                    true,
+                )
+            }
+        };
+        let test_bank = match &inputs.test_bank {
+            Some(path) => WarpBank::load(path)?,
+            None => WarpBank::sample(
+                warp_lut::derive_seed(protocol.seed, 1),
+                protocol.test_warps,
+                &WarpSampling::default(),
+            )?,
+        };
+        if let Some(path) = &inputs.train_bank {
+            let train = WarpBank::load(path)?;
+            test_bank
+                .ensure_disjoint(&train)
+                .with_context(|| format!("the test bank overlaps the training bank {}", path.display()))?;
+        }
+        Ok(RobotcarData { inputs: inputs.clone(), folder, images, sample, test_bank })
+    }
+}
+
+fn robotcar_pairs(pairs: Vec<TestPair>, side: u32) -> Result<Vec<EvalPair>> {
+    pairs
+        .into_iter()
+        .filter(|p| p.size() == [side, side])
+        .map(|p| {
+            let (fa, fb) = p.file_names();
+            let stem = |f: &str| f.trim_end_matches(".png").to_string();
+            Ok(EvalPair {
+                mapping: p.mapping()?,
+                name: p.name.clone(),
+                subset: p.kind,
+                key_a: stem(&fa),
+                key_b: stem(&fb),
+                image_a: p.image_a,
+                image_b: p.image_b,
+            })
+        })
+        .collect()
+}
+
+/// Run the fisheye benchmark: every method, repeatability then M_c and RMSE, plus the Figure 3 warp
+/// figure of the first viewpoint pair.
+pub fn eval_robotcar(
+    protocol: &RobotcarProtocol,
+    methods: &Methods,
+    data: &RobotcarData,
+    exec: &Execution,
+) -> Result<BenchReport> {
+    let session = Session::start();
+    let p = protocol;
+    let paths = even_sample(&data.folder.images, p.count);
+    let pool = exec.pool()?;
+    let rep_task = Task {
+        dataset: "robotcar",
+        measure: Measure::Repeatability,
+        nms: &p.rep_nms,
+        k: p.rep_k,
+        eps: p.eps,
+        figures: p.figures,
+    };
+    let match_nms = [p.match_nms];
+    let match_task = Task { measure: Measure::Matching, nms: &match_nms, k: p.match_k, ..rep_task };
+    let (rep, mc) = pool.install(|| -> Result<(Outcome, Outcome)> {
+        let sides = [p.rep_side, p.match_side];
+        let bases = data.folder.load(&paths, &sides)?;
+        let plans = plan(bases.len(), &data.test_bank, p.seed)?;
+        let pairs = make_pairs(&bases, &sides, &data.folder.camera, &plans)?;
+        if let Some(dir) = &data.inputs.export_pairs {
+            datasets::pairs::export(dir, &pairs)?;
+            exec.progress.note(&format!("exported {} pairs to {}", pairs.len(), dir.display()));
+        }
+        let warp_figure = pairs.iter().find(|q| q.warp.is_some() && q.size() == [p.rep_side; 2]).map(|q| {
+            let warp = warp_lut::FisheyeWarp::new(q.camera.clone(), q.warp.expect("viewpoint pair"))?;
+            let (fig, mean) = warp_lut::figure::figure3(&q.image_a, &warp);
+            exec.progress.note(&format!(
+                "Figure 3 ({}): mean |original − unwarped| inside the mask {mean:.2} grey levels",
+                q.name
+            ));
+            anyhow::Ok(("figure3_warp.png".to_string(), image::DynamicImage::ImageLuma8(fig).to_rgb8()))
+        });
+        let rep_pairs = robotcar_pairs(pairs.clone(), p.rep_side)?;
+        let match_pairs = robotcar_pairs(pairs, p.match_side)?;
+        let rep = evaluate(methods, &rep_pairs, &rep_task, &session.clock, exec.progress)?;
+        let mut mc = evaluate(methods, &match_pairs, &match_task, &session.clock, exec.progress)?;
+        if let Some(fig) = warp_figure {
+            mc.figures.push(fig?);
+        }
+        Ok((rep, mc))
+    })?;
+    let config = serde_json::json!({
+        "images": data.images,
+        "base_images": paths.len(),
+        "camera": fisheye_camera::io::camera_to_json(&data.folder.camera, &Default::default())?,
+        "camera_fit": data.folder.fit,
+        "test_bank": {"path": data.inputs.test_bank, "seed": data.test_bank.seed, "warps": data.test_bank.len()},
+        "train_bank": data.inputs.train_bank,
+        "methods": methods.specs(),
+        "eps": p.eps,
+        "seed": p.seed,
+        "repeatability": {"size": [p.rep_side, p.rep_side], "nms": p.rep_nms, "k": p.rep_k},
+        "M_c": {"size": [p.match_side, p.match_side], "nms": p.match_nms, "k": p.match_k},
+    });
+    Ok(session.report("eval-robotcar", data.sample, config, vec![rep, mc], robotcar_tables))
+}
+
+fn robotcar_tables(results: &[ResultRecord]) -> String {
+    let t2 = markdown_table(
+        &format!(
+            "Table 2 — matching correctness M_c and RMSE (px), RobotCar ({}, NMS = 8, k = 300)",
+            size_of(results, "M_c")
+        ),
+        results,
+        &[
+            col("robotcar", "M_c illum.", "illumination", "M_c", 8),
+            col("robotcar", "M_c viewp.", "viewpoint", "M_c", 8),
+            col("robotcar", "RMSE illum.", "illumination", "RMSE", 8),
+            col("robotcar", "RMSE viewp.", "viewpoint", "RMSE", 8),
+        ],
+    );
+    format!("{}\n{t2}", repeatability_table("robotcar", "RobotCar", results))
+}

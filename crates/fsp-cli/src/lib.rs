@@ -1,0 +1,89 @@
+//! The `fsp` command line: argument parsing, progress display and exit codes. Every command builds
+//! the typed configuration of a library function (`benchmarks`, `pipeline`, the geometry crates)
+//! from its flags and calls it. The binary (`src/main.rs`) only calls [`main`].
+
+mod adapt_cmd;
+mod bench_cmd;
+mod camera_cmd;
+mod demo_cmd;
+mod net_cmd;
+mod progress;
+mod samples_cmd;
+mod shapes_cmd;
+mod size;
+mod train_cmd;
+mod warp_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "fsp",
+    version,
+    about = "FisheyeSuperPoint: fisheye geometry, keypoints, training and benchmarks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Print size, principal point, theta_max, field of view and validity of a camera file.
+    CameraInfo(camera_cmd::CameraInfoArgs),
+    /// Fit the radial-polynomial model to a RobotCar SDK distortion LUT.
+    FitCamera(camera_cmd::FitCameraArgs),
+    /// Sample disjoint train/test warp banks and write their LUT files.
+    MakeLuts(warp_cmd::MakeLutsArgs),
+    /// Warp one image through one warp of a bank.
+    WarpImage(warp_cmd::WarpImageArgs),
+    /// Write the paper's Figure 3: original, warped, unwarped, |difference|.
+    WarpFigure(warp_cmd::WarpFigureArgs),
+    /// Detect keypoints and descriptors with SuperPoint weights.
+    Detect(net_cmd::DetectArgs),
+    /// Draw mutual-nearest-neighbour matches between two images.
+    Match(net_cmd::MatchArgs),
+    /// Generate the synthetic-shapes dataset.
+    Shapes(shapes_cmd::ShapesArgs),
+    /// Repeatability and homography correctness on HPatches (the paper's Tables 1 and 2).
+    BenchHpatches(bench_cmd::BenchHpatchesArgs),
+    /// Repeatability, M_c and RMSE on fisheye pairs from RobotCar or any fisheye folder (Tables 1 and 2).
+    EvalRobotcar(bench_cmd::EvalRobotcarArgs),
+    /// Fisheye or homographic adaptation: pseudo ground-truth keypoints for a folder of images.
+    Adapt(adapt_cmd::AdaptArgs),
+    /// Build (once, into the cache) the embedded HPatches- and RobotCar-layout sample sets.
+    MakeSamples(samples_cmd::MakeSamplesArgs),
+    /// Train MagicPoint, adapt the training images, train (Fisheye)SuperPoint — or one stage alone.
+    Train(train_cmd::TrainArgs),
+    /// The whole project on the sample data: train both modes, evaluate, report (the README's first command).
+    Demo(demo_cmd::DemoArgs),
+}
+
+/// Parse the process's arguments, run the command, and turn its result into the exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.cmd {
+        Cmd::CameraInfo(a) => camera_cmd::camera_info(a),
+        Cmd::FitCamera(a) => camera_cmd::fit_camera(a),
+        Cmd::MakeLuts(a) => warp_cmd::make_luts(a),
+        Cmd::WarpImage(a) => warp_cmd::warp_image(a),
+        Cmd::WarpFigure(a) => warp_cmd::warp_figure(a),
+        Cmd::Detect(a) => net_cmd::detect(a),
+        Cmd::Match(a) => net_cmd::match_images(a),
+        Cmd::Shapes(a) => shapes_cmd::shapes(a),
+        Cmd::BenchHpatches(a) => bench_cmd::bench_hpatches(a),
+        Cmd::EvalRobotcar(a) => bench_cmd::eval_robotcar(a),
+        Cmd::Adapt(a) => adapt_cmd::run_adapt(a),
+        Cmd::MakeSamples(a) => samples_cmd::make_samples(a),
+        Cmd::Train(a) => train_cmd::train(a),
+        Cmd::Demo(a) => demo_cmd::demo(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,35 @@
+//! Progress display: the libraries report phases and notes, the CLI draws them as bars on stderr.
+
+use indicatif::{ProgressBar, ProgressStyle};
+use std::sync::Mutex;
+
+/// One bar per phase, `label [====>   ] pos/len elapsed/eta`.
+#[derive(Default)]
+pub struct Bars {
+    bar: Mutex<Option<ProgressBar>>,
+}
+
+impl benchmarks::Progress for Bars {
+    fn start(&self, label: &str, len: u64) {
+        let bar = ProgressBar::new(len);
+        bar.set_style(
+            ProgressStyle::with_template("{msg:40} [{bar:30}] {pos}/{len} {elapsed}/{eta}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_message(label.to_string());
+        *self.bar.lock().expect("progress lock") = Some(bar);
+    }
+
+    fn advance(&self) {
+        if let Some(b) = self.bar.lock().expect("progress lock").as_ref() {
+            b.inc(1);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = self.bar.lock().expect("progress lock").take() {
+            b.finish_and_clear();
+        }
+    }
+}

@@ -1,0 +1,270 @@
+//! The adaptation driver: pseudo ground truth for a list of images with a detector's weights, one
+//! label file per image (`docs/formats.md` §2), resumable (finished images are skipped) and
+//! shardable (`Shard`), with the training bank's LUT file built once into the cache.
+
+use adaptation::{adapt, AdaptationConfig, LutMapSource, MapSource, OwnedMapSource};
+use anyhow::{ensure, Context, Result};
+use benchmarks::Progress;
+use datasets::robotcar::{read_grey, square_images, ImageKind};
+use fisheye_camera::FisheyeCamera;
+use keypoints::feature_file::{feature_path, is_complete, write_labels};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use superpoint_net::tch::{Kind, Tensor};
+use superpoint_net::{DeviceChoice, InferenceNet, LayoutChoice};
+use training::pipeline::AdaptStageConfig;
+use training::superpoint::WarpMode;
+use warp_lut::{lut, sample_homography, GrayF32, HomographyConfig, LutFile, WarpBank, WarpSampling};
+
+/// `index/count`: the images whose index is `index` mod `count` (so `count` machines share a folder).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    /// Every image.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Parse `i/n` with `i < n`.
+    pub fn parse(s: &str) -> Result<Shard> {
+        let (i, n) = s.split_once('/').with_context(|| format!("--shard {s:?}: expected i/n"))?;
+        let (index, count): (usize, usize) = (
+            i.trim().parse().context("--shard: bad index")?,
+            n.trim().parse().context("--shard: bad count")?,
+        );
+        ensure!(count >= 1 && index < count, "--shard {s:?}: need 0 ≤ i < n");
+        Ok(Shard { index, count })
+    }
+}
+
+/// One adaptation run.
+#[derive(Clone, Debug)]
+pub struct AdaptJob {
+    /// Detector weights (safetensors; MagicPoint or SuperPoint, either layout).
+    pub weights: PathBuf,
+    /// The images, in order (a shard takes every `count`-th of them).
+    pub images: Vec<PathBuf>,
+    pub kind: ImageKind,
+    /// Camera file of the full-size images (fisheye mode).
+    pub camera: Option<PathBuf>,
+    /// Label folder.
+    pub out: PathBuf,
+    pub mode: WarpMode,
+    /// Side of the square the images are centre-cropped and resized to (a multiple of 8).
+    pub size: u32,
+    /// Fisheye mode: the training warp bank (JSON); `None`: 2000 warps drawn from the seed.
+    pub bank: Option<PathBuf>,
+    /// Fisheye mode: a folder of LUT files from make-luts; `None`: built once into the cache.
+    pub luts: Option<PathBuf>,
+    pub shard: Shard,
+    /// Mappings per image, batch, threshold, label NMS and seed.
+    pub params: AdaptStageConfig,
+    pub device: DeviceChoice,
+}
+
+/// Seconds of an adaptation run: all of it, and the detector's forward passes.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct AdaptTiming {
+    pub images: usize,
+    pub total_s: f64,
+    pub forward_s: f64,
+}
+
+/// The training bank and its LUT file at `size` for `camera` (built once into the cache, or taken
+/// from `luts`).
+pub fn fisheye_luts(
+    camera: &FisheyeCamera,
+    bank: Option<&Path>,
+    luts: Option<&Path>,
+    size: u32,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<(WarpBank, LutFile)> {
+    let bank = match bank {
+        Some(p) => WarpBank::load(p)?,
+        None => WarpBank::sample(seed, 2000, &WarpSampling::default())?,
+    };
+    let cam = camera.square_resized(size)?;
+    let path = match luts {
+        Some(dir) => lut::lut_path(dir, "train", [size, size]),
+        None => {
+            let dir = datasets::samples::default_root().with_file_name("luts");
+            let name = format!(
+                "train_{:016x}_{:016x}_{size}.lut",
+                warp_lut::camera_fingerprint(&cam),
+                bank.fingerprint()
+            );
+            let p = dir.join(name);
+            if !p.exists() {
+                progress.note(&format!("building {} LUTs at {size}×{size} into {}", bank.len(), p.display()));
+                LutFile::build(&p, &cam, &bank)?;
+            }
+            p
+        }
+    };
+    let file = LutFile::open_for(&path, &cam, &bank)?;
+    Ok((bank, file))
+}
+
+/// A batch probability function on a loaded network: `[0, 1]` grey images (sides multiples of 8) →
+/// one probability map each. Adds the time spent in forward passes to `spent`.
+pub fn prob_fn<'a>(
+    net: &'a InferenceNet,
+    spent: &'a mut Duration,
+) -> impl FnMut(&[GrayF32]) -> Result<Vec<GrayF32>> + 'a {
+    move |batch: &[GrayF32]| {
+        let (w, h) = batch[0].dimensions();
+        ensure!(
+            w.is_multiple_of(8) && h.is_multiple_of(8),
+            "adaptation images must have sides that are multiples of 8"
+        );
+        let t0 = Instant::now();
+        let flat: Vec<f32> = batch.iter().flat_map(|b| b.as_raw().iter().copied()).collect();
+        let x = Tensor::from_slice(&flat).view([batch.len() as i64, 1, h as i64, w as i64]);
+        let prob = net
+            .forward(&x)
+            .prob
+            .to_kind(Kind::Float)
+            .to_device(superpoint_net::tch::Device::Cpu)
+            .contiguous();
+        let values: Vec<f32> = Vec::<f32>::try_from(prob.view([-1])).context("reading probabilities")?;
+        *spent += t0.elapsed();
+        let n = (w * h) as usize;
+        Ok(values.chunks(n).map(|c| GrayF32::from_raw(w, h, c.to_vec()).expect("W·H values")).collect())
+    }
+}
+
+/// Adapt the job's images of its shard, skipping those already labelled.
+pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTiming> {
+    ensure!(
+        job.size.is_multiple_of(8) && job.size >= 16,
+        "--size {} must be a multiple of 8 (≥ 16)",
+        job.size
+    );
+    let Shard { index: shard, count: shards } = job.shard;
+    let images: Vec<PathBuf> =
+        job.images.iter().enumerate().filter(|(i, _)| i % shards == shard).map(|(_, p)| p.clone()).collect();
+    let (kind, p) = (job.kind, &job.params);
+    let net = InferenceNet::load(&job.weights, LayoutChoice::Auto, job.device.resolve()?)?;
+    let config = AdaptationConfig {
+        num: p.num,
+        batch: p.batch,
+        threshold: p.threshold,
+        nms: p.nms,
+        seed: p.seed,
+        ..Default::default()
+    };
+    let fisheye = match job.mode {
+        WarpMode::Fisheye => {
+            let cam_path = job.camera.as_ref().context("--mode fisheye needs --camera")?;
+            let camera = fisheye_camera::io::load_camera(cam_path)?;
+            Some(fisheye_luts(&camera, job.bank.as_deref(), job.luts.as_deref(), job.size, p.seed, progress)?)
+        }
+        WarpMode::Homographic => None,
+    };
+    std::fs::create_dir_all(&job.out).with_context(|| format!("creating {}", job.out.display()))?;
+    let mut todo: Vec<(usize, &PathBuf, PathBuf)> = Vec::new();
+    for (i, path) in images.iter().enumerate() {
+        let label = feature_path(&job.out, path)?;
+        if !is_complete(&label) {
+            todo.push((i, path, label));
+        }
+    }
+    progress.note(&format!(
+        "adaptation ({:?}, N = {}): {} images in shard {shard}/{shards}, {} already labelled",
+        job.mode,
+        p.num,
+        images.len(),
+        images.len() - todo.len()
+    ));
+    progress.start("adapt", todo.len() as u64);
+    let (mut forward, start) = (Duration::ZERO, Instant::now());
+    let homographic = fisheye.is_none();
+    // A loader thread reads, crops and scales the next image (and samples its homographies) while
+    // the current one is adapted, so only the network's passes remain on the critical path.
+    let prepare = |i: usize, path: &PathBuf| -> Result<Prepared> {
+        let grey = read_grey(path, kind)?;
+        let img = &square_images(&grey, &[job.size])?[0];
+        let img = GrayF32::from_raw(
+            img.width(),
+            img.height(),
+            img.as_raw().iter().map(|&v| v as f32 / 255.0).collect(),
+        )
+        .expect("same size");
+        // Image index in the whole (unsharded) list: the choice of mappings does not depend on sharding.
+        let global = (i * shards + shard) as u64;
+        let source = if homographic { Some(homographies(&img, p.num, p.seed, global)?) } else { None };
+        Ok(Prepared { img, global, source })
+    };
+    std::thread::scope(|scope| -> Result<()> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(&PathBuf, Result<Prepared>)>(1);
+        let todo = &todo;
+        scope.spawn(move || {
+            for (i, path, label) in todo {
+                let prepared = prepare(*i, path);
+                let failed = prepared.is_err();
+                if tx.send((label, prepared)).is_err() || failed {
+                    return;
+                }
+            }
+        });
+        for (label, prepared) in rx {
+            let Prepared { img, global, source } = prepared?;
+            let mut detect = prob_fn(&net, &mut forward);
+            let result = match (&fisheye, &source) {
+                (Some((_, lut)), _) => adapt(&img, &LutMapSource::new(lut), &mut detect, &config, global)?,
+                (None, Some(source)) => adapt(&img, source, &mut detect, &config, global)?,
+                (None, None) => unreachable!("homographic images come with their homographies"),
+            };
+            write_labels(label, &result.keypoints)?;
+            progress.advance();
+        }
+        Ok(())
+    })?;
+    progress.finish();
+    let total = start.elapsed().as_secs_f64();
+    progress.note(&format!(
+        "done: {:.1} s in all, {:.1} s in forward passes (total / forward = {:.3})",
+        total,
+        forward.as_secs_f64(),
+        if forward.as_secs_f64() > 0.0 { total / forward.as_secs_f64() } else { f64::NAN }
+    ));
+    Ok(AdaptTiming { images: images.len(), total_s: total, forward_s: forward.as_secs_f64() })
+}
+
+/// One image ready for adaptation.
+struct Prepared {
+    img: GrayF32,
+    /// Index in the whole (unsharded) list.
+    global: u64,
+    /// Its homographies' maps (homographic mode).
+    source: Option<OwnedMapSource>,
+}
+
+fn homographies(img: &GrayF32, num: usize, seed: u64, index: u64) -> Result<OwnedMapSource> {
+    let size = [img.width(), img.height()];
+    let mut rng = ChaCha8Rng::seed_from_u64(warp_lut::derive_seed(seed, index));
+    let cfg = HomographyConfig::default();
+    let hs = (1..num.max(2)).map(|_| sample_homography(&cfg, size, &mut rng)).collect::<Result<Vec<_>>>()?;
+    let source = OwnedMapSource::from_mappings(&hs)?;
+    debug_assert_eq!(source.size_a(), size);
+    Ok(source)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse() {
+        assert_eq!(Shard::parse("2/5").unwrap(), Shard { index: 2, count: 5 });
+        assert_eq!(Shard::parse("0/1").unwrap(), Shard::ALL);
+        for bad in ["3/3", "1", "a/2", "0/0"] {
+            assert!(Shard::parse(bad).is_err(), "{bad}");
+        }
+    }
+}

@@ -1,0 +1,40 @@
+//! The stages of the project composed into runs, as library functions taking typed configurations
+//! (the `fsp` CLI only builds these from its flags):
+//!
+//! - [`adapt`]: the adaptation driver — one label file per image, finished images skipped, shards,
+//!   the training bank's LUT file built once into the cache.
+//! - [`train`]: the training pipeline MagicPoint → (adaptation → SuperPoint) × R, or one stage.
+//! - [`demo`]: the demo sequence — both training modes on the sample data, then both benchmarks.
+//!
+//! This is the one crate that knows both `adaptation` and `training`; neither of them knows the
+//! other.
+//!
+//! ```no_run
+//! use pipeline::train::{pipeline_config, train, ImageFolder, Stage, TrainRequest};
+//! use training::pipeline::Preset;
+//! # fn main() -> anyhow::Result<()> {
+//! let config = pipeline_config(Preset::Demo, None, None, Default::default())?;
+//! let request = TrainRequest {
+//!     stage: Stage::All,
+//!     config,
+//!     folder: ImageFolder { every: 1, ..Default::default() }, // the embedded sample images
+//!     out: "run".into(),
+//!     resume: false,
+//!     device: Default::default(),
+//!     magicpoint: Some("data/magicpoint/magicpoint.safetensors".into()),
+//!     weights: None,
+//!     labels: None,
+//!     skip_bad: false,
+//!     quiet: true,
+//!     command: vec![],
+//! };
+//! let outcome = train(&request, &benchmarks::Quiet)?;
+//! println!("{:?}", outcome.weights);
+//! # Ok(()) }
+//! ```
+//!
+//! A runnable example is `examples/adapt_folder.rs`.
+
+pub mod adapt;
+pub mod demo;
+pub mod train;

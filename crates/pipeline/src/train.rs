@@ -1,0 +1,421 @@
+//! The training pipeline: MagicPoint on synthetic shapes (or given weights), then rounds r = 1..R of
+//! adaptation of the training images with the current detector and SuperPoint training on those
+//! labels; or any one stage alone.
+//!
+//! Run directory: `config.json` (every hyperparameter), `run.json` (versions, seeds, data, command
+//! line), `train_bank.json` (fisheye mode), `magicpoint/`, `round-<r>/labels/`,
+//! `round-<r>/superpoint/` (each stage's own run directory), `result.json` (the final weights).
+//! Every stage resumes: `resume` continues a stage from its last checkpoint, skips a finished one
+//! and lets adaptation skip the images it already labelled.
+
+use crate::adapt::{adapt_images, AdaptJob, AdaptTiming, Shard};
+use anyhow::{bail, ensure, Context, Result};
+use benchmarks::Progress;
+use datasets::robotcar::{even_sample, list_images, load_base_images, ImageKind};
+use datasets::samples::{self, SampleConfig};
+use fisheye_camera::FisheyeCamera;
+use serde::Serialize;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use superpoint_net::DeviceChoice;
+use training::pipeline::{PipelineConfig, Preset};
+use training::superpoint::images::{load_training_set, screen_images};
+use training::superpoint::pairs::training_bank;
+use training::superpoint::validate::Validator;
+use training::superpoint::{train_superpoint, SuperPointJob, WarpMode};
+use training::RunOptions;
+
+/// Which part of the pipeline to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    /// MagicPoint on synthetic shapes.
+    Magicpoint,
+    /// Adaptation of the training images with `weights` (labels into `OUT/labels`).
+    Adapt,
+    /// SuperPoint on `labels` (made by adaptation from the same images).
+    Superpoint,
+    /// The whole pipeline.
+    All,
+}
+
+/// The configuration of a run: `preset`, with the overrides of the JSON file `overrides`, the warp
+/// mode and the device applied, validated.
+pub fn pipeline_config(
+    preset: Preset,
+    overrides: Option<&Path>,
+    mode: Option<WarpMode>,
+    device: DeviceChoice,
+) -> Result<PipelineConfig> {
+    let mut cfg = match overrides {
+        Some(p) => PipelineConfig::load(preset, p)?,
+        None => PipelineConfig::preset(preset),
+    };
+    if let Some(m) = mode {
+        cfg.superpoint.mode = m;
+    }
+    cfg.magicpoint.device = device;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// How to read the training images.
+#[derive(Clone, Debug, Default)]
+pub struct ImageFolder {
+    /// The folder (`None`: the embedded RobotCar-layout sample images).
+    pub images: Option<PathBuf>,
+    /// Raw Bayer RGGB mosaics (RobotCar): demosaic first.
+    pub bayer: bool,
+    /// Train on every N-th image of the sorted folder; the others are held out for validation.
+    pub every: usize,
+    /// Camera file of the full-size images (needed for fisheye mode).
+    pub camera: Option<PathBuf>,
+}
+
+/// One `train` run.
+#[derive(Clone, Debug)]
+pub struct TrainRequest {
+    pub stage: Stage,
+    pub config: PipelineConfig,
+    pub folder: ImageFolder,
+    /// Run directory.
+    pub out: PathBuf,
+    /// Continue the run in `out` (same configuration and data).
+    pub resume: bool,
+    pub device: DeviceChoice,
+    /// MagicPoint weights to start from instead of training MagicPoint (`Stage::All`).
+    pub magicpoint: Option<PathBuf>,
+    /// Detector weights: the labeller for `Stage::Adapt`, the initialisation for `Stage::Superpoint`.
+    pub weights: Option<PathBuf>,
+    /// Label folder for `Stage::Superpoint` (and the output of `Stage::Adapt`).
+    pub labels: Option<PathBuf>,
+    /// Leave unusable training images out (they are listed) instead of stopping.
+    pub skip_bad: bool,
+    /// No progress bars in the training stages.
+    pub quiet: bool,
+    /// The command line, recorded in `run.json`.
+    pub command: Vec<String>,
+}
+
+/// Where a finished run left its results.
+#[derive(Clone, Debug, Serialize)]
+pub struct TrainOutcome {
+    /// The final detector (SuperPoint, or MagicPoint for `Stage::Magicpoint`).
+    pub weights: Option<PathBuf>,
+    pub magicpoint: Option<PathBuf>,
+    pub adaptation: Vec<AdaptTiming>,
+    pub superpoint: Vec<training::superpoint::SuperPointReport>,
+}
+
+/// The training images: the selection trained on, the held-out rest, and the camera.
+struct TrainData {
+    train: Vec<PathBuf>,
+    held_out: Vec<PathBuf>,
+    folder: PathBuf,
+    kind: ImageKind,
+    /// Camera file and camera of the full-size images (fisheye data).
+    camera: Option<(PathBuf, FisheyeCamera)>,
+    sample: bool,
+}
+
+impl TrainData {
+    fn none() -> TrainData {
+        TrainData {
+            train: vec![],
+            held_out: vec![],
+            folder: PathBuf::new(),
+            kind: ImageKind::Plain,
+            camera: None,
+            sample: false,
+        }
+    }
+}
+
+/// One run in progress: its request and where its notes go.
+struct Run<'a> {
+    req: &'a TrainRequest,
+    cfg: &'a PipelineConfig,
+    progress: &'a dyn Progress,
+}
+
+fn data(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainData> {
+    let (f, cfg) = (&req.folder, &req.config);
+    ensure!(f.every >= 1, "--every must be ≥ 1");
+    let (folder, kind, camera_file, sample) = match &f.images {
+        Some(dir) => {
+            let kind = if f.bayer { ImageKind::BayerRggb } else { ImageKind::Plain };
+            (dir.clone(), kind, f.camera.clone(), samples::is_sample_data(dir))
+        }
+        None => {
+            let root = samples::default_root();
+            progress.note(&format!(
+                "no --images given: training on the embedded sample images in {}",
+                root.display()
+            ));
+            let (p, _) = samples::ensure(&root, &SampleConfig::new(0))?;
+            (p.robotcar_images, ImageKind::BayerRggb, Some(f.camera.clone().unwrap_or(p.camera)), true)
+        }
+    };
+    let camera = match camera_file {
+        Some(c) => Some((c.clone(), fisheye_camera::io::load_camera(&c)?)),
+        None => None,
+    };
+    if cfg.superpoint.mode == WarpMode::Fisheye && camera.is_none() {
+        bail!("fisheye training needs --camera (the camera file of the training images)");
+    }
+    let all = list_images(&folder)?;
+    let selected: Vec<PathBuf> = all.iter().step_by(f.every).cloned().collect();
+    let held_out: Vec<PathBuf> = all.iter().filter(|p| !selected.contains(p)).cloned().collect();
+    // every training image is checked before anything trains
+    let train = screen_images(&selected, kind, cfg.superpoint.size, req.skip_bad)?;
+    Ok(TrainData { train, held_out, folder, kind, camera, sample })
+}
+
+impl Run<'_> {
+    /// Run-level files: the configuration, versions, seeds, data and the command line.
+    fn write_run_files(&self, data: &TrainData) -> Result<()> {
+        let (req, cfg, out) = (self.req, self.cfg, &self.req.out);
+        let cfg_path = out.join("config.json");
+        let cfg_json = serde_json::to_vec_pretty(cfg)?;
+        if req.resume {
+            if let Ok(text) = std::fs::read_to_string(&cfg_path) {
+                let mut old: PipelineConfig =
+                    serde_json::from_str(&text).with_context(|| format!("parsing {}", cfg_path.display()))?;
+                // only the step budgets may grow on resume; every stage checks its own identity too
+                old.magicpoint.steps = cfg.magicpoint.steps;
+                old.superpoint.steps = cfg.superpoint.steps;
+                ensure!(
+                    &old == cfg,
+                    "{}: the configuration differs from the run's; use a new --out",
+                    out.display()
+                );
+            }
+        } else if cfg_path.exists() {
+            bail!("{} already holds a training run; pass --resume to continue it", out.display());
+        }
+        atomic_file::write_bytes(&cfg_path, &cfg_json)?;
+        let run = json!({
+            "fsp_version": env!("CARGO_PKG_VERSION"),
+            "libtorch_threads": superpoint_net::tch::get_num_threads(),
+            "command": req.command,
+            "stage": req.stage,
+            "mode": cfg.superpoint.mode,
+            "device": req.device,
+            "seeds": {
+                "magicpoint": cfg.magicpoint.seed,
+                "magicpoint_eval": cfg.magicpoint.eval.seed,
+                "adaptation": cfg.adaptation.seed,
+                "superpoint": cfg.superpoint.seed,
+                "train_bank": cfg.superpoint.bank_seed,
+                "validation": cfg.superpoint.validation.seed,
+            },
+            "data": {
+                "images": data.folder,
+                "sample_data": data.sample,
+                "bayer": data.kind == ImageKind::BayerRggb,
+                "every": req.folder.every,
+                "training_images": data.train.len(),
+                "held_out_images": data.held_out.len(),
+                "camera": data.camera.as_ref().map(|c| c.0.clone()),
+            },
+        });
+        atomic_file::write_bytes(&out.join("run.json"), &serde_json::to_vec_pretty(&run)?)
+    }
+
+    fn options(&self, resume: bool) -> RunOptions {
+        RunOptions { resume, progress: !self.req.quiet }
+    }
+
+    /// The MagicPoint stage in `dir` (skipped when finished, resumed when interrupted).
+    fn magicpoint_stage(&self, dir: &Path) -> Result<PathBuf> {
+        let cfg = self.cfg;
+        let weights = dir.join("magicpoint.safetensors");
+        if weights.exists() && dir.join("report.json").exists() {
+            self.progress.note(&format!("MagicPoint: finished earlier ({})", weights.display()));
+            return Ok(weights);
+        }
+        let resume = training::checkpoint::read_state_as::<serde_json::Value>(dir)?.is_some();
+        if resume && !self.req.resume {
+            bail!("{} holds an interrupted MagicPoint run; pass --resume to continue it", dir.display());
+        }
+        self.progress.note(&format!(
+            "MagicPoint: {} steps of {} shapes images",
+            cfg.magicpoint.steps, cfg.magicpoint.batch
+        ));
+        let report = training::train(&cfg.magicpoint, dir, self.options(resume))?;
+        self.progress.note(&format!(
+            "MagicPoint: final loss {:.4}, {:.1} images/s",
+            report.final_loss, report.train_images_per_s
+        ));
+        Ok(weights)
+    }
+
+    fn adapt_stage(
+        &self,
+        data: &TrainData,
+        detector: &Path,
+        labels: &Path,
+        bank: Option<&Path>,
+    ) -> Result<AdaptTiming> {
+        let job = AdaptJob {
+            weights: detector.to_path_buf(),
+            images: data.train.clone(),
+            kind: data.kind,
+            camera: data.camera.as_ref().map(|c| c.0.clone()),
+            out: labels.to_path_buf(),
+            mode: self.cfg.superpoint.mode,
+            size: self.cfg.superpoint.size,
+            bank: bank.map(Path::to_path_buf),
+            luts: None,
+            shard: Shard::ALL,
+            params: self.cfg.adaptation.clone(),
+            device: self.req.device,
+        };
+        adapt_images(&job, self.progress)
+    }
+
+    fn superpoint_stage(
+        &self,
+        data: &TrainData,
+        labels: &Path,
+        detector: Option<&Path>,
+        dir: &Path,
+    ) -> Result<training::superpoint::SuperPointReport> {
+        let sp = &self.cfg.superpoint;
+        let report_path = dir.join("report.json");
+        if report_path.exists() && dir.join("superpoint.safetensors").exists() {
+            self.progress.note(&format!("SuperPoint: finished earlier ({})", dir.display()));
+            let text = std::fs::read_to_string(&report_path)?;
+            let v: serde_json::Value =
+                serde_json::from_str(&text).with_context(|| report_path.display().to_string())?;
+            return serde_json::from_value(v).with_context(|| report_path.display().to_string());
+        }
+        let resume = training::checkpoint::read_state_as::<serde_json::Value>(dir)?.is_some();
+        if resume && !self.req.resume {
+            bail!("{} holds an interrupted SuperPoint run; pass --resume to continue it", dir.display());
+        }
+        let images = load_training_set(&data.train, data.kind, sp.size, labels)?;
+        let camera = match &data.camera {
+            Some((_, c)) => Some(c.square_resized(sp.size)?),
+            None => None,
+        };
+        // validation pairs are fisheye pairs: they need the camera (any mode)
+        let validator = match &data.camera {
+            Some((_, cam)) if sp.validation.images > 0 => {
+                let pool = if data.held_out.is_empty() { &data.train } else { &data.held_out };
+                if data.held_out.is_empty() {
+                    self.progress
+                        .note("validation: no held-out images (--every 1); validating on training images");
+                }
+                let paths = even_sample(pool, sp.validation.images);
+                let bases =
+                    load_base_images(&paths, data.kind, &[sp.size], Some(fisheye_camera::Camera::size(cam)))?;
+                let bank = match sp.mode {
+                    WarpMode::Fisheye => Some(training_bank(sp.bank_seed, sp.bank_warps, &sp.sampling)?),
+                    WarpMode::Homographic => None,
+                };
+                Some(Validator::new(&bases, cam, sp.size, &sp.sampling, bank.as_ref(), &sp.validation)?)
+            }
+            _ => None,
+        };
+        self.progress.note(&format!(
+            "SuperPoint ({}): {} steps of {} pairs at {}×{} from {} images",
+            sp.mode.as_str(),
+            sp.steps,
+            sp.batch,
+            sp.size,
+            sp.size,
+            images.len()
+        ));
+        let job = SuperPointJob {
+            config: sp.clone(),
+            images,
+            camera,
+            detector: detector.map(Path::to_path_buf),
+            validator,
+            device: self.req.device.resolve()?,
+        };
+        let report = train_superpoint(job, dir, self.options(resume))?;
+        self.progress.note(&format!(
+            "SuperPoint: final loss {:.4}; train step {:.2} network images/s at {}² (2 per pair)",
+            report.final_loss, report.train_images_per_s, sp.size
+        ));
+        Ok(report)
+    }
+}
+
+/// Run the request and return where everything went (also written to `OUT/result.json`).
+pub fn train(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainOutcome> {
+    let (cfg, out) = (&req.config, &req.out);
+    let run = Run { req, cfg, progress };
+    if req.stage == Stage::Magicpoint {
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        run.write_run_files(&TrainData::none())?;
+        let w = run.magicpoint_stage(&out.join("magicpoint"))?;
+        let outcome = TrainOutcome {
+            weights: Some(w.clone()),
+            magicpoint: Some(w),
+            adaptation: vec![],
+            superpoint: vec![],
+        };
+        return finish(out, outcome, progress);
+    }
+    let data = data(req, progress)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    run.write_run_files(&data)?;
+    let bank_path = out.join("train_bank.json");
+    let bank = match cfg.superpoint.mode {
+        WarpMode::Fisheye => {
+            let sp = &cfg.superpoint;
+            training_bank(sp.bank_seed, sp.bank_warps, &sp.sampling)?.save(&bank_path)?;
+            Some(bank_path.as_path())
+        }
+        WarpMode::Homographic => None,
+    };
+    let mut outcome =
+        TrainOutcome { weights: None, magicpoint: None, adaptation: vec![], superpoint: vec![] };
+    match req.stage {
+        Stage::Magicpoint => unreachable!("handled above"),
+        Stage::Adapt => {
+            let w = req.weights.as_deref().context("--stage adapt needs --weights (the detector)")?;
+            let labels = req.labels.clone().unwrap_or_else(|| out.join("labels"));
+            outcome.adaptation.push(run.adapt_stage(&data, w, &labels, bank)?);
+        }
+        Stage::Superpoint => {
+            let labels = req.labels.as_deref().context("--stage superpoint needs --labels (from adapt)")?;
+            let r = run.superpoint_stage(&data, labels, req.weights.as_deref(), &out.join("superpoint"))?;
+            outcome.weights = Some(r.weights.clone());
+            outcome.superpoint.push(r);
+        }
+        Stage::All => {
+            let mp = match &req.magicpoint {
+                Some(w) => {
+                    ensure!(w.exists(), "--magicpoint {}: no such file", w.display());
+                    w.clone()
+                }
+                None => run.magicpoint_stage(&out.join("magicpoint"))?,
+            };
+            outcome.magicpoint = Some(mp.clone());
+            let mut detector = mp;
+            for r in 1..=cfg.rounds {
+                let round = out.join(format!("round-{r}"));
+                progress.note(&format!("round {r}/{}: adaptation with {}", cfg.rounds, detector.display()));
+                let labels = round.join("labels");
+                outcome.adaptation.push(run.adapt_stage(&data, &detector, &labels, bank)?);
+                let rep = run.superpoint_stage(&data, &labels, Some(&detector), &round.join("superpoint"))?;
+                detector = rep.weights.clone();
+                outcome.superpoint.push(rep);
+            }
+            outcome.weights = Some(detector);
+        }
+    }
+    finish(out, outcome, progress)
+}
+
+fn finish(out: &Path, outcome: TrainOutcome, progress: &dyn Progress) -> Result<TrainOutcome> {
+    atomic_file::write_bytes(&out.join("result.json"), &serde_json::to_vec_pretty(&outcome)?)?;
+    if let Some(w) = &outcome.weights {
+        progress.note(&format!("weights: {}", w.display()));
+    }
+    Ok(outcome)
+}
