@@ -3,47 +3,25 @@
 //! It builds with nothing but the standard library, so it works on a fresh machine. For every command it
 //! first prepares the environment the real binaries need (see [`env`]): libtorch through a cached Python
 //! venv holding `torch==2.13.0`, and OpenCV through the system packages. Then it either runs the test
-//! suite (`cargo xtask test`) or builds the `fsp` binary in release mode and runs it with the arguments.
+//! suite (`cargo xtask test`) or builds the `fsp` binary in release mode and runs it with the arguments:
+//! every command that is not one of the runner's own goes to `fsp`, which owns the list of commands.
 
 mod env;
 
 use std::process::{Command, ExitCode};
 
-/// Commands forwarded to the `fsp` binary, with the one-line description `cargo xtask --help` shows.
-const FORWARDED: &[(&str, &str)] = &[
-    ("demo", "The main job on embedded sample data: train (demo preset), benchmark, report"),
-    ("camera-info", "Print size, principal point, theta_max, field of view and validity of a camera"),
-    ("fit-camera", "Fit the radial-polynomial model to a RobotCar SDK distortion LUT"),
-    ("make-luts", "Sample train/test warp banks and write their LUT files"),
-    ("warp-image", "Warp one image through one warp of a bank"),
-    ("warp-figure", "Write the paper's Figure 3 (original, warped, unwarped, |difference|)"),
-    ("detect", "Detect keypoints and descriptors in an image with SuperPoint weights"),
-    ("match", "Draw mutual-nearest-neighbour matches between two images"),
-    ("make-samples", "Build the embedded HPatches- and RobotCar-layout sample sets"),
-    ("bench-hpatches", "Repeatability and homography correctness on HPatches (Tables 1, 2)"),
-    ("eval-robotcar", "Repeatability, M_c and RMSE on fisheye pairs (Tables 1, 2)"),
-    ("shapes", "Generate the synthetic-shapes dataset"),
-    ("adapt", "Fisheye or homographic adaptation: pseudo ground-truth keypoints"),
-    ("train", "Train MagicPoint / SuperPoint (whole pipeline or one stage)"),
-];
-
 fn usage() -> String {
-    let mut s = String::from(
+    String::from(
         "cargo xtask <COMMAND> [ARGS...]\n\n\
          Runner commands:\n  \
          test            Format check, clippy (warnings are errors) and the whole workspace's tests\n  \
          setup           Only prepare libtorch (cached venv) and OpenCV (system packages)\n  \
          env             Print shell exports for using cargo/the binaries directly: eval \"$(cargo xtask env)\"\n\n\
-         Project commands (run the release `fsp` binary; `cargo xtask <COMMAND> --help` explains each):\n",
-    );
-    for (name, what) in FORWARDED {
-        s.push_str(&format!("  {name:<15} {what}\n"));
-    }
-    s.push_str(
-        "\nEnvironment: LIBTORCH (use this libtorch instead of the cached venv), FSP_CACHE_DIR (cache root,\n\
+         Any other command is a project command: it runs the release `fsp` binary with the arguments\n\
+         (`cargo xtask <COMMAND> --help` explains each; the list follows).\n\n\
+         Environment: LIBTORCH (use this libtorch instead of the cached venv), FSP_CACHE_DIR (cache root,\n\
          default $XDG_CACHE_HOME/fisheye-superpoint or ~/.cache/fisheye-superpoint), FSP_SKIP_OPENCV_INSTALL=1.\n",
-    );
-    s
+    )
 }
 
 fn main() -> ExitCode {
@@ -56,16 +34,14 @@ fn main() -> ExitCode {
     let result = match cmd {
         "-h" | "--help" | "help" => {
             print!("{}", usage());
-            return ExitCode::SUCCESS;
+            let _ = std::io::Write::flush(&mut std::io::stdout());
+            // The project commands are the binary's own list, printed by the binary.
+            run_fsp(&["--help".to_string()])
         }
         "setup" => env::prepare().map(|_| ()),
         "env" => env::prepare().map(|e| print!("{}", e.shell_exports())),
         "test" => run_tests(rest),
-        c if FORWARDED.iter().any(|(n, _)| *n == c) => run_fsp(&args),
-        other => {
-            eprintln!("error: unknown command `{other}`\n\n{}", usage());
-            return ExitCode::from(2);
-        }
+        _ => run_fsp(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -107,9 +83,8 @@ fn run_tests(rest: &[String]) -> Result<(), String> {
         fmt.args(["fmt", "--all", "--", "--check"]);
         status(fmt, "cargo fmt --check (run `cargo fmt --all` to fix)")?;
         let mut clippy = cargo();
-        // NaN-aware comparisons such as `!(x > 0.0)` are deliberate in numeric code.
+        // The lint levels themselves are the workspace's (`[workspace.lints]` in Cargo.toml).
         clippy.args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]);
-        clippy.args(["-A", "clippy::neg_cmp_op_on_partial_ord"]);
         e.apply(&mut clippy);
         status(clippy, "cargo clippy")?;
     }

@@ -1,4 +1,4 @@
-//! Fisheye and homographic adaptation (SuperPoint's self-supervision, SPEC §7).
+//! Fisheye and homographic adaptation (SuperPoint's self-supervision, `docs/conventions.md` §7).
 //!
 //! For one image `I` (A) and `N` known mappings `F_i` (the identity first): warp `I` to `I_i = I∘F_i⁻¹`
 //! (B_i), run the detector on every `I_i` (in batches), multiply each probability map by its eroded

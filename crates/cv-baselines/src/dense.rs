@@ -1,4 +1,4 @@
-//! Score-map baselines (SPEC §5): Harris, Shi–Tomasi and FAST on the 8-bit grey image, then the
+//! Score-map baselines (`docs/conventions.md` §5): Harris, Shi–Tomasi and FAST on the 8-bit grey image, then the
 //! shared box NMS and top-k ([`keypoints::select_from_score_map`], no border removal).
 
 use crate::mat::{gray_to_mat, mat_to_f32};

@@ -1,7 +1,7 @@
 //! Classical keypoint baselines through OpenCV, with the recipes of the SuperPoint reference code
-//! (SPEC §5): FAST, Harris and Shi–Tomasi produce score maps; SIFT and ORB produce keypoints with
+//! (`docs/conventions.md` §5): FAST, Harris and Shi–Tomasi produce score maps; SIFT and ORB produce keypoints with
 //! their own descriptors. All implement [`keypoints::Detector`] and end in the shared box NMS and
-//! top-k, on 8-bit grey images; points are pixels (SPEC §1).
+//! top-k, on 8-bit grey images; points are pixels (`docs/conventions.md` §1).
 
 mod dense;
 mod mat;

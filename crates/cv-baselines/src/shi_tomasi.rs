@@ -1,4 +1,4 @@
-//! The Shi–Tomasi score map of the SuperPoint reference recipe (SPEC §5, §9), computed in one pass.
+//! The Shi–Tomasi score map of the SuperPoint reference recipe (`docs/conventions.md` §5, §8), computed in one pass.
 //!
 //! The recipe calls `goodFeaturesToTrack(maxCorners 600, minDistance 5)` at 600 quality levels
 //! `t_i = 1e-4 + i·(1 − 1e-4)/600` and gives each returned pixel the highest level at which it is

@@ -1,4 +1,4 @@
-//! Keypoint + descriptor baselines (SPEC §5, §9): SIFT (float descriptors, L2) and ORB (binary,
+//! Keypoint + descriptor baselines (`docs/conventions.md` §5, §8): SIFT (float descriptors, L2) and ORB (binary,
 //! Hamming), `nfeatures 1500`, keypoints moved to the nearest pixel `floor(x + 0.5)` (clamped into
 //! the image), one keypoint per pixel (the higher response keeps it and its descriptor), then the
 //! shared box NMS and top-k ([`keypoints::select_points`]).

@@ -1,4 +1,4 @@
-//! Bayer colour-filter mosaics, pattern `RGGB` (the RobotCar mono cameras, SPEC §3): R at (even row,
+//! Bayer colour-filter mosaics, pattern `RGGB` (the RobotCar mono cameras, `docs/conventions.md` §3): R at (even row,
 //! even column), G at (even, odd) and (odd, even), B at (odd, odd).
 //!
 //! Demosaicing is the bilinear method the RobotCar SDK uses (`image.py` → `colour_demosaicing`'s

@@ -1,10 +1,10 @@
-//! HPatches, `hpatches-sequences-release` layout (SPEC §6): one folder per sequence, `i_*` for
+//! HPatches, `hpatches-sequences-release` layout (`docs/conventions.md` §6): one folder per sequence, `i_*` for
 //! illumination and `v_*` for viewpoint changes, each holding `1.ppm … 6.ppm` and `H_1_2 … H_1_6`
 //! (3×3, whitespace separated) mapping pixels of image 1 to pixels of image n. Pairs are (1, n).
 //!
 //! Benchmarks resize both images of a pair to one target size (320×240 for repeatability, 640×480
 //! for H_c). Each image has its own scale factors, and the homography is adjusted for both with the
-//! SPEC §1 convention `x' = (x + 0.5)·s − 0.5`: `H' = S_n · H · S_1⁻¹` ([`resized_homography`]).
+//! `docs/conventions.md` §1 convention `x' = (x + 0.5)·s − 0.5`: `H' = S_n · H · S_1⁻¹` ([`resized_homography`]).
 
 use crate::Subset;
 use anyhow::{bail, Context, Result};
@@ -55,7 +55,7 @@ pub struct Pair {
     pub subset: Subset,
     /// The second image's index n (2..=6).
     pub index: usize,
-    /// Image 1, 8-bit grey (SPEC §9 grey conversion, area resize, `floor(v + 0.5)`).
+    /// Image 1, 8-bit grey (`docs/conventions.md` §8 grey conversion, area resize, `floor(v + 0.5)`).
     pub image_a: GrayImage,
     /// Image n, likewise.
     pub image_b: GrayImage,
@@ -156,7 +156,7 @@ pub fn write_homography(path: &Path, h: &Matrix3<f64>) -> Result<()> {
     atomic_file::write_bytes(path, s.as_bytes())
 }
 
-/// The matrix of resizing an image from `from` to `to` pixels (`[w, h]`), SPEC §1 per axis:
+/// The matrix of resizing an image from `from` to `to` pixels (`[w, h]`), `docs/conventions.md` §1 per axis:
 /// `x' = (x + 0.5)·sx − 0.5`, `y' = (y + 0.5)·sy − 0.5`, i.e. `[[sx, 0, 0.5sx − 0.5], [0, sy, 0.5sy − 0.5], [0, 0, 1]]`.
 pub fn resize_matrix(from: [u32; 2], to: [u32; 2]) -> Matrix3<f64> {
     let sx = to[0] as f64 / from[0] as f64;
@@ -216,9 +216,9 @@ fn load_resized(path: &Path, target: [u32; 2]) -> Result<(GrayImage, [u32; 2])> 
 }
 
 /// Resize a grey image: area averaging (OpenCV `INTER_AREA`) when both axes shrink; when either axis
-/// grows, bilinear interpolation at `x = (x' + 0.5)/s − 0.5` (the SPEC §1 mapping, clamped to the
+/// grows, bilinear interpolation at `x = (x' + 0.5)/s − 0.5` (the `docs/conventions.md` §1 mapping, clamped to the
 /// image so the border does not blend with black) — OpenCV's `INTER_AREA` would use a sharper,
-/// nearly nearest-neighbour rule there. Both keep the SPEC §1 geometry that [`resize_matrix`] assumes.
+/// nearly nearest-neighbour rule there. Both keep the `docs/conventions.md` §1 geometry that [`resize_matrix`] assumes.
 pub fn resize_grey(img: &GrayF32, target: [u32; 2]) -> GrayF32 {
     let size = [img.width(), img.height()];
     if target[0] <= size[0] && target[1] <= size[1] {

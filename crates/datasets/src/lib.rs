@@ -1,8 +1,8 @@
-//! Benchmark datasets (SPEC §3, §6, §9): loaders for HPatches and Oxford RobotCar (and any folder of
+//! Benchmark datasets (`docs/conventions.md` §3, §6, §8): loaders for HPatches and Oxford RobotCar (and any folder of
 //! fisheye images), the generation and export of fisheye test pairs, and the embedded sample data sets
 //! that stand in for both when no dataset is given.
 //!
-//! Conventions: pixel coordinates are `[x, y]` (SPEC §1: pixel centres at integers); image sizes are
+//! Conventions: pixel coordinates are `[x, y]` (`docs/conventions.md` §1: pixel centres at integers); image sizes are
 //! `[width, height]` in pixels everywhere in this crate's API (so HPatches' "240×320 (H×W)" is
 //! `[320, 240]`). Homographies are 3×3 matrices acting on homogeneous pixel coordinates `[x, y, 1]`.
 

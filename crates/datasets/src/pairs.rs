@@ -1,4 +1,4 @@
-//! The fisheye test set of SPEC §6/§9 (RobotCar-style): from base images, illumination pairs
+//! The fisheye test set of `docs/conventions.md` §6 and §8 (RobotCar-style): from base images, illumination pairs
 //! (`I_γ = round(255·(I/255)^γ)`, `γ ~ U[0.1, 2]`, identity ground truth) and viewpoint pairs (one
 //! test-bank warp per base image, `I' = round(bilinear(I, F⁻¹(x')))` with a zero border, not
 //! multiplied by the mask), at every requested square size; and the export of such a set
@@ -20,7 +20,7 @@ pub const REPEATABILITY_SIDE: u32 = 256;
 /// Side of the matching (M_c, RMSE) images (512×512).
 pub const MATCHING_SIDE: u32 = 512;
 
-/// Range of the illumination pairs' gamma (SPEC §6).
+/// Range of the illumination pairs' gamma (`docs/conventions.md` §6).
 pub const GAMMA_RANGE: (f64, f64) = (0.1, 2.0);
 
 /// The random choices for one base image: its gamma and its warp.
@@ -93,7 +93,7 @@ pub fn gamma_image(img: &GrayImage, gamma: f64) -> GrayImage {
     GrayImage::from_fn(img.width(), img.height(), |x, y| image::Luma([table[img[(x, y)][0] as usize]]))
 }
 
-/// Warp an image with `F` (SPEC §9): `I'(x') = round(bilinear(I, F⁻¹(x')))`, zero border.
+/// Warp an image with `F` (`docs/conventions.md` §8): `I'(x') = round(bilinear(I, F⁻¹(x')))`, zero border.
 pub fn warp_image(img: &GrayImage, warp: &FisheyeWarp) -> GrayImage {
     let map = PixelMapBuf::warp_map(warp);
     warp_lut::remap_u8(img, map.view())
@@ -149,7 +149,7 @@ pub fn make_pairs(
 /// File name of the export's index.
 pub const PAIRS_JSON: &str = "pairs.json";
 
-/// One entry of `pairs.json` (SPEC §6). `base` is an extra field (the base image's name).
+/// One entry of `pairs.json` (`docs/formats.md` §6). `base` is an extra field (the base image's name).
 #[derive(Serialize, Deserialize)]
 struct Entry {
     name: String,

@@ -1,7 +1,7 @@
-//! Fisheye image folders: Oxford RobotCar (raw Bayer `RGGB` PNGs named `<timestamp>.png`, SPEC §3)
+//! Fisheye image folders: Oxford RobotCar (raw Bayer `RGGB` PNGs named `<timestamp>.png`, `docs/conventions.md` §3)
 //! and any folder of ordinary fisheye images (jpg/png).
 //!
-//! Every image goes through the SPEC §9 test-image pipeline: (demosaic,) grey
+//! Every image goes through the `docs/conventions.md` §8 test-image pipeline: (demosaic,) grey
 //! `0.299R + 0.587G + 0.114B` in float, centre crop to a square with offset `floor((W − H)/2)`,
 //! area-averaging resize to `side × side`, rounding with `floor(v + 0.5)`. The camera model follows
 //! with `FisheyeCamera::square_resized(side)`.
@@ -62,7 +62,7 @@ pub fn even_sample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
     (0..count).map(|i| items[i * items.len() / count].clone()).collect()
 }
 
-/// Read one image file as the grey float image of SPEC §9 (demosaicing Bayer mosaics first).
+/// Read one image file as the grey float image of `docs/conventions.md` §8 (demosaicing Bayer mosaics first).
 pub fn read_grey(path: &Path, kind: ImageKind) -> Result<GrayF32> {
     let img = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
     match kind {
@@ -80,7 +80,7 @@ pub fn read_grey(path: &Path, kind: ImageKind) -> Result<GrayF32> {
     }
 }
 
-/// Centre-crop, resize to each of `sides` and round to 8 bits (SPEC §9). Errors when a side is
+/// Centre-crop, resize to each of `sides` and round to 8 bits (`docs/conventions.md` §8). Errors when a side is
 /// larger than the crop (test images are only ever shrunk).
 pub fn square_images(grey: &GrayF32, sides: &[u32]) -> Result<Vec<GrayImage>> {
     let sq = centre_crop_square(grey);

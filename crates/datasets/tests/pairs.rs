@@ -113,7 +113,7 @@ fn export_round_trip() {
         assert_eq!(q.image_b, p.image_b);
         assert_eq!(e.image_a.file_name().unwrap().to_string_lossy(), format!("{}_a.png", p.name));
     }
-    // The index has the fields of SPEC §6.
+    // The index has the fields of `docs/formats.md` §6.
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("pairs.json")).unwrap()).unwrap();
     let first = &doc["pairs"][0];

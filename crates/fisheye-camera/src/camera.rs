@@ -101,7 +101,7 @@ pub trait Camera: Send + Sync {
     }
 }
 
-/// True when `px` lies in the image area `[-0.5, W-0.5) × [-0.5, H-0.5)` (SPEC §1).
+/// True when `px` lies in the image area `[-0.5, W-0.5) × [-0.5, H-0.5)` (`docs/conventions.md` §1).
 pub fn inside_image(px: [f64; 2], size: [u32; 2]) -> bool {
     px[0] >= -0.5 && px[0] < size[0] as f64 - 0.5 && px[1] >= -0.5 && px[1] < size[1] as f64 - 0.5
 }

@@ -1,4 +1,4 @@
-//! The radial-polynomial fisheye camera (SPEC §2), the model of WoodScape and of the paper.
+//! The radial-polynomial fisheye camera (`docs/conventions.md` §2), the model of WoodScape and of the paper.
 
 use crate::{Camera, RadialPoly};
 use anyhow::{bail, Result};
@@ -10,7 +10,7 @@ use anyhow::{bail, Result};
 #[derive(Clone, Debug, PartialEq)]
 pub struct FisheyeCamera {
     poly: RadialPoly,
-    /// Principal point `[cx, cy]` in pixels (SPEC §1 convention).
+    /// Principal point `[cx, cy]` in pixels (`docs/conventions.md` §1 convention).
     principal_point: [f64; 2],
     /// `a`: vertical pixel scale relative to horizontal.
     aspect_ratio: f64,
@@ -59,7 +59,7 @@ impl FisheyeCamera {
         2.0 * self.theta_max().to_degrees()
     }
 
-    /// The same camera for the image resized to `new_size` (SPEC §1: `x' = (x + 0.5)·s − 0.5`).
+    /// The same camera for the image resized to `new_size` (`docs/conventions.md` §1: `x' = (x + 0.5)·s − 0.5`).
     /// Coefficients scale by the horizontal factor; a non-uniform resize changes the aspect ratio.
     pub fn resized(&self, new_size: [u32; 2]) -> Result<Self> {
         let sx = new_size[0] as f64 / self.size[0] as f64;
@@ -78,7 +78,7 @@ impl FisheyeCamera {
         FisheyeCamera::new(self.coeffs(), pp, self.aspect_ratio, new_size)
     }
 
-    /// Centre-crop to a square (offset `floor((W − H)/2)` along the longer side, SPEC §9), then resize
+    /// Centre-crop to a square (offset `floor((W − H)/2)` along the longer side, `docs/conventions.md` §8), then resize
     /// to `side × side`.
     pub fn square_resized(&self, side: u32) -> Result<Self> {
         let [w, h] = self.size;
@@ -129,7 +129,7 @@ impl FisheyeCamera {
 }
 
 impl Camera for FisheyeCamera {
-    /// SPEC §2 projection. `None` for a non-finite point, the origin, or `θ > θ_max`. On the optical
+    /// `docs/conventions.md` §2 projection. `None` for a non-finite point, the origin, or `θ > θ_max`. On the optical
     /// axis (`χ = 0`) the result is the principal point: in front of the camera always, behind it
     /// (`θ = π`) only when the model reaches `θ_max = π`.
     #[inline]
@@ -138,7 +138,7 @@ impl Camera for FisheyeCamera {
         (!u.is_nan()).then_some([u, v])
     }
 
-    /// SPEC §2 unprojection to a unit ray. `None` for a non-finite pixel or `ρ > p(θ_max)`.
+    /// `docs/conventions.md` §2 unprojection to a unit ray. `None` for a non-finite pixel or `ρ > p(θ_max)`.
     #[inline]
     fn unproject(&self, px: [f64; 2]) -> Option<[f64; 3]> {
         let x = px[0] - self.principal_point[0];

@@ -1,11 +1,11 @@
-//! Fitting the radial polynomial to a RobotCar distortion LUT (SPEC §3).
+//! Fitting the radial polynomial to a RobotCar distortion LUT (`docs/conventions.md` §3).
 //!
 //! Every finite LUT entry pairs an undistorted pixel `(col, row)` with the distorted pixel `d` it
 //! samples. With the undistorted principal point `c_u`, the pinhole focal lengths `f` and
 //! `n = ((col − c_u,x)/f_x, (row − c_u,y)/f_y)`, `r = |n|`, `θ = atan r`, the fisheye model predicts
 //! `d = c_d + p(θ)·n/r` (aspect ratio 1). Least squares over the 2-D pixel residuals refines, jointly,
 //! `k1..k4`, the distorted principal point `c_d` and `c_u` (radial symmetry makes both identifiable),
-//! by Levenberg–Marquardt, starting from the SPEC's recipe: `c_u` from the intrinsics, `c_d` = the LUT
+//! by Levenberg–Marquardt, starting from the recipe of `docs/conventions.md` §3: `c_u` from the intrinsics, `c_d` = the LUT
 //! interpolated at `c_u`, and `k` from a linear fit of `ρ = |d − c_d|` against `θ`.
 
 use crate::io::robotcar::RobotCarModel;
@@ -15,7 +15,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Number of polynomial coefficients fitted (SPEC §3: k1..k4).
+/// Number of polynomial coefficients fitted (`docs/conventions.md` §3: k1..k4).
 pub const FIT_COEFFS: usize = 4;
 const NP: usize = FIT_COEFFS + 4;
 
@@ -144,7 +144,7 @@ fn normal_equations(samples: &[Sample], p: &Params, f: [f64; 2]) -> (f64, Mat, V
         .reduce(|| (0.0, Mat::zeros(), Vect::zeros()), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2))
 }
 
-/// Linear least squares of `ρ = Σ k_i θ^i` (the SPEC's radial formulation) for the initial `k`.
+/// Linear least squares of `ρ = Σ k_i θ^i` (the radial formulation of `docs/conventions.md` §2) for the initial `k`.
 fn initial_coeffs(samples: &[Sample], cd: [f64; 2], cu: [f64; 2], f: [f64; 2]) -> Result<Vec<f64>> {
     let mut ata = DMatrix::<f64>::zeros(FIT_COEFFS, FIT_COEFFS);
     let mut atb = DVector::<f64>::zeros(FIT_COEFFS);
@@ -183,7 +183,7 @@ pub fn fit_lut(model: &RobotCarModel) -> Result<(FisheyeCamera, FitReport)> {
         bail!("LUT of `{}`: only {} finite entries, too few to fit", model.name, samples.len());
     }
     let cu0 = model.pinhole.principal_point;
-    // The SPEC's start: the LUT interpolated at the principal point, else the nearest finite entry.
+    // The documented start (`docs/conventions.md` §3): the LUT interpolated at the principal point, else the nearest finite entry.
     let cd0 = lut.interpolate(cu0).unwrap_or_else(|| {
         let d2 = |s: &Sample| (s.u[0] - cu0[0]).powi(2) + (s.u[1] - cu0[1]).powi(2);
         samples.iter().min_by(|a, b| d2(a).total_cmp(&d2(b))).expect("samples is not empty").d

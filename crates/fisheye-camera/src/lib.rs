@@ -1,4 +1,4 @@
-//! Camera models for fisheye images (SPEC §1–§3).
+//! Camera models for fisheye images (`docs/conventions.md` §1–§3).
 //!
 //! Conventions used everywhere in this crate:
 //! - Pixel coordinates are `[x, y]` = (column, row) in pixels; pixel centres sit at integer coordinates,

@@ -8,7 +8,7 @@ use anyhow::{bail, Result};
 pub struct PinholeCamera {
     /// `[fx, fy]` in pixels.
     pub focal: [f64; 2],
-    /// `[cx, cy]` in pixels (SPEC §1 convention).
+    /// `[cx, cy]` in pixels (`docs/conventions.md` §1 convention).
     pub principal_point: [f64; 2],
     /// `[width, height]` in pixels.
     pub size: [u32; 2],

@@ -11,12 +11,12 @@ use anyhow::{bail, Result};
 use std::fmt;
 use std::sync::Arc;
 
-/// Maximum number of coefficients accepted (SPEC §2: n = 4 by default, up to 6).
+/// Maximum number of coefficients accepted (`docs/conventions.md` §2: n = 4 by default, up to 6).
 pub const MAX_COEFFS: usize = 6;
 
 /// Relative residual `|p(θ) − ρ| / ρ` that [`RadialPoly::inverse`] guarantees.
 ///
-/// The product's contract is 1e-9 (SPEC §2 / issue); the solver aims three orders tighter.
+/// The product's contract is 1e-9 (`docs/conventions.md` §2 / issue); the solver aims three orders tighter.
 pub const INVERSE_REL_TOL: f64 = 1e-12;
 
 /// Number of intervals of the `θ(ρ)` interpolation table.

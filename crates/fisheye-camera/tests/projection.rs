@@ -121,7 +121,7 @@ fn round_trip_every_pixel_real_woodscape_camera() {
     check_round_trip_every_pixel(&cam);
 }
 
-/// SPEC §1: resizing by s maps x to (x + 0.5)·s − 0.5 and leaves rays unchanged.
+/// `docs/conventions.md` §1: resizing by s maps x to (x + 0.5)·s − 0.5 and leaves rays unchanged.
 #[test]
 fn scaling_1024_to_256_commutes_with_projection() {
     let big = common::woodscape_like().square_resized(1024).unwrap();

@@ -98,7 +98,7 @@ pub struct EvalRobotcarArgs {
     /// Number of base test images, sampled evenly (all images when fewer).
     #[arg(long, default_value_t = 300)]
     pub count: usize,
-    /// The test warp bank (JSON, SPEC §4). Default: 300 warps drawn from --seed.
+    /// The test warp bank (JSON, docs/formats.md §4). Default: 300 warps drawn from --seed.
     #[arg(long)]
     pub test_bank: Option<PathBuf>,
     /// A training warp bank the test warps must not overlap (checked).

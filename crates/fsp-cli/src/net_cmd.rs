@@ -1,6 +1,6 @@
 //! detect, match: SuperPoint inference on image files.
 //!
-//! Keypoints are always reported in the pixels of the input image (SPEC §1), whatever `--size`
+//! Keypoints are always reported in the pixels of the input image (`docs/conventions.md` §1), whatever `--size`
 //! resized it to and however it was padded to a multiple of 8.
 
 use crate::size::parse_wxh_8;
@@ -25,7 +25,7 @@ pub struct NetOptions {
     /// Keypoints are still reported in input-image pixels.
     #[arg(long, value_parser = parse_wxh_8)]
     size: Option<[u32; 2]>,
-    /// Box NMS side in pixels (SPEC §5); with --maxpool-nms the window radius is nms/2.
+    /// Box NMS side in pixels (`docs/conventions.md` §5); with --maxpool-nms the window radius is nms/2.
     #[arg(long, default_value_t = 4)]
     nms: u32,
     /// Keep at most this many keypoints, best first.
@@ -83,7 +83,7 @@ fn load_image(path: &Path, size: Option<[u32; 2]>) -> Result<Input> {
     Ok(Input { grey, net_input })
 }
 
-/// Detections in input-image pixels: SPEC §1 resize `x = (x' + 0.5)·(W/W') − 0.5` per axis.
+/// Detections in input-image pixels: `docs/conventions.md` §1 resize `x = (x' + 0.5)·(W/W') − 0.5` per axis.
 fn detect_one(d: &SuperPointDetector, input: &Input, o: &NetOptions) -> Result<(Detections, DenseResult)> {
     let dense = d.dense(&input.net_input)?;
     let mut det = d.decode(&dense, o.nms, o.k)?;

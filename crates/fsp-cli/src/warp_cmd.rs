@@ -1,4 +1,4 @@
-//! make-luts, warp-image, warp-figure: random Euclidean fisheye warps (SPEC §4).
+//! make-luts, warp-image, warp-figure: random Euclidean fisheye warps (`docs/conventions.md` §4).
 
 use anyhow::{ensure, Context, Result};
 use clap::Args;
@@ -12,7 +12,7 @@ use warp_lut::{lut, remap_u8, FisheyeWarp, LutFile, PixelMapBuf, WarpBank, WarpS
 
 #[derive(Args)]
 pub struct MakeLutsArgs {
-    /// Camera file: the project's camera JSON (SPEC §2) or a WoodScape calibration JSON (auto-detected).
+    /// Camera file: the project's camera JSON (`docs/conventions.md` §2) or a WoodScape calibration JSON (auto-detected).
     #[arg(long)]
     pub camera: PathBuf,
     /// Side N of the square images the LUTs are for: the camera is centre-cropped to a square
@@ -36,7 +36,7 @@ pub struct MakeLutsArgs {
     pub max_translation: f64,
     /// Output directory. Writes train_NxN.lut and test_NxN.lut (binary LUT files, format in the
     /// warp-lut crate's `lut` module), camera_NxN.json (the camera at N×N), then train_bank.json
-    /// and test_bank.json (SPEC §4) last.
+    /// and test_bank.json (docs/formats.md §4) last.
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -90,7 +90,7 @@ pub struct WarpInputArgs {
     /// Camera file of the input image as given (the project's camera JSON or a WoodScape calibration).
     #[arg(long)]
     pub camera: PathBuf,
-    /// Warp bank JSON (SPEC §4), e.g. the train_bank.json or test_bank.json of make-luts.
+    /// Warp bank JSON (docs/formats.md §4), e.g. the train_bank.json or test_bank.json of make-luts.
     #[arg(long)]
     pub bank: PathBuf,
     /// Index of the warp in the bank (0-based).
@@ -100,7 +100,7 @@ pub struct WarpInputArgs {
     #[arg(long)]
     pub image: PathBuf,
     /// Work at N×N: the image is centre-cropped to a square (offset floor((W−H)/2) along the longer
-    /// side), area-downscaled to N×N and rounded to 8 bits (SPEC §9), and the camera is cropped and
+    /// side), area-downscaled to N×N and rounded to 8 bits (`docs/conventions.md` §8), and the camera is cropped and
     /// scaled with it. Without --size the image is used at its own size, which must be the camera's.
     #[arg(long)]
     pub size: Option<u32>,
@@ -151,7 +151,7 @@ pub struct WarpImageArgs {
     #[command(flatten)]
     pub input: WarpInputArgs,
     /// Output PNG: the warped grey image I'(x') = round(bilinear(I, F⁻¹(x'))), zero where F⁻¹ is
-    /// undefined or outside the image (not multiplied by the mask, SPEC §9).
+    /// undefined or outside the image (not multiplied by the mask, `docs/conventions.md` §8).
     #[arg(long)]
     pub out: PathBuf,
 }

@@ -48,7 +48,7 @@ pub trait Detector: Send + Sync {
     fn name(&self) -> &str;
     /// Whether [`Detections::descriptors`] is filled.
     fn has_descriptors(&self) -> bool;
-    /// Detect on an 8-bit grey image: box NMS of side `nms` px (SPEC §5), then at most `k` points,
+    /// Detect on an 8-bit grey image: box NMS of side `nms` px (`docs/conventions.md` §5), then at most `k` points,
     /// best first.
     fn detect(&self, image: &GrayImage, nms: u32, k: usize) -> Result<Detections>;
 }

@@ -1,7 +1,7 @@
 //! Detections and everything every detector shares: the [`Detections`] type (points, scores,
-//! optional descriptors), box NMS and top-k (SPEC §5), the [`Detector`] trait, npz import/export.
+//! optional descriptors), box NMS and top-k (`docs/conventions.md` §5), the [`Detector`] trait, npz import/export.
 //!
-//! Points are `[x, y]` in pixels of the image the detector saw (SPEC §1: pixel centres at integers).
+//! Points are `[x, y]` in pixels of the image the detector saw (`docs/conventions.md` §1: pixel centres at integers).
 
 mod detections;
 pub mod draw;

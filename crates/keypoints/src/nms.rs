@@ -1,17 +1,17 @@
-//! Non-maximum suppression and top-k selection (SPEC §5, §9).
+//! Non-maximum suppression and top-k selection (`docs/conventions.md` §5, §8).
 //!
-//! The SPEC's NMS is [`box_nms`]: the greedy box suppression of the SuperPoint reference code
+//! The benchmarks' NMS (`docs/conventions.md` §5) is [`box_nms`]: the greedy box suppression of the SuperPoint reference code
 //! (rpautrat/SuperPoint `box_nms`, i.e. `tf.image.non_max_suppression` on boxes of side `nms` px).
 //! [`maxpool_nms`] is a faster, different approximation for training-time decoding only.
 //!
-//! All coordinates are pixels `[x, y]` (SPEC §1); score maps are row-major `height × width`.
+//! All coordinates are pixels `[x, y]` (`docs/conventions.md` §1); score maps are row-major `height × width`.
 
 use crate::{Descriptors, Detections};
 use rayon::slice::ParallelSliceMut;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-/// Default IoU threshold of the SPEC's box NMS: a box is suppressed when its IoU with a kept box
+/// Default IoU threshold of the box NMS (`docs/conventions.md` §5): a box is suppressed when its IoU with a kept box
 /// exceeds this.
 pub const NMS_IOU: f32 = 0.1;
 
@@ -132,7 +132,7 @@ fn greedy_nms(
     out
 }
 
-/// Box NMS of SPEC §5 (rpautrat/SuperPoint `box_nms`).
+/// Box NMS of `docs/conventions.md` §5 (rpautrat/SuperPoint `box_nms`).
 ///
 /// Each point `[x, y]` (pixels) gets a square box of side `nms` px centred on it. Points are
 /// visited by descending score (ties in input order, NaN last); a point is kept unless its box has
@@ -156,7 +156,7 @@ fn dense_key(score: f32, index: usize) -> u64 {
     ((!score.to_bits()) as u64) << 32 | index as u64
 }
 
-/// NMS candidates of a dense score map (SPEC §9): every pixel with score `> 0` (NaN excluded), as
+/// NMS candidates of a dense score map (`docs/conventions.md` §8): every pixel with score `> 0` (NaN excluded), as
 /// `[x, y]` = (column, row) and its score, sorted by descending score, ties in row-major order.
 pub fn dense_candidates(map: &[f32], width: usize, height: usize) -> (Vec<[f32; 2]>, Vec<f32>) {
     assert_eq!(map.len(), width * height, "dense_candidates: map is not width × height");
@@ -240,7 +240,7 @@ pub fn select_points(det: Detections, nms: u32, k: usize) -> Detections {
     gather_detections(&det, &kept)
 }
 
-/// Max-pool NMS for training-time decoding (NOT the SPEC's NMS, which is [`box_nms`]): a pixel
+/// Max-pool NMS for training-time decoding (NOT the box NMS of `docs/conventions.md` §5, which is [`box_nms`]): a pixel
 /// survives when its score is `> 0` and equal to the maximum of the `(2·radius+1)²` window around it
 /// (clipped at the image border); every other pixel is set to 0. Plateaus keep all their pixels.
 /// Separable: `O(width·height·radius)`.

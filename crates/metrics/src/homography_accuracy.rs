@@ -1,4 +1,4 @@
-//! Homography estimation correctness H_c (SPEC §6; rpautrat/SuperPoint `compute_homography`).
+//! Homography estimation correctness H_c (`docs/conventions.md` §6; rpautrat/SuperPoint `compute_homography`).
 
 use crate::matching::mutual_matches;
 use crate::ransac::{find_homography, RansacParams};

@@ -1,10 +1,10 @@
-//! Evaluation metrics of SPEC §6 for any detector and any known mapping: repeatability, H_c
+//! Evaluation metrics of `docs/conventions.md` §6 for any detector and any known mapping: repeatability, H_c
 //! (homography estimation correctness), M_c (matching score) and RMSE.
 //!
 //! Inputs are plain [`keypoints::Detections`] (pixels of the image each was detected in) and a
 //! ground truth [`warp_lut::ImageMapping`] from image A to image B. Every metric returns a per-pair
 //! record (serialisable) and has an aggregation helper over pairs. Distances are pixels of image B;
-//! "inside an image" is SPEC §1's `[−0.5, W−0.5) × [−0.5, H−0.5)`.
+//! "inside an image" is `docs/conventions.md` §1's `[−0.5, W−0.5) × [−0.5, H−0.5)`.
 
 mod homography_accuracy;
 pub mod matching;
@@ -21,7 +21,7 @@ pub use matching_score::{matching_score, mean_matching_score, rmse, MatchingPair
 pub use ransac::{find_homography, HomographyEstimate, RansacParams};
 pub use repeatability::{mean_repeatability, repeatability, RepeatabilityPair};
 
-/// Default correctness / repeatability distance ε, pixels (SPEC §6).
+/// Default correctness / repeatability distance ε, pixels (`docs/conventions.md` §6).
 pub const DEFAULT_EPS: f64 = 3.0;
 
 /// Arithmetic mean; `None` for an empty sequence.

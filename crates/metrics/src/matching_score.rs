@@ -1,4 +1,4 @@
-//! Matching score M_c and RMSE (SPEC §6, RobotCar protocol of the FisheyeSuperPoint paper).
+//! Matching score M_c and RMSE (`docs/conventions.md` §6, RobotCar protocol of the FisheyeSuperPoint paper).
 
 use crate::matching::nearest_neighbours;
 use crate::region::{shared_in_a, shared_in_b, to_f64};

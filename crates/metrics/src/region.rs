@@ -1,9 +1,9 @@
-//! Which detections two images share under a known mapping, and top-k by score (SPEC §6).
+//! Which detections two images share under a known mapping, and top-k by score (`docs/conventions.md` §6).
 
 use keypoints::Detections;
 use warp_lut::ImageMapping;
 
-/// Whether pixel `p` lies inside a `[width, height]` image: `[−0.5, W−0.5) × [−0.5, H−0.5)` (SPEC §1).
+/// Whether pixel `p` lies inside a `[width, height]` image: `[−0.5, W−0.5) × [−0.5, H−0.5)` (`docs/conventions.md` §1).
 pub fn inside(p: [f64; 2], size: [u32; 2]) -> bool {
     p[0] >= -0.5 && p[1] >= -0.5 && p[0] < size[0] as f64 - 0.5 && p[1] < size[1] as f64 - 0.5
 }

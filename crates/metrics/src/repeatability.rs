@@ -1,4 +1,4 @@
-//! Repeatability (SPEC §6; rpautrat/SuperPoint `compute_repeatability`).
+//! Repeatability (`docs/conventions.md` §6; rpautrat/SuperPoint `compute_repeatability`).
 
 use crate::region::{shared_in_a, shared_in_b, to_f64};
 use crate::spatial::count_within;

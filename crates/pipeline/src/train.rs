@@ -242,7 +242,8 @@ impl Run<'_> {
             "MagicPoint: {} steps of {} shapes images",
             cfg.magicpoint.steps, cfg.magicpoint.batch
         ));
-        let report = training::train(&cfg.magicpoint, dir, self.options(resume))?;
+        let report =
+            training::magicpoint::train(&cfg.magicpoint, dir, self.options(resume), &cv_baselines::baseline)?;
         self.progress.note(&format!(
             "MagicPoint: final loss {:.4}, {:.1} images/s",
             report.final_loss, report.train_images_per_s

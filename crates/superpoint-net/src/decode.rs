@@ -1,10 +1,10 @@
-//! Sparse decoding: probability map → threshold → NMS (box NMS of SPEC §5, or max-pool NMS) →
+//! Sparse decoding: probability map → threshold → NMS (box NMS of `docs/conventions.md` §5, or max-pool NMS) →
 //! border removal → top-k, and bilinear descriptor sampling at the kept points.
 //!
 //! ## Descriptor sampling convention
-//! Descriptor cell `(i, j)` of the `Hc × Wc` grid covers pixels `8j … 8j+7` × `8i … 8i+7`; with SPEC §1
+//! Descriptor cell `(i, j)` of the `Hc × Wc` grid covers pixels `8j … 8j+7` × `8i … 8i+7`; with `docs/conventions.md` §1
 //! pixel centres its centre is pixel `(8j + 3.5, 8i + 3.5)`, i.e. grid coordinate
-//! `u = (x + 0.5)/8 − 0.5` (SPEC §1 resize with `s = 1/8`). PyTorch's
+//! `u = (x + 0.5)/8 − 0.5` (`docs/conventions.md` §1 resize with `s = 1/8`). PyTorch's
 //! `grid_sample(align_corners=False)` maps normalised `g ∈ [−1, 1]` to `u = ((g + 1)·Wc − 1)/2`, so
 //! `g = 2·(x + 0.5)/(8·Wc) − 1` — exactly rpautrat's `sample_descriptors`. We call libtorch's
 //! grid sampler with that grid (bilinear, zero padding), then L2-normalise each sampled vector.
@@ -21,7 +21,7 @@ pub struct DecodeConfig {
     pub threshold: f32,
     /// Drop points closer than this many pixels to the image edge (rpautrat's `remove_borders`).
     pub border: u32,
-    /// `false`: box NMS of side `nms` (SPEC §5). `true`: the fast max-pool NMS with radius `nms/2`
+    /// `false`: box NMS of side `nms` (`docs/conventions.md` §5). `true`: the fast max-pool NMS with radius `nms/2`
     /// (a pixel survives when it is the maximum of its `(2·⌊nms/2⌋+1)²` window).
     pub maxpool_nms: bool,
 }

@@ -1,4 +1,4 @@
-//! SuperPoint / MagicPoint (SPEC §7) on libtorch through `tch`.
+//! SuperPoint / MagicPoint (`docs/conventions.md` §7) on libtorch through `tch`.
 //!
 //! - [`arch`]: the layer list and state_dict names of both public layouts (MagicLeap
 //!   `superpoint_v1`, rpautrat's PyTorch port), MagicPoint = detector head only.
@@ -8,7 +8,7 @@
 //! - [`dense`], [`decode`]: probability map (`c = dy·8 + dx`), NMS, top-k, descriptor sampling
 //!   (`grid_sample(align_corners=False)` conventions on the 1/8 grid, see [`decode`]).
 //! - [`SuperPointDetector`]: the [`keypoints::Detector`] implementation; any image size (padded or
-//!   cropped to a multiple of 8), keypoints in input-image pixels (SPEC §1).
+//!   cropped to a multiple of 8), keypoints in input-image pixels (`docs/conventions.md` §1).
 //! - [`loss`], [`train`]: detector / descriptor losses (both weightings), Adam step.
 //!
 //! Weights are safetensors with PyTorch state_dict names. Convert a `.pth` state_dict once with

@@ -1,11 +1,11 @@
-//! Training losses (SPEC §7), independent of where correspondences come from.
+//! Training losses (`docs/conventions.md` §7), independent of where correspondences come from.
 //!
 //! - Detector: cross-entropy over the 65 classes of every 8×8 cell, cells weighted by a validity
 //!   mask, averaged over valid cells (TensorFlow's `SUM_BY_NONZERO_WEIGHTS`, as rpautrat).
 //! - Descriptor: hinge loss `λ_d·s·max(0, m_p − d·d') + (1 − s)·max(0, d·d' − m_n)` over all cell
 //!   pairs, averaged over valid pairs. `s = 1` when the centre of cell `(i, j)` of image A, mapped to
 //!   B by any [`ImageMapping`] (homography or fisheye warp), lies within `8 − 0.5` px of the centre of
-//!   cell `(i', j')` of B. Cell centres follow SPEC §1: cell `(i, j)` is centred on pixel
+//!   cell `(i', j')` of B. Cell centres follow `docs/conventions.md` §1: cell `(i, j)` is centred on pixel
 //!   `(8j + 3.5, 8i + 3.5)` (rpautrat uses `8j + 4`, the same cell under a 0.5-px shifted convention).
 
 use crate::arch::CELL;

@@ -3,7 +3,7 @@
 //! reflected without repeating the edge pixel, as OpenCV's `BORDER_REFLECT_101`).
 //!
 //! Pixel `(x, y)` is column `x`, row `y`; its centre is at integer coordinates and it covers
-//! `[x − 0.5, x + 0.5) × [y − 0.5, y + 0.5)` (SPEC §1).
+//! `[x − 0.5, x + 0.5) × [y − 0.5, y + 0.5)` (`docs/conventions.md` §1).
 
 /// A grey image of `width × height` `f32` values, row-major.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,5 +1,5 @@
 //! Writing a dataset to disk: `images/NNNNNN.png` (8-bit grey), `points/NNNNNN.npz` (array
-//! `keypoints`, N×2 float32 `[x, y]` pixels, SPEC §1), `preview.png` (the first images with their
+//! `keypoints`, N×2 float32 `[x, y]` pixels, `docs/conventions.md` §1), `preview.png` (the first images with their
 //! points drawn) and `dataset.json` (seed, configuration, per-image type and point count). Every
 //! file is written atomically.
 

@@ -1,6 +1,6 @@
 //! Plane geometry for the shape recipes: distances, segment intersection, point-in-polygon, convex
 //! hull, and projective maps (3×3 matrices acting on `[x, y, 1]`) fitted to point correspondences.
-//! Coordinates are pixels (SPEC §1), angles radians.
+//! Coordinates are pixels (`docs/conventions.md` §1), angles radians.
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 

@@ -2,7 +2,7 @@
 //! as in the reference (`warp_lut::sample_homography`), with a validity mask eroded by a margin.
 //!
 //! The image is A, the warped image B (same size): `B(x') = bilinear(A, H⁻¹·x')` (zero outside A),
-//! points map `p' = H·p` and are kept when inside B (SPEC §1).
+//! points map `p' = H·p` and are kept when inside B (`docs/conventions.md` §1).
 
 use crate::canvas::Canvas;
 use crate::geometry::Pt;

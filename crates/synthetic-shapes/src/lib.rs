@@ -4,7 +4,7 @@
 //! each with its ground-truth interest points (junctions and corners only).
 //!
 //! - Images are grey `f32` in `[0, 1]`, `width × height` (the command line writes sizes as `H×W`, as
-//!   the SuperPoint paper does). Points are `[x, y]` pixels, pixel centres at integers (SPEC §1),
+//!   the SuperPoint paper does). Points are `[x, y]` pixels, pixel centres at integers (`docs/conventions.md` §1),
 //!   always inside the image.
 //! - Deterministic: image `index` of seed `seed` depends on nothing else (its random streams are
 //!   derived from `(seed, index)`), so parallel generation equals sequential generation.
@@ -134,7 +134,7 @@ impl GeneratorConfig {
 pub struct Sample {
     /// Grey levels in `[0, 1]`.
     pub image: GrayF32,
-    /// Ground-truth interest points `[x, y]` (pixels, SPEC §1), inside the image.
+    /// Ground-truth interest points `[x, y]` (pixels, `docs/conventions.md` §1), inside the image.
     pub keypoints: Vec<[f32; 2]>,
     pub kind: ShapeKind,
     /// With homographic augmentation: `true` where the pixel comes from inside the original image

@@ -2,7 +2,7 @@
 //! and discs. Each primitive is a signed distance `d` (pixels, negative inside) evaluated at pixel
 //! centres; the pixel's coverage is `clamp(0.5 − d, 0, 1)`, the area of a unit pixel on the inner side
 //! of a straight edge through it (exact along edges; a pixel at a convex corner gets slightly more
-//! than its true share, e.g. 1/2 instead of 1/4 for a right angle through its centre). All coordinates are pixels (SPEC §1).
+//! than its true share, e.g. 1/2 instead of 1/4 for a right angle through its centre). All coordinates are pixels (`docs/conventions.md` §1).
 
 use crate::canvas::Canvas;
 use crate::geometry::{dist_point_segment, point_in_polygon, Pt};

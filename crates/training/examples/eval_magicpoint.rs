@@ -16,7 +16,7 @@ fn main() -> Result<()> {
     };
     let cfg = TrainConfig::load(&PathBuf::from(config)).context("loading the configuration")?;
     let net = SuperPointNet::load(&PathBuf::from(weights), LayoutChoice::Auto, Device::Cpu)?;
-    let results = run_eval(&cfg, &net)?;
+    let results = run_eval(&cfg, &net, &cv_baselines::baseline)?;
     let md = markdown_table(&results);
     print!("{md}");
     if let Some(out) = rest.first() {

@@ -4,7 +4,8 @@
 
 use anyhow::{Context, Result};
 use std::path::PathBuf;
-use training::{train, RunOptions, TrainConfig};
+use training::magicpoint::train;
+use training::{RunOptions, TrainConfig};
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -13,7 +14,8 @@ fn main() -> Result<()> {
     };
     let cfg = TrainConfig::load(&PathBuf::from(config)).context("loading the configuration")?;
     let resume = rest.iter().any(|a| a == "--resume");
-    let report = train(&cfg, &PathBuf::from(out), RunOptions { resume, progress: true })?;
+    let report =
+        train(&cfg, &PathBuf::from(out), RunOptions { resume, progress: true }, &cv_baselines::baseline)?;
     println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(())
 }

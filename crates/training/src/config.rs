@@ -30,7 +30,7 @@ pub struct EvalConfig {
     pub nms: u32,
     /// At most this many points per image and method.
     pub top_k: usize,
-    /// Classical baselines evaluated beside MagicPoint (`cv_baselines::baseline` names).
+    /// Classical baselines evaluated beside MagicPoint (names the caller's `run::Baselines` understands; `cv_baselines::baseline` names in the CLI).
     pub baselines: Vec<String>,
 }
 

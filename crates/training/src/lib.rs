@@ -17,8 +17,15 @@ pub mod log;
 pub mod pipeline;
 pub mod plot;
 pub mod run;
+mod skeleton;
 pub mod superpoint;
 pub mod tensor_file;
 
 pub use config::{EvalConfig, Stage, TrainConfig};
-pub use run::{train, Report, RunOptions};
+pub use run::{Report, RunOptions};
+
+/// The MagicPoint stage: detector training on synthetic shapes.
+pub mod magicpoint {
+    pub use crate::config::TrainConfig;
+    pub use crate::run::{run_eval, train, Baselines, Report};
+}

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::path::Path;
 
-/// The adaptation stage (SPEC §7): `num` mappings per image (identity included), probability maps
+/// The adaptation stage (`docs/conventions.md` §7): `num` mappings per image (identity included), probability maps
 /// averaged, label keypoints above `threshold` after box NMS of side `nms` px. Fisheye mode draws
 /// its warps from the SuperPoint stage's training bank.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -11,8 +11,9 @@ use crate::config::TrainConfig;
 use crate::data::{shapes_producer, tensors};
 use crate::eval::{evaluate, MethodResult};
 use crate::log::{self, LogRecord, LogWriter};
-use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::skeleton;
+use anyhow::{bail, Result};
+use keypoints::Detector;
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -41,6 +42,10 @@ pub struct Report {
     pub eval: Option<Vec<MethodResult>>,
 }
 
+/// Makes the classical detector of a name in `EvalConfig::baselines` (the caller's choice of
+/// implementation, e.g. `cv_baselines::baseline`, so that this crate does not link OpenCV).
+pub type Baselines<'a> = &'a dyn Fn(&str) -> Result<Box<dyn Detector>>;
+
 /// Options of one invocation.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RunOptions {
@@ -62,32 +67,15 @@ fn kernels_channels_last(net: &SuperPointNet) {
     });
 }
 
-/// Train (or continue training) in `run`.
-pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> {
+/// Train (or continue training) MagicPoint in `run`; `baselines` makes the detectors the final
+/// evaluation compares with.
+pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions, baselines: Baselines) -> Result<Report> {
     cfg.validate()?;
     let state = checkpoint::read_state(run)?;
-    let cfg = match (&state, opts.resume) {
-        (Some(s), true) => {
-            let same = TrainConfig { steps: s.config.steps, ..cfg.clone() };
-            if same != s.config {
-                bail!(
-                    "{}: the configuration differs from the checkpoint's (only `steps` may change on resume)",
-                    run.display()
-                );
-            }
-            cfg.clone()
-        }
-        (None, true) => bail!("{}: no checkpoint to resume from (run without --resume)", run.display()),
-        (Some(_), false) => {
-            bail!("{}: already holds a training run; pass --resume to continue it", run.display())
-        }
-        (None, false) => cfg.clone(),
-    };
-    std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
-    atomic_file::write_bytes(&run.join("config.json"), &serde_json::to_vec_pretty(&cfg)?)?;
-    if cfg.threads > 0 {
-        tch::set_num_threads(cfg.threads as i32);
-    }
+    let same = |s: &checkpoint::State| TrainConfig { steps: s.config.steps, ..cfg.clone() } == s.config;
+    skeleton::check_resume(run, state.as_ref(), opts, same, "the configuration differs")?;
+    let cfg = cfg.clone();
+    skeleton::start_run(run, &cfg, cfg.threads)?;
     let device = cfg.device.resolve()?;
     let log_path = run.join("log.jsonl");
     let (mut net, mut adam, start) = match &state {
@@ -113,12 +101,7 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
     };
     let t0 = Instant::now();
     let mut writer = LogWriter::open(&log_path)?;
-    let bar = if opts.progress { ProgressBar::new(cfg.steps) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} steps [{elapsed_precise}<{eta_precise}] {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_position(start);
+    let bar = skeleton::progress_bar(opts, cfg.steps, start, "");
     if start < cfg.steps {
         let producer = shapes_producer(cfg.data.clone(), cfg.seed, cfg.batch, start, cfg.steps, cfg.prefetch);
         for step in start..cfg.steps {
@@ -154,17 +137,22 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions) -> Result<Report> 
         }
     }
     bar.finish();
-    finish(&cfg, run, &mut net, t0)
+    finish(&cfg, run, &mut net, t0, baselines)
 }
 
-fn finish(cfg: &TrainConfig, run: &Path, net: &mut SuperPointNet, t0: Instant) -> Result<Report> {
+fn finish(
+    cfg: &TrainConfig,
+    run: &Path,
+    net: &mut SuperPointNet,
+    t0: Instant,
+    baselines: Baselines,
+) -> Result<Report> {
     net.save(&run.join("magicpoint.safetensors"))?;
     let records = log::read(&run.join("log.jsonl"))?;
     let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
     let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
-    crate::plot::save_loss_curve(&run.join("loss_curve.png"), &steps, &losses)?;
-    let tail = (losses.len() / 10).max(1).min(losses.len());
-    let eval = if cfg.eval.enable { Some(run_eval(cfg, net)?) } else { None };
+    let summary = skeleton::loss_curve(run, &steps, &losses)?;
+    let eval = if cfg.eval.enable { Some(run_eval(cfg, net, baselines)?) } else { None };
     if let Some(e) = &eval {
         atomic_file::write_bytes(&run.join("eval.json"), &serde_json::to_vec_pretty(e)?)?;
         atomic_file::write_bytes(&run.join("eval.md"), crate::eval::markdown_table(e).as_bytes())?;
@@ -177,8 +165,8 @@ fn finish(cfg: &TrainConfig, run: &Path, net: &mut SuperPointNet, t0: Instant) -
         steps: cfg.steps,
         batch: cfg.batch,
         size_hw: [cfg.data.height, cfg.data.width],
-        final_loss: losses.last().copied().unwrap_or(f64::NAN),
-        final_loss_mean: losses[losses.len() - tail..].iter().sum::<f64>() / tail as f64,
+        final_loss: summary.final_loss,
+        final_loss_mean: summary.final_loss_mean,
         train_images_per_s: if train_s > 0.0 { imgs / train_s } else { 0.0 },
         generator_images_per_s: if gen_s > 0.0 { imgs / gen_s } else { 0.0 },
         data_wait_fraction: if train_s + wait_s > 0.0 { wait_s / (train_s + wait_s) } else { 0.0 },
@@ -190,7 +178,7 @@ fn finish(cfg: &TrainConfig, run: &Path, net: &mut SuperPointNet, t0: Instant) -
 }
 
 /// MagicPoint (the current network, batch-norm folded) and the configured baselines on the held-out set.
-pub fn run_eval(cfg: &TrainConfig, net: &SuperPointNet) -> Result<Vec<MethodResult>> {
+pub fn run_eval(cfg: &TrainConfig, net: &SuperPointNet, baselines: Baselines) -> Result<Vec<MethodResult>> {
     let gen = synthetic_shapes::GeneratorConfig {
         photometric: synthetic_shapes::PhotometricConfig::disabled(),
         homographic: synthetic_shapes::HomographicConfig::disabled(),
@@ -202,7 +190,7 @@ pub fn run_eval(cfg: &TrainConfig, net: &SuperPointNet) -> Result<Vec<MethodResu
     let e = &cfg.eval;
     let mut out = vec![evaluate(&mp, &samples, e.nms, e.top_k, e.correct_distance)?];
     for name in &e.baselines {
-        let d = cv_baselines::baseline(name)?;
+        let d = baselines(name)?;
         out.push(evaluate(d.as_ref(), &samples, e.nms, e.top_k, e.correct_distance)?);
     }
     Ok(out)

@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-use training::{log, train, RunOptions, TrainConfig};
+use training::magicpoint::train;
+use training::{log, RunOptions, TrainConfig};
 
 /// A run small enough for seconds: 32×32 images, batch 2, a checkpoint every 5 steps, one thread.
 fn tiny(steps: u64) -> TrainConfig {
@@ -25,7 +26,8 @@ const CHILD_ENV: &str = "TRAINING_TEST_CHILD_RUN";
 fn child_process_entry() {
     if let Ok(dir) = std::env::var(CHILD_ENV) {
         let resume = training::checkpoint::read_state(Path::new(&dir)).unwrap().is_some();
-        train(&tiny(STEPS), Path::new(&dir), RunOptions { resume, progress: false }).unwrap();
+        train(&tiny(STEPS), Path::new(&dir), RunOptions { resume, progress: false }, &cv_baselines::baseline)
+            .unwrap();
     }
 }
 
@@ -111,18 +113,28 @@ fn killed_and_resumed_run_matches_uninterrupted_run() {
 #[test]
 fn resume_rejects_a_changed_configuration_and_a_fresh_start_over_a_run() {
     let root = tempfile::tempdir().unwrap();
-    train(&tiny(6), root.path(), RunOptions::default()).unwrap();
-    let e = train(&tiny(6), root.path(), RunOptions::default()).unwrap_err().to_string();
+    train(&tiny(6), root.path(), RunOptions::default(), &cv_baselines::baseline).unwrap();
+    let e =
+        train(&tiny(6), root.path(), RunOptions::default(), &cv_baselines::baseline).unwrap_err().to_string();
     assert!(e.contains("--resume"), "{e}");
     let changed = TrainConfig { lr: 5e-4, ..tiny(6) };
     let e =
-        train(&changed, root.path(), RunOptions { resume: true, progress: false }).unwrap_err().to_string();
+        train(&changed, root.path(), RunOptions { resume: true, progress: false }, &cv_baselines::baseline)
+            .unwrap_err()
+            .to_string();
     assert!(e.contains("differs"), "{e}");
     // Extending the number of steps is allowed and continues from step 6.
-    let r = train(&tiny(8), root.path(), RunOptions { resume: true, progress: false }).unwrap();
+    let r =
+        train(&tiny(8), root.path(), RunOptions { resume: true, progress: false }, &cv_baselines::baseline)
+            .unwrap();
     assert_eq!(r.steps, 8);
     assert_eq!(losses(root.path()).len(), 8);
-    let e =
-        train(&tiny(6), &root.path().join("none"), RunOptions { resume: true, progress: false }).unwrap_err();
+    let e = train(
+        &tiny(6),
+        &root.path().join("none"),
+        RunOptions { resume: true, progress: false },
+        &cv_baselines::baseline,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("no checkpoint"));
 }

@@ -1,4 +1,4 @@
-//! Random warp sampling and the warp-bank JSON file of SPEC §4:
+//! Random warp sampling and the warp-bank JSON file (`docs/formats.md` §4):
 //! `{"seed": u64, "warps": [{"rotation_deg": [rx, ry, rz], "translation": [tx, ty, tz]}, …]}`.
 //!
 //! The file, not the random stream, is the interchange: LUTs are rebuilt from the stored warps.
@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::path::Path;
 
-/// Ranges of the independent uniform draws of a warp (SPEC §4 defaults).
+/// Ranges of the independent uniform draws of a warp (`docs/conventions.md` §4 defaults).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WarpSampling {

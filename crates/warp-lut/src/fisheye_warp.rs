@@ -1,4 +1,4 @@
-//! The random Euclidean fisheye warp of SPEC §4: `F(x) = π(R·π⁻¹(x) + t)` with its exact inverse.
+//! The random Euclidean fisheye warp of `docs/conventions.md` §4: `F(x) = π(R·π⁻¹(x) + t)` with its exact inverse.
 
 use crate::ImageMapping;
 use anyhow::{bail, Result};
@@ -6,11 +6,11 @@ use fisheye_camera::{Camera, FisheyeCamera};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
-/// The parameters of one Euclidean motion: one entry of a warp bank (SPEC §4).
+/// The parameters of one Euclidean motion: one entry of a warp bank (`docs/conventions.md` §4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WarpParams {
-    /// `(rx, ry, rz)` in degrees; `R = Rz(rz)·Ry(ry)·Rx(rx)`, active right-handed (SPEC §9).
+    /// `(rx, ry, rz)` in degrees; `R = Rz(rz)·Ry(ry)·Rx(rx)`, active right-handed (`docs/conventions.md` §8).
     pub rotation_deg: [f64; 3],
     /// `(tx, ty, tz)` in unit-sphere units (camera frame: x right, y down, z forward).
     pub translation: [f64; 3],
@@ -52,7 +52,7 @@ impl WarpParams {
 }
 
 /// `F(x) = π(R·π⁻¹(x) + t)` on one camera: image A is the original, B the warped image, both of
-/// the camera's size. `forward` = F (A → B), `inverse` = F⁻¹ (B → A), pixels (SPEC §1).
+/// the camera's size. `forward` = F (A → B), `inverse` = F⁻¹ (B → A), pixels (`docs/conventions.md` §1).
 #[derive(Clone, Debug)]
 pub struct FisheyeWarp<C: Camera = FisheyeCamera> {
     camera: C,

@@ -8,7 +8,7 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-/// A homography from image A to image B, pixels (SPEC §1). A point maps through
+/// A homography from image A to image B, pixels (`docs/conventions.md` §1). A point maps through
 /// `[x', y', w] = H·[x, y, 1]`; points with `w ≤ 0` (at or behind the line at infinity) are invalid.
 ///
 /// `H` is scaled so that the centre of A has `w > 0`; the stored inverse is the exact inverse with a

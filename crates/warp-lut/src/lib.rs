@@ -2,7 +2,7 @@
 //! homography — behind one trait, [`ImageMapping`]; warp sampling and banks; LUT files; remapping;
 //! validity masks; test-image preprocessing.
 //!
-//! Pixel convention: SPEC §1 (`[x, y]`, pixel centres at integers). Image A is the original, image B
+//! Pixel convention: `docs/conventions.md` §1 (`[x, y]`, pixel centres at integers). Image A is the original, image B
 //! the warped one: `forward` maps A → B, `inverse` maps B → A. Angles are degrees where a name says
 //! `_deg`, radians otherwise.
 

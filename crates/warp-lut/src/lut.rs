@@ -21,7 +21,7 @@
 //! | 64..    | data: for warp `i = 0..N`, map `k = 0` (warp map) then `k = 1` (unwarp map) |
 //!
 //! Each map is `W·H` pairs `[x, y]` of `f32`, row-major (entry `row·W + col` belongs to pixel
-//! `(col, row)`), pixels in SPEC §1 convention, `NaN` where undefined. Map `k` of warp `i` starts
+//! `(col, row)`), pixels in `docs/conventions.md` §1 convention, `NaN` where undefined. Map `k` of warp `i` starts
 //! at byte `64 + (2i + k)·W·H·8`. The *warp map* holds `F⁻¹(x')` for each pixel `x'` of the
 //! warped image (remap an image through it to warp the image); the *unwarp map* holds `F(x)` for
 //! each pixel `x` of the original image (remap a map of the warped image through it to bring it

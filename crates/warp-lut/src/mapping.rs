@@ -1,6 +1,6 @@
 //! The one abstraction for "a known mapping between two images", and the trivial mapping.
 
-/// A known mapping between image A (original) and image B (warped), both in pixels (SPEC §1).
+/// A known mapping between image A (original) and image B (warped), both in pixels (`docs/conventions.md` §1).
 ///
 /// Adaptation, losses and metrics use only this trait, so they never branch on the kind of mapping.
 pub trait ImageMapping: Send + Sync {

@@ -1,4 +1,4 @@
-//! Validity masks (SPEC §4) and their erosion.
+//! Validity masks (`docs/conventions.md` §4) and their erosion.
 //!
 //! `M'(x') = 1` iff `F⁻¹(x')` is defined and inside A; `M(x) = 1` iff `F(x)` is defined and inside B.
 //! Built from a map: the warp map gives `M'`, the unwarp map gives `M`.
@@ -20,7 +20,7 @@ impl Mask {
         Mask { size, data }
     }
 
-    /// True where `map` is defined and points inside a source image of `src_size` (SPEC §1 area
+    /// True where `map` is defined and points inside a source image of `src_size` (`docs/conventions.md` §1 area
     /// `[−0.5, W−0.5) × [−0.5, H−0.5)`).
     pub fn from_map(map: PixelMap<'_>, src_size: [u32; 2]) -> Self {
         let data = map

@@ -1,5 +1,5 @@
 //! Per-pixel coordinate maps: for each pixel `(col, row)` of an output grid, the position `[x, y]`
-//! (pixels, SPEC §1) to sample in a source image; `[NaN, NaN]` where undefined.
+//! (pixels, `docs/conventions.md` §1) to sample in a source image; `[NaN, NaN]` where undefined.
 //!
 //! The *warp map* of a mapping lives on B's grid and holds `F⁻¹(x')` (it warps images A → B); the
 //! *unwarp map* lives on A's grid and holds `F(x)` (it brings maps of B back to A).

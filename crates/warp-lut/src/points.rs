@@ -13,7 +13,7 @@ pub fn unwarp_points<M: ImageMapping + ?Sized>(m: &M, points: &[[f64; 2]]) -> Ve
     points.iter().map(|&p| m.inverse(p)).collect()
 }
 
-/// `m.forward` of each point of A, `None` also where the image lands outside B (SPEC §1 area).
+/// `m.forward` of each point of A, `None` also where the image lands outside B (`docs/conventions.md` §1 area).
 pub fn warp_points_inside<M: ImageMapping + ?Sized>(m: &M, points: &[[f64; 2]]) -> Vec<Option<[f64; 2]>> {
     let size = m.size_b();
     points.iter().map(|&p| m.forward(p).filter(|&q| inside_image(q, size))).collect()

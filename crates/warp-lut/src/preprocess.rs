@@ -1,4 +1,4 @@
-//! Test-image preprocessing (SPEC §9), general enough for every dataset:
+//! Test-image preprocessing (`docs/conventions.md` §8), general enough for every dataset:
 //! grey `0.299 R + 0.587 G + 0.114 B` in float (0..255 scale), centre-crop to a square with offset
 //! `floor((W − H)/2)` along the longer side, area-averaging downscale with OpenCV `INTER_AREA`
 //! semantics (non-integer factors included), rounding to 8 bits with `floor(v + 0.5)`.
@@ -110,7 +110,7 @@ pub fn round_to_u8(img: &GrayF32) -> GrayImage {
     })
 }
 
-/// The whole SPEC §9 chain: grey, centre-crop to a square, area-resize to `side × side`, round.
+/// The whole `docs/conventions.md` §8 chain: grey, centre-crop to a square, area-resize to `side × side`, round.
 pub fn preprocess_test_image(img: &DynamicImage, side: u32) -> Result<GrayImage> {
     let grey = centre_crop_square(&grey_f32(img));
     Ok(round_to_u8(&resize_area(&grey, [side, side])?))

@@ -1,7 +1,7 @@
 //! Bilinear remapping of grey images through a [`PixelMap`], as `cv2.remap(src, map, INTER_LINEAR,
 //! BORDER_CONSTANT, 0)`: `out(p) = bilinear(src, map(p))`, taps outside the source count as 0 (so the
 //! half-pixel fringe blends with the zero border), undefined (NaN) entries give 0. `u8` output is
-//! `floor(v + 0.5)` of the exact bilinear value (SPEC §9). Output size = the map's size.
+//! `floor(v + 0.5)` of the exact bilinear value (`docs/conventions.md` §8). Output size = the map's size.
 
 use crate::par_blocks::for_each_chunk_mut;
 use crate::PixelMap;

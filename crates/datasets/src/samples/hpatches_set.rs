@@ -82,7 +82,7 @@ fn fit_photo(photo: RgbImage, size: [u32; 2]) -> RgbImage {
     image::imageops::resize(&photo, w.max(2), h.max(2), image::imageops::FilterType::Triangle)
 }
 
-/// The central rectangle of the picture, corners in pixel-area coordinates (SPEC §1).
+/// The central rectangle of the picture, corners in pixel-area coordinates (`docs/conventions.md` §1).
 fn central_rect(photo: &RgbImage) -> [[f64; 2]; 4] {
     let (w, h) = (photo.width() as f64, photo.height() as f64);
     let (x0, x1) = (MARGIN * w - 0.5, (1.0 - MARGIN) * w - 0.5);

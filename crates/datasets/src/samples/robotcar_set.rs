@@ -5,7 +5,7 @@
 //! <dir>/mono_left/<timestamp µs>.png        8-bit raw Bayer RGGB mosaics, side × side
 //! <dir>/models/mono_left.txt                 fx fy cx cy of the undistorted pinhole image + a 4×4
 //! <dir>/models/mono_left_distortion_lut.bin  SDK binary LUT (undistorted → distorted pixels)
-//! <dir>/camera.json                          the rendering camera, our camera file (SPEC §2)
+//! <dir>/camera.json                          the rendering camera, our camera file (`docs/conventions.md` §2)
 //! ```
 //!
 //! The rendering camera is WoodScape-like (a 4-term radial polynomial with this project's own
@@ -26,7 +26,7 @@ pub const CAMERA_NAME: &str = "mono_left";
 pub const FULL_SIDE: u32 = 1024;
 /// Radial polynomial `k1..k4` of the sample camera at 1024×1024 (pixels per radian^i).
 pub const COEFFICIENTS: [f64; 4] = [264.0, -20.0, 32.0, -5.2];
-/// Principal point of the sample camera at 1024×1024 (pixels, SPEC §1).
+/// Principal point of the sample camera at 1024×1024 (pixels, `docs/conventions.md` §1).
 pub const PRINCIPAL_POINT: [f64; 2] = [515.2, 507.6];
 /// Focal length of the undistorted pinhole image the LUT refers to, at 1024×1024 (pixels).
 pub const PINHOLE_FOCAL: f64 = 400.0;
@@ -51,7 +51,7 @@ impl Default for RobotCarSampleConfig {
     }
 }
 
-/// The rendering camera at `side × side` (defined at 1024, scaled with SPEC §1).
+/// The rendering camera at `side × side` (defined at 1024, scaled with `docs/conventions.md` §1).
 pub fn sample_camera(side: u32) -> Result<FisheyeCamera> {
     FisheyeCamera::new(&COEFFICIENTS, PRINCIPAL_POINT, 1.0, [FULL_SIDE, FULL_SIDE])?.resized([side, side])
 }

@@ -176,7 +176,7 @@ fn in_triangle(p: [f32; 2], t: &[[f32; 2]]) -> bool {
     (d0 >= 0.0 && d1 >= 0.0 && d2 >= 0.0) || (d0 <= 0.0 && d1 <= 0.0 && d2 <= 0.0)
 }
 
-/// Bilinear sample of an RGB image at pixel `[x, y]` (SPEC §1 centres), coordinates clamped to the
+/// Bilinear sample of an RGB image at pixel `[x, y]` (`docs/conventions.md` §1 centres), coordinates clamped to the
 /// image (edge pixels extend outwards). Returns floats in `[0, 255]`.
 pub fn sample_rgb(img: &RgbImage, p: [f64; 2]) -> [f32; 3] {
     let (w, h) = (img.width() as f64, img.height() as f64);

@@ -1,6 +1,6 @@
-//! The project's own camera file (SPEC §2):
+//! The project's own camera file (`docs/formats.md` §1):
 //! `{"model": "radial_poly", "coefficients": [k1, …, kn], "principal_point": [cx, cy],
-//! "aspect_ratio": a, "size": [width, height]}` — pixels and radians, SPEC §1 conventions.
+//! "aspect_ratio": a, "size": [width, height]}` — pixels and radians, `docs/conventions.md` §1 conventions.
 //! Extra fields may follow; the reader ignores them.
 
 use super::json_fields::{dimension_value, field, number, numbers};
@@ -41,13 +41,13 @@ fn camera_file<'a>(cam: &'a FisheyeCamera, extra: &'a Map<String, Value>) -> Res
     })
 }
 
-/// The camera as a SPEC §2 JSON object, followed by `extra` fields (which must not reuse the five
+/// The camera as a `docs/formats.md` §1 JSON object, followed by `extra` fields (which must not reuse the five
 /// names of the format).
 pub fn camera_to_json(cam: &FisheyeCamera, extra: &Map<String, Value>) -> Result<Value> {
     Ok(serde_json::to_value(camera_file(cam, extra)?)?)
 }
 
-/// Parse a SPEC §2 camera object. Errors name the field.
+/// Parse a `docs/formats.md` §1 camera object. Errors name the field.
 pub fn camera_from_json(doc: &Value) -> Result<FisheyeCamera> {
     let model = field(doc, "model")?;
     if model.as_str() != Some(MODEL_NAME) {
@@ -69,13 +69,13 @@ pub fn camera_from_json(doc: &Value) -> Result<FisheyeCamera> {
 
 /// Write the camera file atomically (pretty-printed JSON, trailing newline).
 pub fn write_camera_json(path: &Path, cam: &FisheyeCamera, extra: &Map<String, Value>) -> Result<()> {
-    // Serialised from the struct, so the format's fields come first, in the SPEC's order.
+    // Serialised from the struct, so the format's fields come first, in the documented order (`docs/formats.md` §1).
     let mut text = serde_json::to_string_pretty(&camera_file(cam, extra)?)?;
     text.push('\n');
     atomic_file::write_bytes(path, text.as_bytes())
 }
 
-/// Read a SPEC §2 camera file. Errors name the file and the field.
+/// Read a `docs/formats.md` §1 camera file. Errors name the file and the field.
 pub fn read_camera_json(path: &Path) -> Result<FisheyeCamera> {
     let doc = super::json_fields::read_json(path)?;
     camera_from_json(&doc).with_context(|| format!("camera file {}", path.display()))

@@ -1,5 +1,5 @@
-//! Camera files: the project's own JSON (SPEC §2), WoodScape calibrations (SPEC §2) and the RobotCar
-//! SDK `models/` folder (SPEC §3). Every error names the file and the field or problem.
+//! Camera files: the project's own JSON (`docs/conventions.md` §2), WoodScape calibrations (`docs/conventions.md` §2) and the RobotCar
+//! SDK `models/` folder (`docs/conventions.md` §3). Every error names the file and the field or problem.
 
 mod camera_json;
 mod json_fields;

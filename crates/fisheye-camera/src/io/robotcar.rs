@@ -1,4 +1,4 @@
-//! The Oxford RobotCar SDK `models/` folder (SPEC §3).
+//! The Oxford RobotCar SDK `models/` folder (`docs/conventions.md` §3).
 //!
 //! - `<camera>.txt`: first line `fx fy cx cy` of the undistorted pinhole image (pixels), then the 4×4
 //!   `G_camera_image`, which this crate does not use.

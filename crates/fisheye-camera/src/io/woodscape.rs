@@ -1,7 +1,7 @@
-//! WoodScape calibration JSON (SPEC §2): `intrinsic.{k1..k4, width, height, aspect_ratio, cx_offset,
+//! WoodScape calibration JSON (`docs/conventions.md` §2): `intrinsic.{k1..k4, width, height, aspect_ratio, cx_offset,
 //! cy_offset}`; the principal point is `cx = width/2 + cx_offset − 0.5`, `cy = height/2 + cy_offset − 0.5`
 //! (the offsets are relative to the image centre in a corner-origin convention; the −0.5 moves them to
-//! SPEC §1's centre-origin pixels).
+//! `docs/conventions.md` §1's centre-origin pixels).
 
 use super::json_fields::{field, number};
 use crate::FisheyeCamera;

@@ -1,5 +1,5 @@
 //! The drawing primitives of the SuperPoint synthetic dataset. Each one draws on a background
-//! [`Canvas`] and returns its ground-truth interest points (pixels, SPEC §1): junctions and corners
+//! [`Canvas`] and returns its ground-truth interest points (pixels, `docs/conventions.md` §1): junctions and corners
 //! only — line ends, polygon corners, star centres and tips, every checkerboard vertex (border ones
 //! included), stripe ends, the visible cube corners; ellipses and noise have none.
 //!
@@ -130,7 +130,7 @@ pub fn draw<R: Rng + ?Sized>(
     }
 }
 
-/// Whether `p` lies inside a `width × height` image: `[−0.5, W − 0.5) × [−0.5, H − 0.5)` (SPEC §1).
+/// Whether `p` lies inside a `width × height` image: `[−0.5, W − 0.5) × [−0.5, H − 0.5)` (`docs/conventions.md` §1).
 pub fn inside(p: Pt, width: usize, height: usize) -> bool {
     fisheye_camera::inside_image(p, [width as u32, height as u32])
 }

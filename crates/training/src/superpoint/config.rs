@@ -11,7 +11,7 @@ use warp_lut::{HomographyConfig, WarpSampling};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum WarpMode {
-    /// A random Euclidean camera motion of the training bank through the fisheye model (SPEC §4):
+    /// A random Euclidean camera motion of the training bank through the fisheye model (`docs/conventions.md` §4):
     /// FisheyeSuperPoint.
     Fisheye,
     /// A random homography: the SuperPoint baseline.
@@ -27,7 +27,7 @@ impl WarpMode {
     }
 }
 
-/// Periodic validation on held-out fisheye pairs (SPEC §6 protocol, at the training size).
+/// Periodic validation on held-out fisheye pairs (`docs/conventions.md` §6 protocol, at the training size).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ValidationConfig {
@@ -75,14 +75,14 @@ pub struct SuperPointConfig {
     pub threads: usize,
     /// Convolution kernels and inputs in channels-last memory (oneDNN's fast layout on CPU).
     pub channels_last: bool,
-    /// Loss weights (default: rpautrat's, SPEC §7).
+    /// Loss weights (default: rpautrat's, `docs/conventions.md` §7).
     pub loss: LossConfig,
     /// Batch-norm on the 65 detector logits (the rpautrat layout has it).
     pub logits_bn: bool,
     /// Start the encoder and detector head from the detector that made the labels (otherwise from
     /// scratch, as rpautrat). The descriptor head always starts fresh.
     pub init_from_detector: bool,
-    /// Fisheye mode: warps in the training bank (SPEC §4: 2000) and their sampling ranges.
+    /// Fisheye mode: warps in the training bank (`docs/conventions.md` §4: 2000) and their sampling ranges.
     pub bank_warps: usize,
     /// Seed of the training bank (the same bank `adapt` uses with this seed).
     pub bank_seed: u64,

@@ -1,6 +1,6 @@
 //! The training images of the SuperPoint stage with their pseudo ground truth: every image is read,
 //! demosaiced when raw Bayer, centre-cropped and resized to the training side exactly as `adapt`
-//! labelled it (SPEC §9 preprocessing), and paired with its label file `<stem>.npz` (keypoints in
+//! labelled it (`docs/conventions.md` §8 preprocessing), and paired with its label file `<stem>.npz` (keypoints in
 //! pixels of that square image). Every image is checked before any training starts.
 
 use anyhow::{bail, Context, Result};

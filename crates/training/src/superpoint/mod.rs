@@ -18,4 +18,4 @@ pub mod run;
 pub mod validate;
 
 pub use config::{SuperPointConfig, ValidationConfig, WarpMode};
-pub use run::{train_superpoint, SuperPointJob, SuperPointReport};
+pub use run::{train_superpoint, train_superpoint as train, SuperPointJob, SuperPointReport};

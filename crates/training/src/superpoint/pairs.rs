@@ -3,7 +3,7 @@
 //! [`ImageMapping`]), the labels of `I` mapped through `F` (points whose image is undefined or falls
 //! outside `I′` dropped), `I′`'s valid mask `M′` eroded by the border margin, the descriptor cell
 //! correspondences through `F`, and independent photometric augmentation of both images.
-//! Pixels follow SPEC §1; images are `f32` grey in `[0, 1]`.
+//! Pixels follow `docs/conventions.md` §1; images are `f32` grey in `[0, 1]`.
 
 use super::config::{SuperPointConfig, WarpMode};
 use super::images::TrainImage;
@@ -59,7 +59,7 @@ impl Warper {
     }
 }
 
-/// The training bank of SPEC §4 (what `adapt` builds with the same seed and count).
+/// The training bank of `docs/conventions.md` §4 (what `adapt` builds with the same seed and count).
 pub fn training_bank(seed: u64, warps: usize, sampling: &WarpSampling) -> Result<WarpBank> {
     WarpBank::sample(seed, warps, sampling)
 }

@@ -18,9 +18,9 @@ use crate::checkpoint;
 use crate::data::Prefetch;
 use crate::log::{self, LogWriter, Stepped};
 use crate::run::RunOptions;
+use crate::skeleton;
 use anyhow::{bail, Context, Result};
 use fisheye_camera::FisheyeCamera;
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -171,28 +171,13 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
         images: job.images.len(),
         arch: initial_arch(&cfg, job.detector.as_deref())?,
     };
-    match (&state, opts.resume) {
-        (Some(s), true) => {
-            let mut same = identity.clone();
-            same.config.steps = s.config.config.steps;
-            if same != s.config {
-                bail!(
-                    "{}: the configuration or training data differ from the checkpoint's (only `steps` may change on resume)",
-                    run.display()
-                );
-            }
-        }
-        (None, true) => bail!("{}: no checkpoint to resume from (run without --resume)", run.display()),
-        (Some(_), false) => {
-            bail!("{}: already holds a training run; pass --resume to continue it", run.display())
-        }
-        (None, false) => {}
-    }
-    std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
-    atomic_file::write_bytes(&run.join("config.json"), &serde_json::to_vec_pretty(&identity)?)?;
-    if cfg.threads > 0 {
-        tch::set_num_threads(cfg.threads as i32);
-    }
+    let same = |s: &checkpoint::State<RunIdentity>| {
+        let mut same = identity.clone();
+        same.config.steps = s.config.config.steps;
+        same == s.config
+    };
+    skeleton::check_resume(run, state.as_ref(), opts, same, "the configuration or training data differ")?;
+    skeleton::start_run(run, &identity, cfg.threads)?;
     let device = job.device;
     let log_path = run.join("log.jsonl");
     let (net, mut adam, start) = match &state {
@@ -212,14 +197,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     let trainer = if cfg.channels_last { trainer.with_channels_last() } else { trainer };
     let t0 = Instant::now();
     let mut writer = LogWriter::open(&log_path)?;
-    let bar = if opts.progress { ProgressBar::new(cfg.steps) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "superpoint {bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_position(start);
+    let bar = skeleton::progress_bar(opts, cfg.steps, start, "superpoint ");
     let (mut train_s, mut wait_s, mut n_steps) = (0.0f64, 0.0f64, 0u64);
     let mut last_validation = None;
     if start < cfg.steps {
@@ -283,8 +261,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     let records: Vec<StepRecord> = log::read_as(&log_path)?;
     let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
     let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
-    crate::plot::save_loss_curve(&run.join("loss_curve.png"), &steps, &losses)?;
-    let tail = (losses.len() / 10).clamp(1, losses.len().max(1));
+    let summary = skeleton::loss_curve(run, &steps, &losses)?;
     let pairs = (n_steps as usize * cfg.batch) as f64;
     let report = SuperPointReport {
         mode: cfg.mode.as_str().into(),
@@ -292,8 +269,8 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
         batch: cfg.batch,
         size: cfg.size,
         images: identity.images,
-        final_loss: losses.last().copied().unwrap_or(f64::NAN),
-        final_loss_mean: losses[losses.len().saturating_sub(tail)..].iter().sum::<f64>() / tail as f64,
+        final_loss: summary.final_loss,
+        final_loss_mean: summary.final_loss_mean,
         train_images_per_s: if train_s > 0.0 { 2.0 * pairs / train_s } else { 0.0 },
         data_wait_fraction: if train_s + wait_s > 0.0 { wait_s / (train_s + wait_s) } else { 0.0 },
         wall_seconds: t0.elapsed().as_secs_f64(),

@@ -1,4 +1,4 @@
-//! Periodic validation on held-out fisheye pairs (SPEC §6 protocol at the training size): for each
+//! Periodic validation on held-out fisheye pairs (`docs/conventions.md` §6 protocol at the training size): for each
 //! held-out base image an illumination pair and a viewpoint pair through a warp of a bank disjoint
 //! from the training bank; repeatability (NMS `nms`, top `k`) and M_c of the current network.
 

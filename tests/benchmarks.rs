@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::Command;
 
 fn fsp(args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_fsp")).args(args).output().expect("running fsp");
+    let out = Command::new(env!("CARGO_BIN_EXE_fsp-e2e")).args(args).output().expect("running fsp");
     assert!(
         out.status.success(),
         "fsp {args:?} failed:\n{}\n{}",
@@ -118,7 +118,7 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     // Imported features: the exported pairs, described by a detector of our own, evaluate like it.
     let feats = tmp.path().join("feats");
     std::fs::create_dir_all(&feats).unwrap();
-    let err = Command::new(env!("CARGO_BIN_EXE_fsp"))
+    let err = Command::new(env!("CARGO_BIN_EXE_fsp-e2e"))
         .args(["eval-robotcar", "--robotcar", images, "--models", models])
         .args([
             "--methods",

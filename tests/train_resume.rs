@@ -46,7 +46,7 @@ fn config(dir: &Path) -> PathBuf {
 
 fn train_cmd(dir: &Path, out: &Path, extra: &[&str]) -> Command {
     let (images, labels, camera) = (dir.join("images"), dir.join("labels"), dir.join("camera.json"));
-    let mut c = Command::new(env!("CARGO_BIN_EXE_fsp"));
+    let mut c = Command::new(env!("CARGO_BIN_EXE_fsp-e2e"));
     c.args([
         "train",
         "--stage",

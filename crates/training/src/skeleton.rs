@@ -1,0 +1,69 @@
+//! The parts every training stage shares, so that the MagicPoint and SuperPoint loops differ only in
+//! their data, network and losses: the resume check against the checkpoint, the run directory's
+//! `config.json`, the progress bar, and the final loss curve and loss summary.
+
+use crate::run::RunOptions;
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::path::Path;
+use superpoint_net::tch;
+
+/// Refuse what cannot continue: resuming without a checkpoint, starting over one, or resuming with
+/// a different identity (`same(checkpoint)` false; `what` names what must match).
+pub fn check_resume<S>(
+    run: &Path,
+    state: Option<&S>,
+    opts: RunOptions,
+    same: impl FnOnce(&S) -> bool,
+    what: &str,
+) -> Result<()> {
+    match (state, opts.resume) {
+        (Some(s), true) if !same(s) => {
+            bail!("{}: {what} from the checkpoint's (only `steps` may change on resume)", run.display())
+        }
+        (Some(_), true) | (None, false) => Ok(()),
+        (None, true) => bail!("{}: no checkpoint to resume from (run without --resume)", run.display()),
+        (Some(_), false) => {
+            bail!("{}: already holds a training run; pass --resume to continue it", run.display())
+        }
+    }
+}
+
+/// Create the run directory, write what the run depends on as `config.json`, and fix libtorch's
+/// thread count (`threads > 0`) so that resumed runs compute the same.
+pub fn start_run(run: &Path, identity: &impl Serialize, threads: usize) -> Result<()> {
+    std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
+    atomic_file::write_bytes(&run.join("config.json"), &serde_json::to_vec_pretty(identity)?)?;
+    if threads > 0 {
+        tch::set_num_threads(threads as i32);
+    }
+    Ok(())
+}
+
+/// The step progress bar (hidden without `opts.progress`), at `start` of `steps`.
+pub fn progress_bar(opts: RunOptions, steps: u64, start: u64, prefix: &str) -> ProgressBar {
+    let bar = if opts.progress { ProgressBar::new(steps) } else { ProgressBar::hidden() };
+    let template =
+        format!("{prefix}{{bar:40}} {{pos}}/{{len}} steps [{{elapsed_precise}}<{{eta_precise}}] {{msg}}");
+    bar.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar.set_position(start);
+    bar
+}
+
+/// The last loss and the mean of the last 10 % of the steps.
+#[derive(Clone, Copy, Debug)]
+pub struct LossSummary {
+    pub final_loss: f64,
+    pub final_loss_mean: f64,
+}
+
+/// Draw `loss_curve.png` of the whole log into `run` and summarise the losses.
+pub fn loss_curve(run: &Path, steps: &[u64], losses: &[f64]) -> Result<LossSummary> {
+    crate::plot::save_loss_curve(&run.join("loss_curve.png"), steps, losses)?;
+    let tail = (losses.len() / 10).max(1).min(losses.len());
+    Ok(LossSummary {
+        final_loss: losses.last().copied().unwrap_or(f64::NAN),
+        final_loss_mean: losses[losses.len() - tail..].iter().sum::<f64>() / tail as f64,
+    })
+}
