@@ -1,6 +1,15 @@
 //! Atomic output: a file is written to a temporary sibling (`.<name>.tmp-<pid>-<n>`), flushed, synced
 //! and renamed over the destination, so readers never see a half-written file and a failure leaves
 //! the old file (or nothing) in place.
+//!
+//! ```
+//! # fn main() -> anyhow::Result<()> {
+//! let path = std::env::temp_dir().join(format!("atomic-file-example-{}.txt", std::process::id()));
+//! atomic_file::write_bytes(&path, b"complete or absent")?;
+//! assert_eq!(std::fs::read(&path)?, b"complete or absent");
+//! # std::fs::remove_file(&path)?;
+//! # Ok(()) }
+//! ```
 
 use anyhow::{Context, Result};
 use std::fs::File;

@@ -2,6 +2,16 @@
 //! (`docs/conventions.md` §5): FAST, Harris and Shi–Tomasi produce score maps; SIFT and ORB produce keypoints with
 //! their own descriptors. All implement [`keypoints::Detector`] and end in the shared box NMS and
 //! top-k, on 8-bit grey images; points are pixels (`docs/conventions.md` §1).
+//!
+//! ```
+//! use keypoints::Detector;
+//! # fn main() -> anyhow::Result<()> {
+//! let img = image::GrayImage::from_fn(64, 48, |x, y| image::Luma([if (x / 8 + y / 8) % 2 == 0 { 40 } else { 200 }]));
+//! let harris = cv_baselines::baseline("harris")?;
+//! let det = harris.detect(&img, 4, 50)?;
+//! assert!(!det.points.is_empty() && det.len() <= 50);
+//! # Ok(()) }
+//! ```
 
 mod dense;
 mod mat;

@@ -12,6 +12,16 @@
 //! `unproject_grid`), [`RadialPoly`] with its exact fast inverse, [`FisheyeCamera`] and [`PinholeCamera`],
 //! [`io`] (our camera JSON, WoodScape calibrations, RobotCar models folders — readers and writers) and
 //! [`fit`] (the radial polynomial fitted to a RobotCar distortion LUT).
+//!
+//! ```
+//! use fisheye_camera::{Camera, FisheyeCamera};
+//! # fn main() -> anyhow::Result<()> {
+//! let cam = FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966])?;
+//! let ray = cam.unproject([900.0, 300.0]).expect("a pixel inside the model's range");
+//! let back = cam.project(ray).expect("the ray projects");
+//! assert!((back[0] - 900.0).abs() < 1e-6 && (back[1] - 300.0).abs() < 1e-6);
+//! # Ok(()) }
+//! ```
 
 mod angle;
 mod camera;

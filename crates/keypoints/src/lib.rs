@@ -2,6 +2,18 @@
 //! optional descriptors), box NMS and top-k (`docs/conventions.md` §5), the [`Detector`] trait, npz import/export.
 //!
 //! Points are `[x, y]` in pixels of the image the detector saw (`docs/conventions.md` §1: pixel centres at integers).
+//!
+//! ```
+//! use keypoints::{select_points, Detections};
+//! let det = Detections {
+//!     points: vec![[10.0, 10.0], [11.0, 10.0], [30.0, 5.0]],
+//!     scores: vec![0.9, 0.8, 0.5],
+//!     descriptors: None,
+//! };
+//! // Box NMS of side 4 px removes the weaker of the two neighbours, then the best 300 remain.
+//! let kept = select_points(det, 4, 300);
+//! assert_eq!(kept.points, vec![[10.0, 10.0], [30.0, 5.0]]);
+//! ```
 
 mod detections;
 pub mod draw;

@@ -5,6 +5,14 @@
 //! ground truth [`warp_lut::ImageMapping`] from image A to image B. Every metric returns a per-pair
 //! record (serialisable) and has an aggregation helper over pairs. Distances are pixels of image B;
 //! "inside an image" is `docs/conventions.md` §1's `[−0.5, W−0.5) × [−0.5, H−0.5)`.
+//!
+//! ```
+//! use keypoints::Detections;
+//! use warp_lut::Identity;
+//! let a = Detections { points: vec![[5.0, 5.0], [20.0, 8.0]], scores: vec![1.0, 0.5], descriptors: None };
+//! let pair = metrics::repeatability(&a, &a.clone(), &Identity { size: [32, 24] }, 300, 3.0);
+//! assert_eq!(pair.repeatability, Some(1.0));
+//! ```
 
 mod homography_accuracy;
 pub mod matching;

@@ -11,6 +11,16 @@
 //! - Optional photometric and homographic augmentation ([`photometric`], [`homographic`]), both
 //!   serde-configurable; they draw from their own streams, so enabling them does not change the
 //!   underlying shape.
+//!
+//! ```
+//! use synthetic_shapes::{generate, GeneratorConfig};
+//! # fn main() -> anyhow::Result<()> {
+//! let cfg = GeneratorConfig::default();
+//! let sample = generate(&cfg, 0, 7)?;
+//! assert_eq!(sample, generate(&cfg, 0, 7)?, "image 7 of seed 0 is always the same");
+//! assert!(sample.keypoints.iter().all(|p| p[0] >= -0.5 && p[0] < sample.image.width() as f32 - 0.5));
+//! # Ok(()) }
+//! ```
 
 pub mod background;
 pub mod canvas;

@@ -5,6 +5,17 @@
 //! Pixel convention: `docs/conventions.md` §1 (`[x, y]`, pixel centres at integers). Image A is the original, image B
 //! the warped one: `forward` maps A → B, `inverse` maps B → A. Angles are degrees where a name says
 //! `_deg`, radians otherwise.
+//!
+//! ```
+//! use fisheye_camera::FisheyeCamera;
+//! use warp_lut::{FisheyeWarp, ImageMapping, WarpParams};
+//! # fn main() -> anyhow::Result<()> {
+//! let camera = FisheyeCamera::new(&[20.0], [15.5, 15.5], 1.0, [32, 32])?;
+//! let warp = FisheyeWarp::new(camera, WarpParams::IDENTITY)?;
+//! let b = warp.forward([10.0, 12.0]).expect("inside the warped image");
+//! assert!((b[0] - 10.0).abs() < 1e-9 && (b[1] - 12.0).abs() < 1e-9);
+//! # Ok(()) }
+//! ```
 
 mod bank;
 pub mod figure;
