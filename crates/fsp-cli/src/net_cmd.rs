@@ -8,7 +8,7 @@ use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
 use image::{DynamicImage, GrayImage, Rgb, RgbImage};
 use keypoints::draw::{hue, line, ring, side_by_side, Snap};
-use keypoints::npz::{write_npz, NpyArray, NpyData};
+use keypoints::npz::{NpyArray, NpyData};
 use keypoints::{Descriptors, Detections};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -161,16 +161,7 @@ pub fn detect(args: DetectArgs) -> Result<()> {
         descriptors: if dim > 0 { desc.chunks(dim).collect() } else { vec![] },
     };
     let json = serde_json::to_vec(&json)?;
-    let mut arrays = vec![
-        (
-            "keypoints",
-            NpyArray::new(vec![n, 2], NpyData::F32(det.points.iter().flatten().copied().collect()))?,
-        ),
-        ("scores", NpyArray::new(vec![n], NpyData::F32(det.scores.clone()))?),
-    ];
-    if dim > 0 {
-        arrays.push(("descriptors", NpyArray::new(vec![n, dim], NpyData::F32(desc.to_vec()))?));
-    }
+    let mut arrays = Vec::new();
     if args.dense {
         arrays.push((
             "prob",
@@ -190,7 +181,7 @@ pub fn detect(args: DetectArgs) -> Result<()> {
     });
     let npz_path = with_ext(&args.out, "npz");
     let json_path = with_ext(&args.out, "json");
-    write_npz(&npz_path, &arrays, true)?;
+    det.write_npz_with(&npz_path, arrays)?;
     atomic_file::write_bytes(&json_path, &json)
         .with_context(|| format!("writing {}", json_path.display()))?;
     if let (Some(path), Some(img)) = (&args.viz, viz) {

@@ -12,7 +12,7 @@ use warp_lut::{lut, remap_u8, FisheyeWarp, LutFile, PixelMapBuf, WarpBank, WarpS
 
 #[derive(Args)]
 pub struct MakeLutsArgs {
-    /// Camera file: the project's camera JSON (`docs/conventions.md` §2) or a WoodScape calibration JSON (auto-detected).
+    /// Camera file: the project's camera JSON (docs/formats.md §1) or a WoodScape calibration JSON (auto-detected).
     #[arg(long)]
     pub camera: PathBuf,
     /// Side N of the square images the LUTs are for: the camera is centre-cropped to a square

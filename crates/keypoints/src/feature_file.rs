@@ -69,6 +69,11 @@ fn as_f32(a: &NpyArray) -> Option<Vec<f32>> {
 impl Detections {
     /// Write `keypoints`, `scores` and (if present) `descriptors` to `path` atomically (deflated).
     pub fn write_npz(&self, path: &Path) -> Result<()> {
+        self.write_npz_with(path, Vec::new())
+    }
+
+    /// [`Self::write_npz`] followed by further named arrays (e.g. `detect --dense`'s maps).
+    pub fn write_npz_with(&self, path: &Path, extra: Vec<(&str, NpyArray)>) -> Result<()> {
         let n = self.len();
         if self.scores.len() != n {
             bail!("{}: {} points but {} scores", path.display(), n, self.scores.len());
@@ -92,6 +97,7 @@ impl Detections {
             };
             arrays.push(("descriptors", arr));
         }
+        arrays.extend(extra);
         write_npz(path, &arrays, true)
     }
 
