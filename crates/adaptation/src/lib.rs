@@ -14,6 +14,24 @@
 //! computed from any [`warp_lut::ImageMapping`] (homographies) — so this code never branches on the
 //! kind of mapping. The detector is any batch function image → probability map (same size), so this
 //! crate does not depend on libtorch.
+//!
+//! ```
+//! use adaptation::{adapt, AdaptationConfig, OwnedMapSource};
+//! use warp_lut::{GrayF32, Homography};
+//! # fn main() -> anyhow::Result<()> {
+//! let image = GrayF32::from_fn(32, 24, |x, y| image::Luma([0.2 + 0.01 * (x + y) as f32]));
+//! // One mapping besides the identity: a shift by 4 px.
+//! let shift = Homography::new([[1.0, 0.0, 4.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [32, 24], [32, 24])?;
+//! let source = OwnedMapSource::from_mappings(&[shift])?;
+//! // The detector sees each mapped image; this one returns the image itself as its probability map.
+//! let mut detector = |batch: &[GrayF32]| -> anyhow::Result<Vec<GrayF32>> { Ok(batch.to_vec()) };
+//! let config = AdaptationConfig { num: 2, erosion_radius: 0, ..Default::default() };
+//! let result = adapt(&image, &source, &mut detector, &config, 0)?;
+//! // Pixels the shift keeps inside the image were seen twice, the others once.
+//! assert_eq!(result.counts.get_pixel(0, 0)[0], 2.0);
+//! assert_eq!(result.counts.get_pixel(31, 0)[0], 1.0);
+//! # Ok(()) }
+//! ```
 
 mod aggregate;
 mod sources;
