@@ -2,7 +2,9 @@
 //! scaled to a CPU budget where noted).
 
 use anyhow::{ensure, Context, Result};
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 use std::path::Path;
 use superpoint_net::DeviceChoice;
 use synthetic_shapes::{GeneratorConfig, HomographicConfig, PhotometricConfig};
@@ -104,14 +106,10 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    /// Read a JSON config; one error naming the file and the bad field.
+    /// Read a JSON config: the fields it gives override the defaults (the same loader as the
+    /// pipeline's, `PipelineConfig::load`); one error naming the file and the bad field.
     pub fn load(path: &Path) -> Result<TrainConfig> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
-        let cfg: TrainConfig =
-            serde_json::from_str(&text).with_context(|| format!("parsing config {}", path.display()))?;
-        cfg.validate().with_context(|| format!("config {}", path.display()))?;
-        Ok(cfg)
+        load_overrides(&TrainConfig::default(), path, TrainConfig::validate)
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -129,5 +127,74 @@ impl TrainConfig {
         self.data.validate().context("data")?;
         ensure!(self.eval.correct_distance > 0.0, "eval.correct_distance must be positive");
         Ok(())
+    }
+}
+
+/// The one configuration loader of every stage: `base` with the fields of the JSON object in the
+/// file `path` applied ([`apply_overrides`]).
+pub fn load_overrides<T: Serialize + DeserializeOwned>(
+    base: &T,
+    path: &Path,
+    validate: fn(&T) -> Result<()>,
+) -> Result<T> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
+    apply_overrides(base, &text, &path.display().to_string(), validate)
+}
+
+/// `base` with the fields of the JSON object `overrides` (named `source` in errors) applied: objects
+/// merge key by key, every other value replaces; unknown fields are errors; the result is validated.
+pub fn apply_overrides<T: Serialize + DeserializeOwned>(
+    base: &T,
+    overrides: &str,
+    source: &str,
+    validate: fn(&T) -> Result<()>,
+) -> Result<T> {
+    let patch: Value = serde_json::from_str(overrides).with_context(|| format!("parsing config {source}"))?;
+    ensure!(patch.is_object(), "config {source}: expected a JSON object");
+    let mut v = serde_json::to_value(base)?;
+    merge(&mut v, patch);
+    let cfg: T = serde_json::from_value(v).with_context(|| format!("config {source}"))?;
+    validate(&cfg).with_context(|| format!("config {source}"))?;
+    Ok(cfg)
+}
+
+/// Merge `patch` into `base`: objects key by key (recursively), any other value replaces.
+fn merge(base: &mut Value, patch: Value) {
+    match (base, patch) {
+        (Value::Object(b), Value::Object(p)) => {
+            for (k, v) in p {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_loader_for_every_stage_merges_onto_the_defaults() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("mp.json");
+        std::fs::write(&p, r#"{"steps": 7, "data": {"height": 64}}"#).unwrap();
+        let cfg = TrainConfig::load(&p).unwrap();
+        let mut want = TrainConfig { steps: 7, ..TrainConfig::default() };
+        want.data.height = 64;
+        assert_eq!(cfg, want, "unnamed fields keep the stage's defaults, nested ones included");
+        std::fs::write(&p, r#"{"step": 7}"#).unwrap();
+        let e = format!("{:#}", TrainConfig::load(&p).unwrap_err());
+        assert!(e.contains("step") && e.contains("mp.json"), "{e}");
+        // a complete file (the committed MagicPoint's) reads as before
+        let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/magicpoint/config.json");
+        let direct: TrainConfig =
+            serde_json::from_str(&std::fs::read_to_string(&committed).unwrap()).unwrap();
+        assert_eq!(TrainConfig::load(&committed).unwrap(), direct);
     }
 }

@@ -3,11 +3,10 @@
 //! those labels). One JSON document holds every hyperparameter; a config file overrides any field
 //! of a preset (objects merge key by key, everything else replaces), and unknown fields are errors.
 
-use crate::config::TrainConfig;
+use crate::config::{apply_overrides, load_overrides, TrainConfig};
 use crate::superpoint::config::{SuperPointConfig, ValidationConfig};
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 use std::path::Path;
 
 /// The adaptation stage (`docs/conventions.md` §7): `num` mappings per image (identity included), probability maps
@@ -107,21 +106,12 @@ impl PipelineConfig {
 
     /// `preset` with the fields of the JSON document `overrides` (named `source` in errors) applied.
     pub fn with_overrides(preset: Preset, overrides: &str, source: &str) -> Result<Self> {
-        let patch: Value =
-            serde_json::from_str(overrides).with_context(|| format!("parsing config {source}"))?;
-        ensure!(patch.is_object(), "config {source}: expected a JSON object");
-        let mut v = serde_json::to_value(Self::preset(preset))?;
-        merge(&mut v, patch);
-        let cfg: PipelineConfig = serde_json::from_value(v).with_context(|| format!("config {source}"))?;
-        cfg.validate().with_context(|| format!("config {source}"))?;
-        Ok(cfg)
+        apply_overrides(&Self::preset(preset), overrides, source, Self::validate)
     }
 
     /// [`Self::with_overrides`] from a file.
     pub fn load(preset: Preset, path: &Path) -> Result<Self> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
-        Self::with_overrides(preset, &text, &path.display().to_string())
+        load_overrides(&Self::preset(preset), path, Self::validate)
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -134,23 +124,6 @@ impl PipelineConfig {
         self.magicpoint.validate().context("magicpoint")?;
         self.superpoint.validate().context("superpoint")?;
         Ok(())
-    }
-}
-
-/// Merge `patch` into `base`: objects key by key (recursively), any other value replaces.
-fn merge(base: &mut Value, patch: Value) {
-    match (base, patch) {
-        (Value::Object(b), Value::Object(p)) => {
-            for (k, v) in p {
-                match b.get_mut(&k) {
-                    Some(slot) => merge(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (slot, v) => *slot = v,
     }
 }
 
