@@ -29,6 +29,8 @@ pub struct Report {
     pub steps: u64,
     pub batch: usize,
     pub size_hw: [usize; 2],
+    /// The compute precision the run used.
+    pub precision: superpoint_net::Precision,
     pub final_loss: f64,
     /// Mean loss of the last 10 % of the steps.
     pub final_loss_mean: f64,
@@ -71,12 +73,15 @@ fn kernels_channels_last(net: &SuperPointNet) {
 /// evaluation compares with.
 pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions, baselines: Baselines) -> Result<Report> {
     cfg.validate()?;
+    let device = cfg.device.resolve()?;
+    // the run records the precision `auto` resolved to, so a resume elsewhere computes the same
+    let precision = cfg.precision.resolve(device)?;
+    let cfg = &TrainConfig { precision: precision.into(), ..cfg.clone() };
     let state = checkpoint::read_state(run)?;
     let same = |s: &checkpoint::State| TrainConfig { steps: s.config.steps, ..cfg.clone() } == s.config;
     skeleton::check_resume(run, state.as_ref(), opts, same, "the configuration differs")?;
     let cfg = cfg.clone();
     skeleton::start_run(run, &cfg, cfg.threads)?;
-    let device = cfg.device.resolve()?;
     let log_path = run.join("log.jsonl");
     let (mut net, mut adam, start) = match &state {
         Some(s) if opts.resume => {
@@ -99,6 +104,7 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions, baselines: Baselin
             (net, adam, 0)
         }
     };
+    net.set_precision(precision);
     let t0 = Instant::now();
     let mut writer = LogWriter::open(&log_path)?;
     let bar = skeleton::progress_bar(opts, cfg.steps, start, "");
@@ -165,6 +171,7 @@ fn finish(
         steps: cfg.steps,
         batch: cfg.batch,
         size_hw: [cfg.data.height, cfg.data.width],
+        precision: net.precision(),
         final_loss: summary.final_loss,
         final_loss_mean: summary.final_loss_mean,
         train_images_per_s: if train_s > 0.0 { imgs / train_s } else { 0.0 },
