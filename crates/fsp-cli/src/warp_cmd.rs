@@ -3,12 +3,12 @@
 use anyhow::{ensure, Context, Result};
 use clap::Args;
 use datasets::pairs::write_png;
-use fisheye_camera::{io::load_camera, io::write_camera_json, FisheyeCamera};
+use fisheye_camera::{io::load_camera, FisheyeCamera};
 use image::GrayImage;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use warp_lut::lut_set::{write_lut_set, LutSetSpec};
 use warp_lut::preprocess::{grey_f32, preprocess_test_image, round_to_u8};
-use warp_lut::{lut, remap_u8, FisheyeWarp, LutFile, PixelMapBuf, WarpBank, WarpSampling};
+use warp_lut::{remap_u8, FisheyeWarp, PixelMapBuf, WarpBank, WarpSampling};
 
 #[derive(Args)]
 pub struct MakeLutsArgs {
@@ -42,43 +42,31 @@ pub struct MakeLutsArgs {
 }
 
 pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
-    let camera = load_camera(&args.camera)?;
-    let cam = camera.square_resized(args.size).with_context(|| {
-        format!("scaling camera {} to {}×{}", args.camera.display(), args.size, args.size)
-    })?;
-    let sampling = WarpSampling {
-        rotation_deg: [-args.max_rotation_deg, args.max_rotation_deg],
-        translation: [-args.max_translation, args.max_translation],
+    let spec = LutSetSpec {
+        size: args.size,
+        train: args.train,
+        test: args.test,
+        seed: args.seed,
+        sampling: WarpSampling {
+            rotation_deg: [-args.max_rotation_deg, args.max_rotation_deg],
+            translation: [-args.max_translation, args.max_translation],
+        },
     };
-    let (train, test) = WarpBank::sample_train_test(args.seed, args.train, args.test, &sampling)?;
-    let size = [args.size, args.size];
-    for (split, bank) in [("train", &train), ("test", &test)] {
-        let path = lut::lut_path(&args.out, split, size);
-        let t0 = Instant::now();
-        let header = LutFile::build(&path, &cam, bank)?;
+    let set = write_lut_set(&args.camera, &spec, &args.out, &mut |path, bank, header, time| {
         let mib = header.file_len() as f64 / (1 << 20) as f64;
+        let n = args.size;
         eprintln!(
-            "{}: {} warps at {}×{}, {mib:.1} MiB, {:.2} s",
+            "{}: {} warps at {n}×{n}, {mib:.1} MiB, {:.2} s",
             path.display(),
             bank.len(),
-            size[0],
-            size[1],
-            t0.elapsed().as_secs_f64()
+            time.as_secs_f64()
         );
-    }
-    let cam_path = args.out.join(format!("camera_{}x{}.json", size[0], size[1]));
-    let mut extra = serde_json::Map::new();
-    extra.insert("source".into(), args.camera.display().to_string().into());
-    write_camera_json(&cam_path, &cam, &extra)?;
-    // Banks last: their presence marks a complete output directory.
-    for (name, bank) in [("train_bank.json", &train), ("test_bank.json", &test)] {
-        bank.save(&args.out.join(name))?;
-    }
+    })?;
     println!(
         "wrote {} (train {} warps, test {} warps, seed {})",
         args.out.display(),
-        train.len(),
-        test.len(),
+        set.train.len(),
+        set.test.len(),
         args.seed
     );
     Ok(())
@@ -189,6 +177,8 @@ pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fisheye_camera::io::write_camera_json;
+    use warp_lut::LutFile;
 
     fn camera_file(dir: &Path) -> PathBuf {
         let cam = FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966]).unwrap();

@@ -23,6 +23,7 @@ mod fingerprint;
 mod fisheye_warp;
 mod homography;
 pub mod lut;
+pub mod lut_set;
 mod mapping;
 mod mask;
 mod par_blocks;
