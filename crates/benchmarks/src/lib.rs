@@ -11,12 +11,12 @@
 //! - [`Progress`]: how a caller follows the run (the library draws no progress bar).
 //!
 //! ```no_run
-//! use benchmarks::{eval_robotcar, Execution, FisheyeSource, Methods, RobotcarData, RobotcarInputs, RobotcarProtocol, Quiet};
+//! use benchmarks::{eval_robotcar, Execution, FisheyeSource, Methods, RobotcarData, RobotcarInputs, RobotcarProtocol};
 //! # fn main() -> anyhow::Result<()> {
 //! let protocol = RobotcarProtocol { count: 20, ..Default::default() };
 //! let methods = Methods::parse(&["fast".into(), "sift".into()], Default::default())?;
-//! let inputs = RobotcarInputs { source: FisheyeSource::Sample, test_bank: None, train_bank: None, export_pairs: None };
-//! let data = RobotcarData::open(&inputs, &protocol, &Quiet)?;
+//! let inputs = RobotcarInputs { source: FisheyeSource::FisheyeSet, test_bank: None, train_bank: None, export_pairs: None };
+//! let data = RobotcarData::open(&inputs, &protocol)?;
 //! let report = eval_robotcar(&protocol, &methods, &data, &Execution::default())?;
 //! report.write(std::path::Path::new("report"))?;
 //! println!("{}", report.markdown);

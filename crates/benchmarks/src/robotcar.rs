@@ -2,11 +2,9 @@
 //! test pairs made from RobotCar, any fisheye image folder, or the embedded sample set
 //! (`docs/conventions.md` §6, pairs as in §7).
 
-use crate::engine::{
-    col, evaluate, repeatability_table, sample_paths, size_of, EvalPair, Measure, Outcome, Session, Task,
-};
+use crate::engine::{col, evaluate, repeatability_table, size_of, EvalPair, Measure, Outcome, Session, Task};
 use crate::method::Methods;
-use crate::progress::{Execution, Progress};
+use crate::progress::Execution;
 use crate::report::{markdown_table, BenchReport, ResultRecord};
 use anyhow::{Context, Result};
 use datasets::pairs::{make_pairs, plan, TestPair};
@@ -62,8 +60,8 @@ pub enum FisheyeSource {
     Robotcar { images: PathBuf, models: PathBuf, camera: String },
     /// Any folder of fisheye images with a camera file (ours or WoodScape's).
     Images { images: PathBuf, camera: PathBuf },
-    /// The embedded RobotCar-layout sample set (built into the cache).
-    Sample,
+    /// The test split of the fisheye set in the cache (built on first use): the default.
+    FisheyeSet,
 }
 
 /// The inputs of `eval-robotcar` besides the protocol.
@@ -90,11 +88,7 @@ pub struct RobotcarData {
 
 impl RobotcarData {
     /// Open the folder and the banks, checking that the test bank is disjoint from the training bank.
-    pub fn open(
-        inputs: &RobotcarInputs,
-        protocol: &RobotcarProtocol,
-        progress: &dyn Progress,
-    ) -> Result<Self> {
+    pub fn open(inputs: &RobotcarInputs, protocol: &RobotcarProtocol) -> Result<Self> {
         let (folder, images, sample) = match &inputs.source {
             FisheyeSource::Robotcar { images, models, camera } => (
                 FisheyeFolder::robotcar(images, models, camera)?,
@@ -106,13 +100,9 @@ impl RobotcarData {
                 images.clone(),
                 datasets::samples::is_sample_data(images),
             ),
-            FisheyeSource::Sample => {
-                let p = sample_paths(protocol.seed, progress)?;
-                (
-                    FisheyeFolder::robotcar(&p.robotcar_images, &p.robotcar_models, p.robotcar_camera)?,
-                    p.robotcar_images,
-                    true,
-                )
+            FisheyeSource::FisheyeSet => {
+                let test = datasets::fisheye_set::ensure_default()?.test;
+                (test.folder()?, test.images, true)
             }
         };
         let test_bank = match &inputs.test_bank {

@@ -82,6 +82,7 @@ pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
 #[derive(Args)]
 pub struct EvalRobotcarArgs {
     /// Folder of RobotCar raw Bayer (RGGB) PNGs of one camera. Needs --models and --camera NAME.
+    /// Default (neither this nor --images): the test split of the fisheye set in the cache.
     #[arg(long, requires = "models")]
     pub robotcar: Option<PathBuf>,
     /// The RobotCar SDK `models/` folder (intrinsics + distortion LUT); the camera model is fitted to it.
@@ -146,7 +147,7 @@ impl EvalRobotcarArgs {
                     .map(PathBuf::from)
                     .context("--images needs --camera CAMERA_FILE")?,
             },
-            (None, None) => FisheyeSource::Sample,
+            (None, None) => FisheyeSource::FisheyeSet,
         };
         Ok(RobotcarInputs {
             source,
@@ -161,7 +162,7 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
     let c = &args.common;
     let bars = Bars::default();
     let protocol = args.protocol();
-    let data = RobotcarData::open(&args.inputs()?, &protocol, &bars)?;
+    let data = RobotcarData::open(&args.inputs()?, &protocol)?;
     let methods = Methods::parse(&c.methods, c.device)?;
     let report = benchmarks::eval_robotcar(&protocol, &methods, &data, &execution(c, &bars))?;
     publish(&report, &c.out)

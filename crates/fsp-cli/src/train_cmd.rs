@@ -44,7 +44,8 @@ pub struct TrainArgs {
     /// fisheye = FisheyeSuperPoint (fisheye adaptation and pairs), homographic = the SuperPoint baseline.
     #[arg(long, value_enum)]
     pub mode: Option<Mode>,
-    /// Folder of training images (default: the embedded RobotCar-layout sample images).
+    /// Folder of training images (default: the train split of the fisheye set in the cache, built on
+    /// first use; its validation split is then the held-out set).
     #[arg(long)]
     pub images: Option<PathBuf>,
     #[command(flatten)]
@@ -107,6 +108,7 @@ impl TrainArgs {
             config,
             folder: ImageFolder {
                 images: self.images,
+                demo_set: self.preset == PresetArg::Demo,
                 bayer: self.folder.bayer,
                 every: self.folder.every,
                 camera: self.folder.camera,

@@ -54,7 +54,7 @@ fn request(
     Ok(TrainRequest {
         stage: Stage::All,
         config: pipeline_config(Preset::Demo, cfg.overrides.as_deref(), Some(mode), cfg.device)?,
-        folder: ImageFolder { every: 1, ..Default::default() },
+        folder: ImageFolder { every: 1, demo_set: true, ..Default::default() },
         out,
         resume: cfg.resume,
         device: cfg.device,
@@ -105,13 +105,18 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
     progress.note("== 3/4 eval-robotcar");
     let robotcar = out.join("eval-robotcar");
     let protocol = RobotcarProtocol::default();
+    let test = datasets::fisheye_set::ensure_demo()?.test;
     let inputs = RobotcarInputs {
-        source: FisheyeSource::Sample,
+        source: FisheyeSource::Robotcar {
+            images: test.images.clone(),
+            models: test.models.clone().context("--robotcar needs --models")?,
+            camera: datasets::samples::robotcar_set::CAMERA_NAME.into(),
+        },
         test_bank: None,
         train_bank: Some(out.join("fisheye").join("train_bank.json")),
         export_pairs: None,
     };
-    let data = RobotcarData::open(&inputs, &protocol, progress)?;
+    let data = RobotcarData::open(&inputs, &protocol)?;
     let methods = Methods::parse(&specs, cfg.device)?;
     let rc_report = benchmarks::eval_robotcar(&protocol, &methods, &data, &exec)?;
     publish(&rc_report, &robotcar, progress)?;

@@ -12,7 +12,7 @@ use crate::adapt::{adapt_images, AdaptJob, AdaptTiming, Shard};
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
 use datasets::robotcar::{even_sample, list_images, load_base_images, ImageKind};
-use datasets::samples::{self, SampleConfig};
+use datasets::{fisheye_set, samples};
 use fisheye_camera::FisheyeCamera;
 use serde::Serialize;
 use serde_json::json;
@@ -62,8 +62,11 @@ pub fn pipeline_config(
 /// How to read the training images.
 #[derive(Clone, Debug, Default)]
 pub struct ImageFolder {
-    /// The folder (`None`: the embedded RobotCar-layout sample images).
+    /// The folder (`None`: the train split of the fisheye set in the cache, built on first use; its
+    /// validation split is then the held-out set).
     pub images: Option<PathBuf>,
+    /// Without `images`: the small demo fisheye set instead of the default one.
+    pub demo_set: bool,
     /// Raw Bayer RGGB mosaics (RobotCar): demosaic first.
     pub bayer: bool,
     /// Train on every N-th image of the sorted folder; the others are held out for validation.
@@ -141,19 +144,20 @@ struct Run<'a> {
 fn data(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainData> {
     let (f, cfg) = (&req.folder, &req.config);
     ensure!(f.every >= 1, "--every must be ≥ 1");
+    let mut validation = None;
     let (folder, kind, camera_file, sample) = match &f.images {
         Some(dir) => {
             let kind = if f.bayer { ImageKind::BayerRggb } else { ImageKind::Plain };
             (dir.clone(), kind, f.camera.clone(), samples::is_sample_data(dir))
         }
         None => {
-            let root = samples::default_root();
+            let set = if f.demo_set { fisheye_set::ensure_demo()? } else { fisheye_set::ensure_default()? };
             progress.note(&format!(
-                "no --images given: training on the embedded sample images in {}",
-                root.display()
+                "no --images given: training on the fisheye set's train split {}",
+                set.train.images.display()
             ));
-            let (p, _) = samples::ensure(&root, &SampleConfig::new(0))?;
-            (p.robotcar_images, ImageKind::BayerRggb, Some(f.camera.clone().unwrap_or(p.camera)), true)
+            validation = Some(set.validation.list()?);
+            (set.train.images, set.train.kind, Some(f.camera.clone().unwrap_or(set.train.camera)), true)
         }
     };
     let camera = match camera_file {
@@ -165,7 +169,8 @@ fn data(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainData> {
     }
     let all = list_images(&folder)?;
     let selected: Vec<PathBuf> = all.iter().step_by(f.every).cloned().collect();
-    let held_out: Vec<PathBuf> = all.iter().filter(|p| !selected.contains(p)).cloned().collect();
+    let held_out: Vec<PathBuf> =
+        validation.unwrap_or_else(|| all.iter().filter(|p| !selected.contains(p)).cloned().collect());
     // every training image is checked before anything trains
     let train = screen_images(&selected, kind, cfg.superpoint.size, req.skip_bad)?;
     Ok(TrainData { train, held_out, folder, kind, camera, sample })
