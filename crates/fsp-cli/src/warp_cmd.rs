@@ -1,18 +1,18 @@
-//! make-luts, warp-image, warp-figure: random Euclidean fisheye warps (SPEC §4).
+//! make-luts, warp-image, warp-figure: random Euclidean fisheye warps (`docs/conventions.md` §4).
 
 use anyhow::{ensure, Context, Result};
 use clap::Args;
 use datasets::pairs::write_png;
-use fisheye_camera::{io::load_camera, io::write_camera_json, FisheyeCamera};
-use image::{GrayImage, Luma};
+use fisheye_camera::{io::load_camera, FisheyeCamera};
+use image::GrayImage;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use warp_lut::lut_set::{write_lut_set, LutSetSpec};
 use warp_lut::preprocess::{grey_f32, preprocess_test_image, round_to_u8};
-use warp_lut::{lut, remap_u8, FisheyeWarp, LutFile, Mask, PixelMapBuf, WarpBank, WarpSampling};
+use warp_lut::{remap_u8, FisheyeWarp, PixelMapBuf, WarpBank, WarpSampling};
 
 #[derive(Args)]
 pub struct MakeLutsArgs {
-    /// Camera file: the project's camera JSON (SPEC §2) or a WoodScape calibration JSON (auto-detected).
+    /// Camera file: the project's camera JSON (docs/formats.md §1) or a WoodScape calibration JSON (auto-detected).
     #[arg(long)]
     pub camera: PathBuf,
     /// Side N of the square images the LUTs are for: the camera is centre-cropped to a square
@@ -36,49 +36,37 @@ pub struct MakeLutsArgs {
     pub max_translation: f64,
     /// Output directory. Writes train_NxN.lut and test_NxN.lut (binary LUT files, format in the
     /// warp-lut crate's `lut` module), camera_NxN.json (the camera at N×N), then train_bank.json
-    /// and test_bank.json (SPEC §4) last.
+    /// and test_bank.json (docs/formats.md §4) last.
     #[arg(long)]
     pub out: PathBuf,
 }
 
 pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
-    let camera = load_camera(&args.camera)?;
-    let cam = camera.square_resized(args.size).with_context(|| {
-        format!("scaling camera {} to {}×{}", args.camera.display(), args.size, args.size)
-    })?;
-    let sampling = WarpSampling {
-        rotation_deg: [-args.max_rotation_deg, args.max_rotation_deg],
-        translation: [-args.max_translation, args.max_translation],
+    let spec = LutSetSpec {
+        size: args.size,
+        train: args.train,
+        test: args.test,
+        seed: args.seed,
+        sampling: WarpSampling {
+            rotation_deg: [-args.max_rotation_deg, args.max_rotation_deg],
+            translation: [-args.max_translation, args.max_translation],
+        },
     };
-    let (train, test) = WarpBank::sample_train_test(args.seed, args.train, args.test, &sampling)?;
-    let size = [args.size, args.size];
-    for (split, bank) in [("train", &train), ("test", &test)] {
-        let path = lut::lut_path(&args.out, split, size);
-        let t0 = Instant::now();
-        let header = LutFile::build(&path, &cam, bank)?;
+    let set = write_lut_set(&args.camera, &spec, &args.out, &mut |path, bank, header, time| {
         let mib = header.file_len() as f64 / (1 << 20) as f64;
+        let n = args.size;
         eprintln!(
-            "{}: {} warps at {}×{}, {mib:.1} MiB, {:.2} s",
+            "{}: {} warps at {n}×{n}, {mib:.1} MiB, {:.2} s",
             path.display(),
             bank.len(),
-            size[0],
-            size[1],
-            t0.elapsed().as_secs_f64()
+            time.as_secs_f64()
         );
-    }
-    let cam_path = args.out.join(format!("camera_{}x{}.json", size[0], size[1]));
-    let mut extra = serde_json::Map::new();
-    extra.insert("source".into(), args.camera.display().to_string().into());
-    write_camera_json(&cam_path, &cam, &extra)?;
-    // Banks last: their presence marks a complete output directory.
-    for (name, bank) in [("train_bank.json", &train), ("test_bank.json", &test)] {
-        bank.save(&args.out.join(name))?;
-    }
+    })?;
     println!(
         "wrote {} (train {} warps, test {} warps, seed {})",
         args.out.display(),
-        train.len(),
-        test.len(),
+        set.train.len(),
+        set.test.len(),
         args.seed
     );
     Ok(())
@@ -90,7 +78,7 @@ pub struct WarpInputArgs {
     /// Camera file of the input image as given (the project's camera JSON or a WoodScape calibration).
     #[arg(long)]
     pub camera: PathBuf,
-    /// Warp bank JSON (SPEC §4), e.g. the train_bank.json or test_bank.json of make-luts.
+    /// Warp bank JSON (docs/formats.md §4), e.g. the train_bank.json or test_bank.json of make-luts.
     #[arg(long)]
     pub bank: PathBuf,
     /// Index of the warp in the bank (0-based).
@@ -100,7 +88,7 @@ pub struct WarpInputArgs {
     #[arg(long)]
     pub image: PathBuf,
     /// Work at N×N: the image is centre-cropped to a square (offset floor((W−H)/2) along the longer
-    /// side), area-downscaled to N×N and rounded to 8 bits (SPEC §9), and the camera is cropped and
+    /// side), area-downscaled to N×N and rounded to 8 bits (`docs/conventions.md` §8), and the camera is cropped and
     /// scaled with it. Without --size the image is used at its own size, which must be the camera's.
     #[arg(long)]
     pub size: Option<u32>,
@@ -151,7 +139,7 @@ pub struct WarpImageArgs {
     #[command(flatten)]
     pub input: WarpInputArgs,
     /// Output PNG: the warped grey image I'(x') = round(bilinear(I, F⁻¹(x'))), zero where F⁻¹ is
-    /// undefined or outside the image (not multiplied by the mask, SPEC §9).
+    /// undefined or outside the image (not multiplied by the mask, `docs/conventions.md` §8).
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -175,48 +163,9 @@ pub struct WarpFigureArgs {
     pub out: PathBuf,
 }
 
-/// The four panels of Figure 3 and the mean |difference| inside the mask.
-fn figure_panels(grey: &GrayImage, warp: &FisheyeWarp) -> ([GrayImage; 4], f64) {
-    let warped = remap_u8(grey, PixelMapBuf::warp_map(warp).view());
-    let unwarped = remap_u8(&warped, PixelMapBuf::unwarp_map(warp).view());
-    let mask = Mask::unwarped(warp);
-    let (mut sum, mut n) = (0u64, 0u64);
-    let diff = GrayImage::from_fn(grey.width(), grey.height(), |x, y| {
-        if !mask.get(x, y) {
-            return Luma([0]);
-        }
-        let d = grey.get_pixel(x, y)[0].abs_diff(unwarped.get_pixel(x, y)[0]);
-        sum += d as u64;
-        n += 1;
-        Luma([d])
-    });
-    let mean = if n == 0 { f64::NAN } else { sum as f64 / n as f64 };
-    ([grey.clone(), warped, unwarped, diff], mean)
-}
-
-/// Panels side by side with `gap` white columns between them.
-fn concat_horizontal(panels: &[GrayImage], gap: u32) -> GrayImage {
-    let h = panels.iter().map(|p| p.height()).max().unwrap_or(0);
-    let w = panels.iter().map(|p| p.width()).sum::<u32>() + gap * panels.len().saturating_sub(1) as u32;
-    let mut out = GrayImage::from_pixel(w, h, Luma([255]));
-    let mut x0 = 0;
-    for p in panels {
-        image::imageops::replace(&mut out, p, x0 as i64, 0);
-        x0 += p.width() + gap;
-    }
-    out
-}
-
-/// The paper's Figure 3 as one image (original | warped | unwarped | |difference|) and the mean
-/// |original − unwarped| inside the mask, grey levels.
-pub fn figure3(grey: &GrayImage, warp: &FisheyeWarp) -> (GrayImage, f64) {
-    let (panels, mean) = figure_panels(grey, warp);
-    (concat_horizontal(&panels, 4), mean)
-}
-
 pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
-    let (figure, mean) = figure3(&grey, &warp);
+    let (figure, mean) = warp_lut::figure::figure3(&grey, &warp);
     write_png(&args.out, &figure)?;
     println!(
         "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
@@ -228,6 +177,8 @@ pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fisheye_camera::io::write_camera_json;
+    use warp_lut::LutFile;
 
     fn camera_file(dir: &Path) -> PathBuf {
         let cam = FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966]).unwrap();
@@ -309,19 +260,5 @@ mod tests {
         args.image = dir.path().join("missing.png");
         let e = format!("{:#}", warp_image(WarpImageArgs { input: args, out }).unwrap_err());
         assert!(e.contains("missing.png"), "{e}");
-    }
-
-    #[test]
-    fn figure_of_identity_warp_has_zero_difference() {
-        let cam = FisheyeCamera::new(&[20.0], [15.5, 15.5], 1.0, [32, 32]).unwrap();
-        let warp = FisheyeWarp::new(cam, warp_lut::WarpParams::IDENTITY).unwrap();
-        let grey = GrayImage::from_fn(32, 32, |x, y| Luma([(x * 5 + y * 3) as u8]));
-        let (panels, mean) = figure_panels(&grey, &warp);
-        assert_eq!(panels[1], grey);
-        assert_eq!(panels[2], grey);
-        assert_eq!(mean, 0.0);
-        let fig = concat_horizontal(&panels, 4);
-        assert_eq!(fig.get_pixel(33, 0)[0], 255, "gap is white");
-        assert_eq!(*fig.get_pixel(36 + 3, 2), *grey.get_pixel(3, 2));
     }
 }

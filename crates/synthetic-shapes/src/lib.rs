@@ -4,13 +4,23 @@
 //! each with its ground-truth interest points (junctions and corners only).
 //!
 //! - Images are grey `f32` in `[0, 1]`, `width × height` (the command line writes sizes as `H×W`, as
-//!   the SuperPoint paper does). Points are `[x, y]` pixels, pixel centres at integers (SPEC §1),
+//!   the SuperPoint paper does). Points are `[x, y]` pixels, pixel centres at integers (`docs/conventions.md` §1),
 //!   always inside the image.
 //! - Deterministic: image `index` of seed `seed` depends on nothing else (its random streams are
 //!   derived from `(seed, index)`), so parallel generation equals sequential generation.
 //! - Optional photometric and homographic augmentation ([`photometric`], [`homographic`]), both
 //!   serde-configurable; they draw from their own streams, so enabling them does not change the
 //!   underlying shape.
+//!
+//! ```
+//! use synthetic_shapes::{generate, GeneratorConfig};
+//! # fn main() -> anyhow::Result<()> {
+//! let cfg = GeneratorConfig::default();
+//! let sample = generate(&cfg, 0, 7)?;
+//! assert_eq!(sample, generate(&cfg, 0, 7)?, "image 7 of seed 0 is always the same");
+//! assert!(sample.keypoints.iter().all(|p| p[0] >= -0.5 && p[0] < sample.image.width() as f32 - 0.5));
+//! # Ok(()) }
+//! ```
 
 pub mod background;
 pub mod canvas;
@@ -134,7 +144,7 @@ impl GeneratorConfig {
 pub struct Sample {
     /// Grey levels in `[0, 1]`.
     pub image: GrayF32,
-    /// Ground-truth interest points `[x, y]` (pixels, SPEC §1), inside the image.
+    /// Ground-truth interest points `[x, y]` (pixels, `docs/conventions.md` §1), inside the image.
     pub keypoints: Vec<[f32; 2]>,
     pub kind: ShapeKind,
     /// With homographic augmentation: `true` where the pixel comes from inside the original image

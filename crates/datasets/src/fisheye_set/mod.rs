@@ -7,7 +7,7 @@
 //! <root>/fsp-fisheye-set.json                marker: builder version, configuration, photographs
 //! <root>/<split>/manifest.json               sources (package, version, licence, file, SHA-256),
 //!                                            camera, and every picture with its scene seed
-//! <root>/<split>/camera.json                 the camera at the split's size (SPEC §2)
+//! <root>/<split>/camera.json                 the camera at the split's size (`docs/formats.md` §1)
 //! <root>/<split>/images/<nnnnn>.png          grey pictures, or, for a Bayer split, RobotCar's layout:
 //! <root>/<split>/mono_left/<timestamp>.png   raw RGGB mosaics and
 //! <root>/<split>/models/                     the SDK camera model (intrinsics + distortion LUT)

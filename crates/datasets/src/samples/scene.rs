@@ -2,7 +2,7 @@
 //! canyons carrying photographs and procedural textures, under a sky, seen from a random pose with
 //! a random exposure, white balance, vignetting and sensor noise.
 //!
-//! World frame as the camera frame at rest (SPEC §1): x right, y down, z forward; lengths in
+//! World frame as the camera frame at rest (`docs/conventions.md` §1): x right, y down, z forward; lengths in
 //! metres. Everything a picture depends on comes from one seed ([`SceneParams::random`]), so a
 //! picture is a pure function of (seed, textures, camera); rendering is single-threaded per
 //! picture so that many pictures render in parallel without any shared state.
