@@ -309,6 +309,16 @@ impl Session {
             md.push_str("**Ran on the embedded sample data**, not on the real dataset: the numbers test the pipeline, they are not the paper's.\n\n");
         }
         md.push_str(&tables(&results));
+        if let Some(nets) = config.get("networks").and_then(|v| v.as_object()).filter(|m| !m.is_empty()) {
+            let list: Vec<String> = nets
+                .iter()
+                .map(|(name, v)| {
+                    let s = |k: &str| v[k].as_str().unwrap_or("?").to_string();
+                    format!("{name} = {} ({}, {})", s("weights"), s("precision"), s("device"))
+                })
+                .collect();
+            md.push_str(&format!("\nNetworks: {}.\n", list.join("; ")));
+        }
         md.push_str(&format!(
             "\nDetection took {:.1} s, the evaluation machinery (loading, warping, NMS, metrics) {:.1} s ({:.1} % of detection).\n",
             timing["detection_s"],

@@ -143,6 +143,7 @@ pub fn bench_hpatches(
         "hpatches": data.root,
         "sequences": data.sequences.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
         "methods": methods.specs(),
+        "networks": methods.networks(),
         "eps": p.eps,
         "seed": p.seed,
         "repeatability": {"size": p.rep_size, "nms": p.rep_nms, "k": p.rep_k},

@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use image::GrayImage;
 use keypoints::{feature_file, select_points, Detections, Detector};
 use std::path::{Path, PathBuf};
-use superpoint_net::{DeviceChoice, InferenceNet, LayoutChoice, SuperPointDetector};
+use superpoint_net::{Compute, ComputeChoice, InferenceNet, LayoutChoice, SuperPointDetector};
 
 /// The syntax of one method entry, for help texts.
 pub const METHODS_HELP: &str =
@@ -17,8 +17,9 @@ or uint8 bits; reported as the folder's name)";
 
 /// One evaluated method.
 pub enum Method {
-    /// Computes detections itself.
-    Detector { name: String, detector: Box<dyn Detector> },
+    /// Computes detections itself; `network` = the weights file and where and in which precision
+    /// the network runs (`None` for classical methods).
+    Detector { name: String, detector: Box<dyn Detector>, network: Option<(PathBuf, Compute)> },
     /// Reads detections computed elsewhere, one feature file per image key
     /// (`docs/formats.md` §2).
     Features { name: String, dir: PathBuf },
@@ -27,16 +28,21 @@ pub enum Method {
 impl Method {
     /// A classical baseline by name (`fast`, `harris`, `shi`, `sift`, `orb`).
     pub fn classical(name: &str) -> Result<Method> {
-        Ok(Method::Detector { name: name.to_string(), detector: cv_baselines::baseline(name)? })
+        Ok(Method::Detector {
+            name: name.to_string(),
+            detector: cv_baselines::baseline(name)?,
+            network: None,
+        })
     }
 
-    /// A network from safetensors weights (either layout), reported as `name`.
-    pub fn network(name: &str, weights: &Path, device: DeviceChoice) -> Result<Method> {
-        let net = InferenceNet::load(weights, LayoutChoice::Auto, device.resolve()?)
+    /// A network from safetensors weights (either layout), reported as `name`, run on `compute`.
+    pub fn network(name: &str, weights: &Path, compute: Compute) -> Result<Method> {
+        let net = InferenceNet::load_for(weights, LayoutChoice::Auto, compute)
             .with_context(|| format!("loading weights of method {name}"))?;
         Ok(Method::Detector {
             name: name.to_string(),
             detector: Box::new(SuperPointDetector::new(name, net)),
+            network: Some((weights.to_path_buf(), compute)),
         })
     }
 
@@ -67,7 +73,7 @@ impl Method {
     /// top `k`.
     pub fn detect(&self, image: &GrayImage, key: &str, nms: u32, k: usize) -> Result<Detections> {
         match self {
-            Method::Detector { detector, name } => {
+            Method::Detector { detector, name, .. } => {
                 detector.detect(image, nms, k).with_context(|| format!("method {name} on image {key}"))
             }
             Method::Features { dir, .. } => {
@@ -88,13 +94,21 @@ pub struct Methods {
 impl Methods {
     /// Parse method entries: a classical name, `NAME=WEIGHTS.safetensors` or `features=DIR`
     /// ([`METHODS_HELP`]). Names must be unique.
-    pub fn parse(specs: &[String], device: DeviceChoice) -> Result<Methods> {
+    pub fn parse(specs: &[String], compute: ComputeChoice) -> Result<Methods> {
         let mut list: Vec<Method> = Vec::new();
+        // resolved once, and only when a network is listed (classical runs need no libtorch device)
+        let mut resolved = None;
         for spec in specs.iter().map(|s| s.trim()).filter(|s| !s.is_empty()) {
             let method = match spec.split_once('=') {
                 None => Method::classical(spec)?,
                 Some(("features", dir)) => Method::features(Path::new(dir))?,
-                Some((name, weights)) => Method::network(name, Path::new(weights), device)?,
+                Some((name, weights)) => {
+                    let c = match resolved {
+                        Some(c) => c,
+                        None => *resolved.insert(compute.resolve()?),
+                    };
+                    Method::network(name, Path::new(weights), c)?
+                }
             };
             if list.iter().any(|m| m.name() == method.name()) {
                 bail!("method name {:?} is given twice in --methods", method.name());
@@ -110,6 +124,24 @@ impl Methods {
     /// The entries as given.
     pub fn specs(&self) -> &[String] {
         &self.specs
+    }
+
+    /// The network methods: name → weights, device and precision (recorded in every report).
+    pub fn networks(&self) -> serde_json::Value {
+        let mut m = serde_json::Map::new();
+        for method in &self.list {
+            if let Method::Detector { name, network: Some((weights, c)), .. } = method {
+                m.insert(
+                    name.clone(),
+                    serde_json::json!({
+                        "weights": weights,
+                        "device": format!("{:?}", c.device).to_lowercase(),
+                        "precision": c.precision,
+                    }),
+                );
+            }
+        }
+        serde_json::Value::Object(m)
     }
 
     pub fn iter(&self) -> std::slice::Iter<'_, Method> {

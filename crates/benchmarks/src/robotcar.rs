@@ -210,6 +210,7 @@ pub fn eval_robotcar(
         "test_bank": {"path": data.inputs.test_bank, "seed": data.test_bank.seed, "warps": data.test_bank.len()},
         "train_bank": data.inputs.train_bank,
         "methods": methods.specs(),
+        "networks": methods.networks(),
         "eps": p.eps,
         "seed": p.seed,
         "repeatability": {"size": [p.rep_side, p.rep_side], "nms": p.rep_nms, "k": p.rep_k},

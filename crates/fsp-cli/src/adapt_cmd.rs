@@ -1,13 +1,13 @@
 //! `adapt`: fisheye or homographic adaptation of a folder of images with a detector's weights —
 //! flags → `pipeline::adapt::AdaptJob`.
 
+use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use anyhow::{ensure, Result};
 use clap::{Args, ValueEnum};
 use datasets::robotcar::{list_images, ImageKind};
 use pipeline::adapt::{adapt_images, AdaptJob, Shard};
 use std::path::PathBuf;
-use superpoint_net::DeviceChoice;
 use training::pipeline::AdaptStageConfig;
 use training::superpoint::WarpMode;
 
@@ -89,10 +89,12 @@ pub struct AdaptArgs {
     /// Box-NMS side (px) of the labels.
     #[arg(long, default_value_t = 4)]
     pub nms: u32,
+    /// Seed of the homographies and of the bank subsets chosen per image.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    #[arg(long, default_value = "auto")]
-    pub device: DeviceChoice,
+    /// Device and precision of the detector.
+    #[command(flatten)]
+    pub compute: ComputeArgs,
 }
 
 impl Mode {
@@ -124,8 +126,9 @@ pub fn run_adapt(args: AdaptArgs) -> Result<()> {
             threshold: args.threshold,
             nms: args.nms,
             seed: args.seed,
+            precision: args.compute.precision.unwrap_or_default(),
         },
-        device: args.device,
+        device: args.compute.device,
     };
     adapt_images(&job, &Bars::default()).map(|_| ())
 }

@@ -1,6 +1,7 @@
 //! `bench-hpatches` and `eval-robotcar`: flags → the `benchmarks` library's protocol, methods and
 //! data; the report is written and printed here.
 
+use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use crate::size::parse_wxh_16;
 use anyhow::{Context, Result};
@@ -10,7 +11,6 @@ use benchmarks::{
 };
 use clap::Args;
 use std::path::{Path, PathBuf};
-use superpoint_net::DeviceChoice;
 
 /// Options shared by both benchmarks.
 #[derive(Args, Clone)]
@@ -23,9 +23,9 @@ pub struct CommonArgs {
     /// Report directory: report.json, report.md, pairs.csv and figures (written at the end, atomically).
     #[arg(long)]
     pub out: PathBuf,
-    /// Device for network methods: auto (CUDA when available), cpu or cuda.
-    #[arg(long, default_value = "auto")]
-    pub device: DeviceChoice,
+    /// Device and precision of the network methods.
+    #[command(flatten)]
+    pub compute: ComputeArgs,
     /// Worker threads for the evaluation (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -74,7 +74,7 @@ pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
     let c = &args.common;
     let bars = Bars::default();
     let data = HpatchesData::open(args.hpatches.as_deref(), args.max_sequences, c.seed, &bars)?;
-    let methods = Methods::parse(&c.methods, c.device)?;
+    let methods = Methods::parse(&c.methods, c.compute.choice())?;
     let report = benchmarks::bench_hpatches(&args.protocol(), &methods, &data, &execution(c, &bars))?;
     publish(&report, &c.out)
 }
@@ -162,7 +162,7 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
     let bars = Bars::default();
     let protocol = args.protocol();
     let data = RobotcarData::open(&args.inputs()?, &protocol, &bars)?;
-    let methods = Methods::parse(&c.methods, c.device)?;
+    let methods = Methods::parse(&c.methods, c.compute.choice())?;
     let report = benchmarks::eval_robotcar(&protocol, &methods, &data, &execution(c, &bars))?;
     publish(&report, &c.out)
 }

@@ -2,12 +2,12 @@
 //! `pipeline::demo`): both training modes, then `eval-robotcar` and `bench-hpatches` comparing them
 //! with the classical methods.
 
+use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use anyhow::Result;
 use clap::Args;
 use pipeline::demo::DemoConfig;
 use std::path::{Path, PathBuf};
-use superpoint_net::DeviceChoice;
 
 /// The project's CPU-trained MagicPoint (`data/magicpoint/`), found from the source tree.
 const DEFAULT_MAGICPOINT: &str =
@@ -28,8 +28,9 @@ pub struct DemoArgs {
     /// Continue an interrupted demo in `--out`.
     #[arg(long)]
     pub resume: bool,
-    #[arg(long, default_value = "auto")]
-    pub device: DeviceChoice,
+    /// Device and precision of every network (training, adaptation, evaluation).
+    #[command(flatten)]
+    pub compute: ComputeArgs,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
@@ -45,7 +46,7 @@ pub fn demo(args: DemoArgs) -> Result<()> {
         overrides: args.config,
         magicpoint,
         resume: args.resume,
-        device: args.device,
+        compute: args.compute.choice(),
         quiet: args.quiet,
         command: std::env::args().collect(),
     };

@@ -5,6 +5,7 @@
 mod adapt_cmd;
 mod bench_cmd;
 mod camera_cmd;
+mod compute_args;
 mod demo_cmd;
 mod net_cmd;
 mod progress;

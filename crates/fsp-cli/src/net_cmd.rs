@@ -3,6 +3,7 @@
 //! Keypoints are always reported in the pixels of the input image (`docs/conventions.md` §1), whatever `--size`
 //! resized it to and however it was padded to a multiple of 8.
 
+use crate::compute_args::ComputeArgs;
 use crate::size::parse_wxh_8;
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
@@ -13,7 +14,7 @@ use keypoints::{Descriptors, Detections};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use superpoint_net::detector::DenseResult;
-use superpoint_net::{DeviceChoice, InferenceNet, LayoutChoice, SizeMode, SuperPointDetector};
+use superpoint_net::{InferenceNet, LayoutChoice, Precision, SizeMode, SuperPointDetector};
 
 /// Options shared by `detect` and `match`.
 #[derive(Args, Clone, Debug)]
@@ -34,9 +35,8 @@ pub struct NetOptions {
     /// Weight layout: auto (from the tensor names), magicleap or rpautrat.
     #[arg(long, default_value = "auto")]
     layout: LayoutChoice,
-    /// auto (CUDA when available, else CPU), cpu or cuda.
-    #[arg(long, default_value = "auto")]
-    device: DeviceChoice,
+    #[command(flatten)]
+    compute: ComputeArgs,
     /// Discard probabilities below this before NMS.
     #[arg(long, default_value_t = 0.001)]
     threshold: f32,
@@ -52,8 +52,7 @@ pub struct NetOptions {
 }
 
 fn build_detector(o: &NetOptions) -> Result<SuperPointDetector> {
-    let device = o.device.resolve()?;
-    let net = InferenceNet::load(&o.weights, o.layout, device)?;
+    let net = InferenceNet::load_for(&o.weights, o.layout, o.compute.choice().resolve()?)?;
     let mut d = SuperPointDetector::new("superpoint", net);
     d.decode.threshold = o.threshold;
     d.decode.border = o.border;
@@ -118,6 +117,8 @@ pub struct DetectArgs {
 struct DetectJson<'a> {
     image: String,
     weights: String,
+    /// The precision the network computed in (`docs/precision.md`).
+    precision: Precision,
     /// `[width, height]` of the input image, the frame of `keypoints`.
     size: [u32; 2],
     /// `[width, height]` the network saw (after `--size`).
@@ -152,6 +153,7 @@ pub fn detect(args: DetectArgs) -> Result<()> {
     let json = DetectJson {
         image: args.image.display().to_string(),
         weights: args.net.weights.display().to_string(),
+        precision: d.precision(),
         size: [input.grey.width(), input.grey.height()],
         net_size: [input.net_input.width(), input.net_input.height()],
         nms: args.net.nms,
@@ -187,7 +189,7 @@ pub fn detect(args: DetectArgs) -> Result<()> {
     if let (Some(path), Some(img)) = (&args.viz, viz) {
         write_png(path, &img)?;
     }
-    eprintln!("{n} keypoints → {} and {}", json_path.display(), npz_path.display());
+    eprintln!("{n} keypoints ({}) → {} and {}", d.precision(), json_path.display(), npz_path.display());
     Ok(())
 }
 
@@ -230,10 +232,11 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
     }
     write_png(&args.out, &canvas)?;
     eprintln!(
-        "{} / {} keypoints, {} mutual matches → {}",
+        "{} / {} keypoints, {} mutual matches ({}) → {}",
         da.len(),
         db.len(),
         matches.len(),
+        d.precision(),
         args.out.display()
     );
     Ok(())
@@ -262,7 +265,7 @@ mod tests {
             nms: 4,
             k: 30,
             layout: LayoutChoice::Auto,
-            device: DeviceChoice::Cpu,
+            compute: ComputeArgs { device: superpoint_net::DeviceChoice::Cpu, precision: None },
             threshold: 0.0,
             border: 4,
             maxpool_nms: false,

@@ -3,12 +3,12 @@
 //! `pipeline::train::TrainRequest`.
 
 use crate::adapt_cmd::{FolderOptions, Mode};
+use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 use pipeline::train::{pipeline_config, ImageFolder, Stage, TrainRequest};
 use std::path::PathBuf;
-use superpoint_net::DeviceChoice;
 use training::pipeline::Preset;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -55,8 +55,9 @@ pub struct TrainArgs {
     /// Continue the run in `--out` (same configuration and data).
     #[arg(long)]
     pub resume: bool,
-    #[arg(long, default_value = "auto")]
-    pub device: DeviceChoice,
+    /// Device and precision of every stage (`--precision` overrides the configuration's).
+    #[command(flatten)]
+    pub compute: ComputeArgs,
     /// MagicPoint weights to start from instead of training MagicPoint (`--stage all`).
     #[arg(long)]
     pub magicpoint: Option<PathBuf>,
@@ -100,7 +101,8 @@ impl TrainArgs {
             self.preset.preset(),
             self.config.as_deref(),
             self.mode.map(Mode::warp_mode),
-            self.device,
+            self.compute.device,
+            self.compute.precision,
         )?;
         Ok(TrainRequest {
             stage: self.stage.stage(),
@@ -113,7 +115,7 @@ impl TrainArgs {
             },
             out: self.out,
             resume: self.resume,
-            device: self.device,
+            device: self.compute.device,
             magicpoint: self.magicpoint,
             weights: self.weights,
             labels: self.labels,

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use superpoint_net::tch::{Kind, Tensor};
-use superpoint_net::{DeviceChoice, InferenceNet, LayoutChoice};
+use superpoint_net::{ComputeChoice, DeviceChoice, InferenceNet, LayoutChoice};
 use training::pipeline::AdaptStageConfig;
 use training::superpoint::WarpMode;
 use warp_lut::{lut, sample_homography, GrayF32, HomographyConfig, LutFile, WarpBank, WarpSampling};
@@ -63,8 +63,13 @@ pub struct AdaptJob {
     pub shard: Shard,
     /// Mappings per image, batch, threshold, label NMS and seed.
     pub params: AdaptStageConfig,
+    /// The detector's device; its precision is `params.precision`.
     pub device: DeviceChoice,
 }
+
+/// The file in a label folder that records how its labels were made (weights, mode, N, seed,
+/// device, precision).
+pub const ADAPTATION_RECORD: &str = "adaptation.json";
 
 /// Seconds of an adaptation run: all of it, and the detector's forward passes.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -149,7 +154,8 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
     let images: Vec<PathBuf> =
         job.images.iter().enumerate().filter(|(i, _)| i % shards == shard).map(|(_, p)| p.clone()).collect();
     let (kind, p) = (job.kind, &job.params);
-    let net = InferenceNet::load(&job.weights, LayoutChoice::Auto, job.device.resolve()?)?;
+    let compute = ComputeChoice { device: job.device, precision: p.precision }.resolve()?;
+    let net = InferenceNet::load_for(&job.weights, LayoutChoice::Auto, compute)?;
     let config = AdaptationConfig {
         num: p.num,
         batch: p.batch,
@@ -174,10 +180,24 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
             todo.push((i, path, label));
         }
     }
+    // what made the labels, beside them (the same for every shard: written atomically by each)
+    let record = serde_json::json!({
+        "weights": job.weights,
+        "mode": job.mode,
+        "size": job.size,
+        "num": p.num,
+        "threshold": p.threshold,
+        "nms": p.nms,
+        "seed": p.seed,
+        "device": format!("{:?}", compute.device).to_lowercase(),
+        "precision": compute.precision,
+    });
+    atomic_file::write_bytes(&job.out.join(ADAPTATION_RECORD), &serde_json::to_vec_pretty(&record)?)?;
     progress.note(&format!(
-        "adaptation ({:?}, N = {}): {} images in shard {shard}/{shards}, {} already labelled",
+        "adaptation ({:?}, N = {}, {}): {} images in shard {shard}/{shards}, {} already labelled",
         job.mode,
         p.num,
+        compute.precision,
         images.len(),
         images.len() - todo.len()
     ));

@@ -13,7 +13,7 @@ use benchmarks::{
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use superpoint_net::DeviceChoice;
+use superpoint_net::ComputeChoice;
 use training::pipeline::Preset;
 use training::superpoint::WarpMode;
 
@@ -28,7 +28,8 @@ pub struct DemoConfig {
     pub magicpoint: Option<PathBuf>,
     /// Continue an interrupted demo in `out`.
     pub resume: bool,
-    pub device: DeviceChoice,
+    /// Device and precision of every network (training, adaptation, evaluation).
+    pub compute: ComputeChoice,
     /// No progress bars in the training stages.
     pub quiet: bool,
     /// The command line, recorded in the training runs.
@@ -53,11 +54,17 @@ fn request(
 ) -> Result<TrainRequest> {
     Ok(TrainRequest {
         stage: Stage::All,
-        config: pipeline_config(Preset::Demo, cfg.overrides.as_deref(), Some(mode), cfg.device)?,
+        config: pipeline_config(
+            Preset::Demo,
+            cfg.overrides.as_deref(),
+            Some(mode),
+            cfg.compute.device,
+            Some(cfg.compute.precision),
+        )?,
         folder: ImageFolder { every: 1, ..Default::default() },
         out,
         resume: cfg.resume,
-        device: cfg.device,
+        device: cfg.compute.device,
         magicpoint,
         weights: None,
         labels: None,
@@ -112,7 +119,7 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
         export_pairs: None,
     };
     let data = RobotcarData::open(&inputs, &protocol, progress)?;
-    let methods = Methods::parse(&specs, cfg.device)?;
+    let methods = Methods::parse(&specs, cfg.compute)?;
     let rc_report = benchmarks::eval_robotcar(&protocol, &methods, &data, &exec)?;
     publish(&rc_report, &robotcar, progress)?;
     lap("eval_robotcar_s", t);
@@ -121,7 +128,7 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
     let hpatches = out.join("bench-hpatches");
     let protocol = HpatchesProtocol::default();
     let data = HpatchesData::open(None, None, protocol.seed, progress)?;
-    let methods = Methods::parse(&specs, cfg.device)?;
+    let methods = Methods::parse(&specs, cfg.compute)?;
     let hp_report = benchmarks::bench_hpatches(&protocol, &methods, &data, &exec)?;
     publish(&hp_report, &hpatches, progress)?;
     lap("bench_hpatches_s", t);

@@ -13,7 +13,7 @@
 //! use pipeline::train::{pipeline_config, train, ImageFolder, Stage, TrainRequest};
 //! use training::pipeline::Preset;
 //! # fn main() -> anyhow::Result<()> {
-//! let config = pipeline_config(Preset::Demo, None, None, Default::default())?;
+//! let config = pipeline_config(Preset::Demo, None, None, Default::default(), None)?;
 //! let request = TrainRequest {
 //!     stage: Stage::All,
 //!     config,

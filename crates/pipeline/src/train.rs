@@ -17,7 +17,7 @@ use fisheye_camera::FisheyeCamera;
 use serde::Serialize;
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use superpoint_net::DeviceChoice;
+use superpoint_net::{DeviceChoice, PrecisionChoice};
 use training::pipeline::{PipelineConfig, Preset};
 use training::superpoint::images::{load_training_set, screen_images};
 use training::superpoint::pairs::training_bank;
@@ -40,12 +40,13 @@ pub enum Stage {
 }
 
 /// The configuration of a run: `preset`, with the overrides of the JSON file `overrides`, the warp
-/// mode and the device applied, validated.
+/// mode, the device and (when given) the precision of every stage applied, validated.
 pub fn pipeline_config(
     preset: Preset,
     overrides: Option<&Path>,
     mode: Option<WarpMode>,
     device: DeviceChoice,
+    precision: Option<PrecisionChoice>,
 ) -> Result<PipelineConfig> {
     let mut cfg = match overrides {
         Some(p) => PipelineConfig::load(preset, p)?,
@@ -55,6 +56,11 @@ pub fn pipeline_config(
         cfg.superpoint.mode = m;
     }
     cfg.magicpoint.device = device;
+    if let Some(p) = precision {
+        cfg.magicpoint.precision = p;
+        cfg.adaptation.precision = p;
+        cfg.superpoint.precision = p;
+    }
     cfg.validate()?;
     Ok(cfg)
 }
@@ -201,6 +207,11 @@ impl Run<'_> {
             "stage": req.stage,
             "mode": cfg.superpoint.mode,
             "device": req.device,
+            "precision": {
+                "magicpoint": cfg.magicpoint.precision,
+                "adaptation": cfg.adaptation.precision,
+                "superpoint": cfg.superpoint.precision,
+            },
             "seeds": {
                 "magicpoint": cfg.magicpoint.seed,
                 "magicpoint_eval": cfg.magicpoint.eval.seed,

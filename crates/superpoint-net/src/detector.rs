@@ -74,6 +74,11 @@ impl SuperPointDetector {
         }
     }
 
+    /// The precision the network computes in.
+    pub fn precision(&self) -> crate::Precision {
+        self.net.lock().map(|n| n.precision()).unwrap_or_default()
+    }
+
     /// Run the network on one image.
     pub fn dense(&self, img: &GrayImage) -> Result<DenseResult> {
         let net = self.net.lock().map_err(|_| anyhow::anyhow!("detector lock poisoned"))?;

@@ -40,6 +40,37 @@ impl DeviceChoice {
     }
 }
 
+/// Where and in which precision a network runs: `--device` and `--precision` together, what every
+/// command and configuration that runs a network takes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ComputeChoice {
+    pub device: DeviceChoice,
+    pub precision: crate::PrecisionChoice,
+}
+
+/// A resolved [`ComputeChoice`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Compute {
+    pub device: Device,
+    pub precision: crate::Precision,
+}
+
+impl ComputeChoice {
+    /// The device, then the precision on it (`auto` may print its one-line fp32 fallback note; an
+    /// explicit bf16 without native support is an error).
+    pub fn resolve(self) -> Result<Compute> {
+        let device = self.device.resolve()?;
+        Ok(Compute { device, precision: self.precision.resolve(device)? })
+    }
+}
+
+impl Compute {
+    /// fp32 on the CPU: the reference every other choice is compared with.
+    pub fn cpu_fp32() -> Compute {
+        Compute { device: Device::Cpu, precision: crate::Precision::Fp32 }
+    }
+}
+
 /// Keeps `libtorch_cuda` linked (see build.rs): returns the address of one of its C symbols, or 0
 /// when libtorch was built without CUDA. Never calls it.
 pub(crate) fn cuda_link_anchor() -> usize {

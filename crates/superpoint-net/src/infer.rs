@@ -211,6 +211,15 @@ impl InferenceNet {
         Ok(InferenceNet::new(&SuperPointNet::load(path, choice, device)?, true))
     }
 
+    /// [`InferenceNet::load`] onto `compute`'s device, computing in its precision.
+    pub fn load_for(
+        path: &std::path::Path,
+        choice: crate::LayoutChoice,
+        compute: crate::Compute,
+    ) -> anyhow::Result<InferenceNet> {
+        Ok(Self::load(path, choice, compute.device)?.with_precision(compute.precision))
+    }
+
     pub fn device(&self) -> Device {
         self.device
     }

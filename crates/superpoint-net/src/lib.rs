@@ -34,7 +34,7 @@ pub mod weights;
 pub use arch::{Arch, Layout};
 pub use decode::DecodeConfig;
 pub use detector::{SizeMode, SuperPointDetector};
-pub use device::DeviceChoice;
+pub use device::{Compute, ComputeChoice, DeviceChoice};
 pub use infer::{Dense, InferenceNet};
 pub use loss::LossConfig;
 pub use model::SuperPointNet;

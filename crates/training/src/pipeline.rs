@@ -22,11 +22,20 @@ pub struct AdaptStageConfig {
     pub nms: u32,
     /// Seed of the homographies and of the bank subsets chosen per image.
     pub seed: u64,
+    /// Compute precision of the detector's forward passes (`docs/precision.md`).
+    pub precision: superpoint_net::PrecisionChoice,
 }
 
 impl Default for AdaptStageConfig {
     fn default() -> Self {
-        AdaptStageConfig { num: 100, batch: 10, threshold: 0.015, nms: 4, seed: 0 }
+        AdaptStageConfig {
+            num: 100,
+            batch: 10,
+            threshold: 0.015,
+            nms: 4,
+            seed: 0,
+            precision: superpoint_net::PrecisionChoice::Auto,
+        }
     }
 }
 
