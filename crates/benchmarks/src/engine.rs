@@ -305,6 +305,16 @@ impl Session {
         }
         let timing = timing(&self.clock, self.start.elapsed());
         let mut md = format!("# {command}\n\n");
+        if let Some(d) = config.get("data").filter(|d| d.get("name").is_some()) {
+            let manifest =
+                d["manifest_sha256"].as_str().map(|h| format!(", manifest sha256 {h}")).unwrap_or_default();
+            md.push_str(&format!(
+                "Data: {} — {} images in {}{manifest}.\n\n",
+                d["name"].as_str().unwrap_or("?"),
+                d["count"],
+                d["path"].as_str().unwrap_or("?")
+            ));
+        }
         if sample {
             md.push_str("**Ran on the embedded sample data**, not on the real dataset: the numbers test the pipeline, they are not the paper's.\n\n");
         }

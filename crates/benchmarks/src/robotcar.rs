@@ -194,6 +194,7 @@ pub fn eval_robotcar(
     })?;
     let config = serde_json::json!({
         "images": data.images,
+        "data": datasets::fisheye_set::DataSummary::of_folder(&data.images)?,
         "base_images": paths.len(),
         "camera": fisheye_camera::io::camera_to_json(&data.folder.camera, &Default::default())?,
         "camera_fit": data.folder.fit,

@@ -233,6 +233,8 @@ impl Run<'_> {
                 "training_images": data.train.len(),
                 "held_out_images": data.held_out.len(),
                 "camera": data.camera.as_ref().map(|c| c.0.clone()),
+                // name, picture count and manifest hash (fisheye-set splits) of the folder
+                "summary": datasets::fisheye_set::DataSummary::of_folder(&data.folder)?,
             },
         });
         atomic_file::write_bytes(&out.join("run.json"), &serde_json::to_vec_pretty(&run)?)
