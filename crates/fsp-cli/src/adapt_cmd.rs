@@ -127,6 +127,7 @@ pub fn run_adapt(args: AdaptArgs) -> Result<()> {
             nms: args.nms,
             seed: args.seed,
             precision: args.compute.precision.unwrap_or_default(),
+            ..Default::default()
         },
         device: args.compute.device,
     };

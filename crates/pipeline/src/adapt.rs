@@ -189,6 +189,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         "threshold": p.threshold,
         "nms": p.nms,
         "seed": p.seed,
+        "homography": (job.mode == WarpMode::Homographic).then_some(&p.homography),
         "device": format!("{:?}", compute.device).to_lowercase(),
         "precision": compute.precision,
     });
@@ -217,7 +218,8 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         .expect("same size");
         // Image index in the whole (unsharded) list: the choice of mappings does not depend on sharding.
         let global = (i * shards + shard) as u64;
-        let source = if homographic { Some(homographies(&img, p.num, p.seed, global)?) } else { None };
+        let source =
+            if homographic { Some(homographies(&img, p.num, &p.homography, p.seed, global)?) } else { None };
         Ok(Prepared { img, global, source })
     };
     std::thread::scope(|scope| -> Result<()> {
@@ -265,11 +267,16 @@ struct Prepared {
     source: Option<OwnedMapSource>,
 }
 
-fn homographies(img: &GrayF32, num: usize, seed: u64, index: u64) -> Result<OwnedMapSource> {
+fn homographies(
+    img: &GrayF32,
+    num: usize,
+    cfg: &HomographyConfig,
+    seed: u64,
+    index: u64,
+) -> Result<OwnedMapSource> {
     let size = [img.width(), img.height()];
     let mut rng = ChaCha8Rng::seed_from_u64(warp_lut::derive_seed(seed, index));
-    let cfg = HomographyConfig::default();
-    let hs = (1..num.max(2)).map(|_| sample_homography(&cfg, size, &mut rng)).collect::<Result<Vec<_>>>()?;
+    let hs = (1..num.max(2)).map(|_| sample_homography(cfg, size, &mut rng)).collect::<Result<Vec<_>>>()?;
     let source = OwnedMapSource::from_mappings(&hs)?;
     debug_assert_eq!(source.size_a(), size);
     Ok(source)

@@ -24,6 +24,28 @@ pub struct AdaptStageConfig {
     pub seed: u64,
     /// Compute precision of the detector's forward passes (`docs/precision.md`).
     pub precision: superpoint_net::PrecisionChoice,
+    /// Homographic mode: the random homographies (default: rpautrat's label-export settings,
+    /// [`rpautrat_export_homographies`]).
+    pub homography: warp_lut::HomographyConfig,
+}
+
+/// rpautrat `magic-point_coco_export.yaml` `homography_adaptation.homographies`: translation,
+/// rotation, scaling and perspective on, scaling amplitude 0.2, perspective amplitudes 0.2 / 0.2,
+/// patch ratio 0.85, artifacts allowed; the sampler's other parameters (5 scales, 25 angles within
+/// ±π/2, no translation overflow) at their defaults, as there.
+pub fn rpautrat_export_homographies() -> warp_lut::HomographyConfig {
+    warp_lut::HomographyConfig {
+        perspective: true,
+        scaling: true,
+        rotation: true,
+        translation: true,
+        scaling_amplitude: 0.2,
+        perspective_amplitude_x: 0.2,
+        perspective_amplitude_y: 0.2,
+        patch_ratio: 0.85,
+        allow_artifacts: true,
+        ..warp_lut::HomographyConfig::default()
+    }
 }
 
 impl Default for AdaptStageConfig {
@@ -35,6 +57,7 @@ impl Default for AdaptStageConfig {
             nms: 4,
             seed: 0,
             precision: superpoint_net::PrecisionChoice::Auto,
+            homography: rpautrat_export_homographies(),
         }
     }
 }
@@ -130,6 +153,7 @@ impl PipelineConfig {
             "adaptation.num and .batch must be ≥ 1"
         );
         ensure!(self.adaptation.threshold.is_finite(), "adaptation.threshold must be finite");
+        self.adaptation.homography.validate().context("adaptation.homography")?;
         self.magicpoint.validate().context("magicpoint")?;
         self.superpoint.validate().context("superpoint")?;
         Ok(())
@@ -156,6 +180,12 @@ mod tests {
             (256, 600_000, 1e-4)
         );
         assert_eq!(paper.superpoint.sampling, warp_lut::WarpSampling::default());
+        // homographic adaptation as rpautrat's label export (magic-point_coco_export.yaml)
+        let h = &paper.adaptation.homography;
+        assert_eq!((h.patch_ratio, h.scaling_amplitude), (0.85, 0.2));
+        assert_eq!((h.perspective_amplitude_x, h.perspective_amplitude_y), (0.2, 0.2));
+        assert!(h.allow_artifacts && h.translation && h.rotation && h.scaling && h.perspective);
+        assert_eq!((h.n_scales, h.n_angles, h.translation_overflow), (5, 25, 0.0));
         let c = PipelineConfig::with_overrides(
             Preset::Paper,
             r#"{"rounds": 3, "superpoint": {"steps": 10, "validation": {"every": 2}}}"#,
