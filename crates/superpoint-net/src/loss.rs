@@ -30,7 +30,9 @@ pub struct LossConfig {
     /// normalisation over the B cells for each A cell, then over the A cells for each B cell.
     pub normalize_dot: bool,
     /// Detector labels when a cell holds several keypoints: `false` = the one with the smallest
-    /// in-cell index `dy·8 + dx` (top-most, then left-most); `true` = uniformly at random (rpautrat).
+    /// in-cell index `dy·8 + dx` (top-most, then left-most); `true` = uniformly at random, as
+    /// rpautrat — drawn from a seed of the training step ([`LabelTies::Random`]), so that resumed
+    /// runs draw the same.
     pub random_label_ties: bool,
 }
 
@@ -43,7 +45,7 @@ impl LossConfig {
             positive_margin: 1.0,
             negative_margin: 0.2,
             normalize_dot: true,
-            random_label_ties: false,
+            random_label_ties: true,
         }
     }
     /// The SuperPoint paper: `λ_d = 250`, `λ = 1e-4`, raw dot products.
@@ -78,18 +80,40 @@ pub fn keypoint_map(points: &[[f32; 2]], width: usize, height: usize) -> Tensor 
     Tensor::from_slice(&m).view([height as i64, width as i64])
 }
 
+/// How a cell holding several keypoints chooses its label.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LabelTies {
+    /// The smallest in-cell index `dy·8 + dx` (top-most, then left-most).
+    First,
+    /// Uniformly at random among the cell's keypoints, drawn from `seed` alone (a hash of the seed
+    /// and the element's index: the same labels for the same seed, on any machine).
+    Random { seed: u64 },
+}
+
 /// Cell classes `[N, Hc, Wc]` (int64) of keypoint maps `[N, H, W]`: the in-cell index of a keypoint,
-/// or 64 (dustbin) when the cell has none. Ties: see [`LossConfig::random_label_ties`]; the random
-/// choice uses libtorch's generator (`tch::manual_seed`).
-pub fn cell_labels(keypoint_map: &Tensor, random_ties: bool) -> Tensor {
+/// or 64 (dustbin) when the cell has none; several keypoints in a cell: [`LabelTies`].
+pub fn cell_labels(keypoint_map: &Tensor, ties: LabelTies) -> Tensor {
     let k = space_to_depth(&keypoint_map.to_kind(Kind::Float).gt(0.0).to_kind(Kind::Float));
     let dust = k.narrow(3, 0, 1).ones_like();
     // keypoints score 2, the dustbin 1: any keypoint beats the dustbin, noise < 1 only breaks ties
     let mut scores = Tensor::cat(&[&k * 2.0, dust], 3);
-    if random_ties {
-        scores += scores.rand_like() * 0.1;
+    if let LabelTies::Random { seed } = ties {
+        let noise: Vec<f32> = (0..scores.numel() as u64)
+            .map(|i| {
+                (splitmix64(seed ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15)) >> 40) as f32 / (1u64 << 24) as f32
+            })
+            .collect();
+        scores += Tensor::from_slice(&noise).view(scores.size().as_slice()).to_device(scores.device()) * 0.1;
     }
     scores.argmax(3, false)
+}
+
+/// SplitMix64's output function: a well-mixed 64-bit hash of `x`.
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 /// Cell validity `[N, Hc, Wc]` (0/1 float) of pixel validity `[N, H, W]`: a cell is valid when all
@@ -241,11 +265,20 @@ mod tests {
     fn labels_from_keypoints() {
         // 16×8 image = two cells; cell 0 has keypoints at (5,1) and (2,3); cell 1 has none
         let m = keypoint_map(&[[5.0, 1.0], [2.2, 2.6], [99.0, 0.0]], 16, 8).unsqueeze(0);
-        let l = cell_labels(&m, false);
+        let l = cell_labels(&m, LabelTies::First);
         assert_eq!(Vec::<i64>::try_from(l.view([-1])).unwrap(), vec![13, 64]); // min(1·8+5, 3·8+2)
-        tch::manual_seed(1);
-        let picks: Vec<i64> = (0..40).map(|_| cell_labels(&m, true).view([-1]).int64_value(&[0])).collect();
-        assert!(picks.contains(&13) && picks.contains(&26) && picks.iter().all(|p| [13, 26].contains(p)));
+        let pick = |seed| {
+            let l = Vec::<i64>::try_from(cell_labels(&m, LabelTies::Random { seed }).view([-1])).unwrap();
+            assert_eq!(l[1], 64, "an empty cell stays the dustbin");
+            l[0]
+        };
+        let picks: Vec<i64> = (0..40).map(pick).collect();
+        // both keypoints are chosen, never anything else, about half the time each
+        assert!(picks.iter().all(|p| [13, 26].contains(p)), "{picks:?}");
+        let n13 = picks.iter().filter(|&&p| p == 13).count();
+        assert!((10..=30).contains(&n13), "{n13} of 40 picks are keypoint 13");
+        // the same seed gives the same labels (exact resume)
+        assert_eq!((0..40).map(pick).collect::<Vec<_>>(), picks);
     }
 
     #[test]

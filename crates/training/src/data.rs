@@ -6,7 +6,7 @@ use anyhow::Result;
 use std::sync::mpsc::{sync_channel, Receiver};
 use std::thread::JoinHandle;
 use std::time::Instant;
-use superpoint_net::loss::{cell_labels, cell_valid, keypoint_map};
+use superpoint_net::loss::{cell_labels, cell_valid, keypoint_map, LabelTies};
 use superpoint_net::tch::{Kind, Tensor};
 use synthetic_shapes::{generate, GeneratorConfig, Sample};
 
@@ -27,7 +27,7 @@ pub fn tensors(batch: &Batch) -> (Tensor, Tensor, Tensor) {
     let pixels: Vec<f32> = batch.samples.iter().flat_map(|s| s.image.as_raw().iter().copied()).collect();
     let images = Tensor::from_slice(&pixels).view([n, 1, h as i64, w as i64]);
     let maps: Vec<Tensor> = batch.samples.iter().map(|s| keypoint_map(&s.keypoints, w, h)).collect();
-    let labels = cell_labels(&Tensor::stack(&maps, 0), false);
+    let labels = cell_labels(&Tensor::stack(&maps, 0), LabelTies::First);
     let valid: Vec<f32> = batch
         .samples
         .iter()

@@ -2,14 +2,22 @@
 //! prepares the batches of steps `start..end` ahead of the training step.
 
 use super::pairs::Pair;
-use superpoint_net::loss::{cell_labels, cell_valid, keypoint_map, pair_mask, stack_correspondences};
+use superpoint_net::loss::{
+    cell_labels, cell_valid, keypoint_map, pair_mask, stack_correspondences, LabelTies,
+};
 use superpoint_net::tch::{Device, Kind, Tensor};
 use superpoint_net::train::DetTargets;
 use superpoint_net::TrainBatch;
 
-/// Detector targets of `N` images: `[N, 1, H, W]` images, cell labels (ties → smallest in-cell
-/// index) and cell validity from per-pixel validity (`None` = all valid).
-fn targets(images: &[&[f32]], points: &[&[[f32; 2]]], valid: &[Option<Vec<f32>>], side: usize) -> DetTargets {
+/// Detector targets of `N` images: `[N, 1, H, W]` images, cell labels (several keypoints in a cell:
+/// `ties`) and cell validity from per-pixel validity (`None` = all valid).
+fn targets(
+    images: &[&[f32]],
+    points: &[&[[f32; 2]]],
+    valid: &[Option<Vec<f32>>],
+    side: usize,
+    ties: LabelTies,
+) -> DetTargets {
     let (n, s) = (images.len() as i64, side as i64);
     let flat: Vec<f32> = images.iter().flat_map(|i| i.iter().copied()).collect();
     let maps: Vec<Tensor> = points.iter().map(|p| keypoint_map(p, side, side)).collect();
@@ -17,27 +25,34 @@ fn targets(images: &[&[f32]], points: &[&[[f32; 2]]], valid: &[Option<Vec<f32>>]
         valid.iter().flat_map(|m| m.clone().unwrap_or_else(|| vec![1.0; side * side])).collect();
     DetTargets {
         image: Tensor::from_slice(&flat).view([n, 1, s, s]),
-        labels: cell_labels(&Tensor::stack(&maps, 0), false),
+        labels: cell_labels(&Tensor::stack(&maps, 0), ties),
         valid: cell_valid(&Tensor::from_slice(&v).view([n, s, s])),
     }
 }
 
 /// The batch of `pairs` (all `side × side`): detector targets of `I` (all valid) and `I′` (eroded
 /// `M′`), positive cell pairs, and the pair mask = A cells whose centre maps × valid B cells
-/// (rpautrat's normalisation, see `superpoint_net::loss::descriptor_loss`).
-pub fn batch_tensors(pairs: &[Pair], side: u32) -> TrainBatch {
+/// (rpautrat's normalisation, see `superpoint_net::loss::descriptor_loss`). `ties` labels the A
+/// images; the B images draw from the next seed.
+pub fn batch_tensors(pairs: &[Pair], side: u32, ties: LabelTies) -> TrainBatch {
     let side = side as usize;
+    let ties_b = match ties {
+        LabelTies::Random { seed } => LabelTies::Random { seed: seed.wrapping_add(1) },
+        first => first,
+    };
     let a = targets(
         &pairs.iter().map(|p| p.image_a.as_slice()).collect::<Vec<_>>(),
         &pairs.iter().map(|p| p.keypoints_a.as_slice()).collect::<Vec<_>>(),
         &vec![None; pairs.len()],
         side,
+        ties,
     );
     let b = targets(
         &pairs.iter().map(|p| p.image_b.as_slice()).collect::<Vec<_>>(),
         &pairs.iter().map(|p| p.keypoints_b.as_slice()).collect::<Vec<_>>(),
         &pairs.iter().map(|p| Some(p.valid_b.to_f32())).collect::<Vec<_>>(),
         side,
+        ties_b,
     );
     let corr: Vec<_> = pairs.iter().map(|p| p.correspondence.shallow_copy()).collect();
     let (positive, valid_a) = stack_correspondences(&corr, Device::Cpu);
@@ -82,7 +97,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let pairs: Vec<Pair> =
             (0..2).map(|_| make_pair(&img, &h, &PhotometricConfig::disabled(), 3, &mut rng)).collect();
-        let b = batch_tensors(&pairs, 32);
+        let b = batch_tensors(&pairs, 32, LabelTies::First);
         assert_eq!(b.a.image.size(), vec![2, 1, 32, 32]);
         // label of I: (9, 2) is cell (0, 1), in-cell index 2·8 + 1 = 17; of I′: (17, 2) → cell (0, 2)
         assert_eq!(b.a.labels.int64_value(&[0, 0, 1]), 17);

@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 use superpoint_net::arch::{Arch, Layout};
+use superpoint_net::loss::LabelTies;
 use superpoint_net::tch::{self, Device};
 use superpoint_net::{LayoutChoice, SuperPointNet, TrainBatch, Trainer};
 use warp_lut::Fnv64;
@@ -162,9 +163,6 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     // the run records the precision `auto` resolved to, so a resume elsewhere computes the same
     let precision = job.config.precision.resolve(job.device)?;
     let cfg = SuperPointConfig { precision: precision.into(), ..job.config.clone() };
-    if cfg.loss.random_label_ties {
-        bail!("loss.random_label_ties draws from libtorch's global generator and would break exact resume");
-    }
     if job.images.is_empty() {
         bail!("no training images");
     }
@@ -211,7 +209,13 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
         let producer = {
             let (cfg, warper, images) = (cfg.clone(), warper.clone(), images.clone());
             Prefetch::start(start, cfg.steps, cfg.prefetch, move |step| {
-                Ok(batch_tensors(&step_pairs(&images, &warper, &cfg, step)?, cfg.size))
+                // rpautrat's random label ties, drawn from (seed, step) so that a resumed run repeats them
+                let ties = if cfg.loss.random_label_ties {
+                    LabelTies::Random { seed: warp_lut::derive_seed(cfg.seed ^ 0x7165_7469_6573, 2 * step) }
+                } else {
+                    LabelTies::First
+                };
+                Ok(batch_tensors(&step_pairs(&images, &warper, &cfg, step)?, cfg.size, ties))
             })
         };
         for step in start..cfg.steps {
