@@ -19,6 +19,7 @@
 //! python -c "import torch,safetensors.torch as s; s.save_file({k:v.contiguous() for k,v in torch.load('in.pth',map_location='cpu',weights_only=True).items()}, 'out.safetensors')"
 //! ```
 
+pub mod alloc;
 pub mod arch;
 pub mod decode;
 pub mod dense;

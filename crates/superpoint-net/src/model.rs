@@ -78,6 +78,7 @@ impl SuperPointNet {
     /// A freshly initialised network (PyTorch-like Kaiming-uniform convolutions, unit batch-norm).
     pub fn new(arch: Arch, device: Device) -> SuperPointNet {
         crate::device::cuda_link_anchor();
+        crate::alloc::keep_freed_memory();
         let vs = nn::VarStore::new(device);
         let blocks = arch.layers().iter().map(|s| Block::new(&vs.root(), arch.layout, s)).collect();
         SuperPointNet { arch, vs, blocks, precision: Precision::Fp32 }
