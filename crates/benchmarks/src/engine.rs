@@ -342,6 +342,7 @@ impl Session {
             config,
             results,
             per_pair,
+            comparisons: vec![],
         };
         BenchReport { report, markdown: md, timing, figures }
     }

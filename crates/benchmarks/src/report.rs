@@ -53,6 +53,99 @@ pub struct Report {
     pub config: serde_json::Value,
     pub results: Vec<ResultRecord>,
     pub per_pair: Vec<PairRecord>,
+    /// Paired comparisons asked for (`--compare A:B`); absent when none were.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub comparisons: Vec<Comparison>,
+}
+
+/// Bootstrap resamples and seed of every comparison (fixed, so a report is reproducible).
+pub const COMPARISON_RESAMPLES: usize = 10_000;
+pub const COMPARISON_SEED: u64 = 0x5eed_b007;
+
+/// `a − b` for one metric column over the pairs both methods define, with its 95 % paired
+/// bootstrap interval ([`metrics::paired_difference`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct Comparison {
+    pub a: String,
+    pub b: String,
+    pub dataset: String,
+    pub subset: String,
+    pub metric: String,
+    pub nms: u32,
+    pub k: usize,
+    #[serde(flatten)]
+    pub difference: metrics::DifferenceInterval,
+}
+
+/// Every metric column of `a` that `b` has too, compared pair by pair (pairs matched by name).
+pub fn compare(per_pair: &[PairRecord], a: &str, b: &str) -> Vec<Comparison> {
+    type Column = (String, String, String, u32, usize);
+    let key =
+        |p: &PairRecord| -> Column { (p.dataset.clone(), p.subset.clone(), p.metric.clone(), p.nms, p.k) };
+    let mut columns: Vec<Column> = Vec::new();
+    let mut values: BTreeMap<(Column, String), [Option<f64>; 2]> = BTreeMap::new();
+    for p in per_pair {
+        let side = if p.method == a {
+            0
+        } else if p.method == b {
+            1
+        } else {
+            continue;
+        };
+        let k = key(p);
+        if side == 0 && !columns.contains(&k) {
+            columns.push(k.clone());
+        }
+        values.entry((k, p.pair.clone())).or_default()[side] = p.value;
+    }
+    columns
+        .into_iter()
+        .filter_map(|c| {
+            let (va, vb): (Vec<_>, Vec<_>) =
+                values.iter().filter(|((k, _), _)| *k == c).map(|(_, v)| (v[0], v[1])).unzip();
+            let d = metrics::paired_difference(&va, &vb, COMPARISON_RESAMPLES, 0.95, COMPARISON_SEED)?;
+            Some(Comparison {
+                a: a.into(),
+                b: b.into(),
+                dataset: c.0,
+                subset: c.1,
+                metric: c.2,
+                nms: c.3,
+                k: c.4,
+                difference: d,
+            })
+        })
+        .collect()
+}
+
+/// The comparisons as a Markdown table.
+pub fn comparisons_markdown(comparisons: &[Comparison]) -> String {
+    let mut md = String::new();
+    let mut last = None;
+    for c in comparisons {
+        let pair = (c.a.as_str(), c.b.as_str());
+        if last != Some(pair) {
+            md.push_str(&format!(
+                "\n### {} − {} (mean over pairs, 95 % paired bootstrap interval)\n\n\
+                 | dataset | subset | metric | NMS | mean difference | interval | pairs |\n|---|---|---|---|---|---|---|\n",
+                c.a, c.b
+            ));
+            last = Some(pair);
+        }
+        let d = &c.difference;
+        let verdict = if d.low > 0.0 {
+            " (above 0)"
+        } else if d.high < 0.0 {
+            " (below 0)"
+        } else {
+            ""
+        };
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {:+.4} | [{:+.4}, {:+.4}]{verdict} | {} |\n",
+            c.dataset, c.subset, c.metric, c.nms, d.mean, d.low, d.high, d.pairs
+        ));
+    }
+    md
 }
 
 /// A column of a Markdown table: which records it shows.
@@ -168,6 +261,21 @@ pub struct BenchReport {
 }
 
 impl BenchReport {
+    /// Add the paired comparison `a − b` of every metric column to the report and its Markdown;
+    /// both methods must be in the report.
+    pub fn add_comparison(&mut self, a: &str, b: &str) -> Result<()> {
+        for m in [a, b] {
+            anyhow::ensure!(
+                self.report.results.iter().any(|r| r.method == m),
+                "--compare {a}:{b}: no method named {m} in this run (its --methods)"
+            );
+        }
+        let new = compare(&self.report.per_pair, a, b);
+        self.markdown.push_str(&comparisons_markdown(&new));
+        self.report.comparisons.extend(new);
+        Ok(())
+    }
+
     /// Write `report.json`, `report.md`, `pairs.csv`, `timing.json` and the figures into `dir`, each
     /// atomically (figures are encoded first, so a failing encoder writes nothing).
     pub fn write(&self, dir: &Path) -> Result<()> {
@@ -255,5 +363,48 @@ mod tests {
             value: None,
         }]);
         assert_eq!(csv.lines().nth(1).unwrap(), "\"x,y\",d,viewpoint,p,M_c,8,300,");
+    }
+
+    fn pair(method: &str, subset: &str, name: &str, value: Option<f64>) -> PairRecord {
+        PairRecord {
+            method: method.into(),
+            dataset: "d".into(),
+            subset: subset.into(),
+            pair: name.into(),
+            metric: "M_c".into(),
+            nms: 4,
+            k: 300,
+            value,
+        }
+    }
+
+    #[test]
+    fn comparisons_match_pairs_by_name_within_each_column() {
+        // viewpoint: a − b = 0.1 on p0, 0.3 on p1 (listed in another order), p2 undefined for b
+        let mut per_pair = vec![
+            pair("a", "viewpoint", "p0", Some(0.5)),
+            pair("a", "viewpoint", "p1", Some(0.6)),
+            pair("a", "viewpoint", "p2", Some(0.9)),
+            pair("b", "viewpoint", "p1", Some(0.3)),
+            pair("b", "viewpoint", "p0", Some(0.4)),
+            pair("b", "viewpoint", "p2", None),
+            pair("c", "viewpoint", "p0", Some(0.0)),
+        ];
+        // illumination: a always 0.2 below b
+        for i in 0..5 {
+            per_pair.push(pair("a", "illumination", &format!("q{i}"), Some(0.1 * i as f64)));
+            per_pair.push(pair("b", "illumination", &format!("q{i}"), Some(0.1 * i as f64 + 0.2)));
+        }
+        let c = compare(&per_pair, "a", "b");
+        assert_eq!(c.len(), 2);
+        let (v, il) = (&c[0], &c[1]);
+        assert_eq!((v.subset.as_str(), v.difference.pairs), ("viewpoint", 2));
+        assert!((v.difference.mean - 0.2).abs() < 1e-12);
+        assert!(v.difference.low >= 0.1 - 1e-12 && v.difference.high <= 0.3 + 1e-12);
+        assert_eq!((il.subset.as_str(), il.difference.pairs), ("illumination", 5));
+        assert!((il.difference.mean + 0.2).abs() < 1e-12 && il.difference.high < 0.0);
+        let md = comparisons_markdown(&c);
+        assert!(md.contains("a − b") && md.contains("(below 0)"), "{md}");
+        assert!(compare(&per_pair, "a", "nobody").is_empty());
     }
 }

@@ -10,7 +10,7 @@ use benchmarks::{
     RobotcarInputs, RobotcarProtocol, METHODS_HELP,
 };
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Options shared by both benchmarks.
 #[derive(Args, Clone)]
@@ -35,6 +35,31 @@ pub struct CommonArgs {
     /// Number of pairs per method and subset drawn as match figures.
     #[arg(long, default_value_t = 2)]
     pub figures: usize,
+    /// Compare two of the methods pair by pair: `A:B` adds A − B of every metric with its 95 %
+    /// paired bootstrap interval to the report (repeatable).
+    #[arg(long, value_parser = parse_comparison)]
+    pub compare: Vec<(String, String)>,
+}
+
+/// Every `--compare` name is one of the methods (checked before anything is evaluated).
+fn check_comparisons(c: &CommonArgs, methods: &Methods) -> Result<()> {
+    for (a, b) in &c.compare {
+        for m in [a, b] {
+            anyhow::ensure!(
+                methods.iter().any(|x| x.name() == m),
+                "--compare {a}:{b}: no method named {m} among --methods"
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `A:B` → (A, B).
+fn parse_comparison(s: &str) -> Result<(String, String), String> {
+    match s.split_once(':') {
+        Some((a, b)) if !a.is_empty() && !b.is_empty() => Ok((a.into(), b.into())),
+        _ => Err(format!("{s:?}: expected A:B, two method names of --methods")),
+    }
 }
 
 #[derive(Args)]
@@ -75,8 +100,9 @@ pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
     let bars = Bars::default();
     let data = HpatchesData::open(args.hpatches.as_deref(), args.max_sequences, c.seed, &bars)?;
     let methods = Methods::parse(&c.methods, c.compute.choice())?;
+    check_comparisons(c, &methods)?;
     let report = benchmarks::bench_hpatches(&args.protocol(), &methods, &data, &execution(c, &bars))?;
-    publish(&report, &c.out)
+    publish(report, c)
 }
 
 #[derive(Args)]
@@ -164,16 +190,21 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
     let protocol = args.protocol();
     let data = RobotcarData::open(&args.inputs()?, &protocol)?;
     let methods = Methods::parse(&c.methods, c.compute.choice())?;
+    check_comparisons(c, &methods)?;
     let report = benchmarks::eval_robotcar(&protocol, &methods, &data, &execution(c, &bars))?;
-    publish(&report, &c.out)
+    publish(report, c)
 }
 
 fn execution<'a>(c: &CommonArgs, bars: &'a Bars) -> Execution<'a> {
     Execution { jobs: c.jobs, progress: bars }
 }
 
-/// Write the report directory, then print `report.md`.
-fn publish(report: &BenchReport, out: &Path) -> Result<()> {
+/// Add the comparisons, write the report directory, then print `report.md`.
+fn publish(mut report: BenchReport, c: &CommonArgs) -> Result<()> {
+    for (a, b) in &c.compare {
+        report.add_comparison(a, b)?;
+    }
+    let out = &c.out;
     report.write(out)?;
     print!("{}", report.markdown);
     eprintln!("report written to {}", out.display());

@@ -14,6 +14,7 @@
 //! assert_eq!(pair.repeatability, Some(1.0));
 //! ```
 
+pub mod bootstrap;
 mod homography_accuracy;
 pub mod matching;
 mod matching_score;
@@ -24,6 +25,7 @@ mod spatial;
 #[cfg(test)]
 mod test_mapping;
 
+pub use bootstrap::{paired_difference, DifferenceInterval};
 pub use homography_accuracy::{corners, homography_accuracy, homography_accuracy_rate, HomographyPair};
 pub use matching_score::{matching_score, mean_matching_score, rmse, MatchingPair};
 pub use ransac::{find_homography, HomographyEstimate, RansacParams};
