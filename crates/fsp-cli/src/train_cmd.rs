@@ -29,14 +29,18 @@ pub enum PresetArg {
     Paper,
     /// Minutes on a CPU: tiny budgets, same pipeline.
     Demo,
+    /// Both rounds of one mode in under 3 hours on a 2-core CPU with bf16 (the shipped models).
+    Cpu,
 }
 
-/// Train MagicPoint, adapt, train SuperPoint — see the module documentation for the run directory.
+/// Train MagicPoint, adapt, train the detector, adapt, train SuperPoint — see `docs/training.md`.
 #[derive(Args, Clone)]
 pub struct TrainArgs {
     #[arg(long, value_enum, default_value = "all")]
     pub stage: StageArg,
-    #[arg(long, value_enum, default_value = "paper")]
+    /// The schedule: `cpu` (default: both rounds of one mode in under 3 h on a 2-core CPU), `paper`
+    /// (600 000 SuperPoint steps: days on a GPU) or `demo` (minutes).
+    #[arg(long, value_enum, default_value = "cpu")]
     pub preset: PresetArg,
     /// JSON file overriding any field of the preset (e.g. `{"superpoint": {"steps": 1000}}`).
     #[arg(long)]
@@ -92,6 +96,7 @@ impl PresetArg {
         match self {
             PresetArg::Paper => Preset::Paper,
             PresetArg::Demo => Preset::Demo,
+            PresetArg::Cpu => Preset::Cpu,
         }
     }
 }

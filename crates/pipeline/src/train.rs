@@ -1,10 +1,12 @@
 //! The training pipeline: MagicPoint on synthetic shapes (or given weights), then rounds r = 1..R of
-//! adaptation of the training images with the current detector and SuperPoint training on those
-//! labels; or any one stage alone.
+//! adaptation of the training images with the current detector and training on those labels — the
+//! detector alone in the first `detector.rounds` rounds (the paper's schedule: round 1), the full
+//! SuperPoint after; or any one stage alone.
 //!
 //! Run directory: `config.json` (every hyperparameter), `run.json` (versions, seeds, data, command
 //! line), `train_bank.json` (fisheye mode), `magicpoint/`, `round-<r>/labels/`,
-//! `round-<r>/superpoint/` (each stage's own run directory), `result.json` (the final weights).
+//! `round-<r>/detector/` or `round-<r>/superpoint/` (each stage's own run directory), `result.json`
+//! (the final weights).
 //! Every stage resumes: `resume` continues a stage from its last checkpoint, skips a finished one
 //! and lets adaptation skip the images it already labelled.
 
@@ -174,7 +176,10 @@ fn data(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainData> {
         bail!("fisheye training needs --camera (the camera file of the training images)");
     }
     let all = list_images(&folder)?;
-    let selected: Vec<PathBuf> = all.iter().step_by(f.every).cloned().collect();
+    let mut selected: Vec<PathBuf> = all.iter().step_by(f.every).cloned().collect();
+    if cfg.images > 0 && cfg.images < selected.len() {
+        selected = even_sample(&selected, cfg.images);
+    }
     let held_out: Vec<PathBuf> =
         validation.unwrap_or_else(|| all.iter().filter(|p| !selected.contains(p)).cloned().collect());
     // every training image is checked before anything trains
@@ -194,6 +199,7 @@ impl Run<'_> {
                     serde_json::from_str(&text).with_context(|| format!("parsing {}", cfg_path.display()))?;
                 // only the step budgets may grow on resume; every stage checks its own identity too
                 old.magicpoint.steps = cfg.magicpoint.steps;
+                old.detector.steps = cfg.detector.steps;
                 old.superpoint.steps = cfg.superpoint.steps;
                 ensure!(
                     &old == cfg,
@@ -293,17 +299,25 @@ impl Run<'_> {
         adapt_images(&job, self.progress)
     }
 
+    /// The training stage `sp` (SuperPoint, or the detector alone) on `labels`, in `dir`.
     fn superpoint_stage(
         &self,
+        sp: &training::superpoint::SuperPointConfig,
         data: &TrainData,
         labels: &Path,
         detector: Option<&Path>,
         dir: &Path,
     ) -> Result<training::superpoint::SuperPointReport> {
-        let sp = &self.cfg.superpoint;
+        let what = if sp.descriptor { "SuperPoint" } else { "detector" };
         let report_path = dir.join("report.json");
-        if report_path.exists() && dir.join("superpoint.safetensors").exists() {
-            self.progress.note(&format!("SuperPoint: finished earlier ({})", dir.display()));
+        if report_path.exists() && dir.join(sp.weights_name()).exists() {
+            self.progress.note(&format!("{what}: finished earlier ({})", dir.display()));
+            if !dir.join("validation.csv").exists() {
+                // runs finished by an earlier version have no validation curves yet
+                let records: Vec<training::superpoint::StepRecord> =
+                    training::log::read_as(&dir.join("log.jsonl"))?;
+                training::superpoint::write_validation_curves(dir, &records)?;
+            }
             let text = std::fs::read_to_string(&report_path)?;
             let v: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| report_path.display().to_string())?;
@@ -338,7 +352,7 @@ impl Run<'_> {
             _ => None,
         };
         self.progress.note(&format!(
-            "SuperPoint ({}): {} steps of {} pairs at {}×{} from {} images",
+            "{what} ({}): {} steps of {} pairs at {}×{} from {} images",
             sp.mode.as_str(),
             sp.steps,
             sp.batch,
@@ -356,7 +370,7 @@ impl Run<'_> {
         };
         let report = train_superpoint(job, dir, self.options(resume))?;
         self.progress.note(&format!(
-            "SuperPoint: final loss {:.4}; train step {:.2} network images/s at {}² (2 per pair)",
+            "{what}: final loss {:.4}; train step {:.2} network images/s at {}² (2 per pair)",
             report.final_loss, report.train_images_per_s, sp.size
         ));
         Ok(report)
@@ -402,7 +416,9 @@ pub fn train(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainOutcome
         }
         Stage::Superpoint => {
             let labels = req.labels.as_deref().context("--stage superpoint needs --labels (from adapt)")?;
-            let r = run.superpoint_stage(&data, labels, req.weights.as_deref(), &out.join("superpoint"))?;
+            let sp = &cfg.superpoint;
+            let r =
+                run.superpoint_stage(sp, &data, labels, req.weights.as_deref(), &out.join("superpoint"))?;
             outcome.weights = Some(r.weights.clone());
             outcome.superpoint.push(r);
         }
@@ -421,7 +437,9 @@ pub fn train(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainOutcome
                 progress.note(&format!("round {r}/{}: adaptation with {}", cfg.rounds, detector.display()));
                 let labels = round.join("labels");
                 outcome.adaptation.push(run.adapt_stage(&data, &detector, &labels, bank)?);
-                let rep = run.superpoint_stage(&data, &labels, Some(&detector), &round.join("superpoint"))?;
+                let sp = cfg.round_stage(r);
+                let dir = round.join(if sp.descriptor { "superpoint" } else { "detector" });
+                let rep = run.superpoint_stage(&sp, &data, &labels, Some(&detector), &dir)?;
                 detector = rep.weights.clone();
                 outcome.superpoint.push(rep);
             }

@@ -1,5 +1,6 @@
 //! One optimisation step: forward on both images, both detector losses, the descriptor loss,
-//! backward, Adam (`tch::nn::Adam`). MagicPoint uses the detector loss of image A only.
+//! backward, Adam (`tch::nn::Adam`). A network without descriptor head (MagicPoint) uses the
+//! detector loss of image A, plus that of image B when the batch has one.
 
 use crate::dense::to_channels_last;
 use crate::loss::{descriptor_loss_in, detector_loss, LossConfig};
@@ -118,6 +119,12 @@ impl Trainer {
             v.det_b = det_b.double_value(&[]);
             v.desc = desc.double_value(&[]);
             total = total + det_b + desc * self.loss.lambda;
+        } else if let Some(b) = &batch.b {
+            // detector-only training on pairs: both images are labelled samples
+            let out_b = self.net.forward_t(&input(&b.image), true);
+            let det_b = detector_loss(&out_b.logits, &b.labels.to_device(dev), &b.valid.to_device(dev));
+            v.det_b = det_b.double_value(&[]);
+            total += det_b;
         }
         v.total = total.double_value(&[]);
         Ok((total, v))

@@ -1,6 +1,7 @@
 //! The whole training pipeline's configuration: MagicPoint on synthetic shapes, then `rounds`
-//! rounds of (adaptation of the training images with the current detector → SuperPoint training on
-//! those labels). One JSON document holds every hyperparameter; a config file overrides any field
+//! rounds of (adaptation of the training images with the current detector → training on those
+//! labels): the first `detector.rounds` rounds train the detector only (the paper's first round,
+//! MagicPoint architecture), the others the full SuperPoint. One JSON document holds every hyperparameter; a config file overrides any field
 //! of a preset (objects merge key by key, everything else replaces), and unknown fields are errors.
 
 use crate::config::{apply_overrides, load_overrides, TrainConfig};
@@ -62,14 +63,82 @@ impl Default for AdaptStageConfig {
     }
 }
 
+/// rpautrat `magic-point_coco_train.yaml` `augmentation.homographic`: the homographies a detector
+/// round trains under in homographic mode (perspective 0.4 / 0.3, rotations within ±π, scaling 0.2,
+/// patch ratio 0.85, artifacts allowed).
+#[allow(clippy::approx_constant)] // rpautrat's file says 3.14, not π
+pub fn rpautrat_detector_homographies() -> warp_lut::HomographyConfig {
+    warp_lut::HomographyConfig {
+        perspective: true,
+        scaling: true,
+        rotation: true,
+        translation: true,
+        scaling_amplitude: 0.2,
+        perspective_amplitude_x: 0.4,
+        perspective_amplitude_y: 0.3,
+        patch_ratio: 0.85,
+        max_angle: 3.14,
+        allow_artifacts: true,
+        ..warp_lut::HomographyConfig::default()
+    }
+}
+
+/// The detector-only rounds: the detector that labelled (MagicPoint architecture) trained further
+/// on its adaptation labels, both images of each pair a labelled sample; every other setting is the
+/// SuperPoint stage's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DetectorRoundConfig {
+    /// The first `rounds` rounds train the detector only (the paper: 1 of 2). At least the last
+    /// round trains the full SuperPoint.
+    pub rounds: usize,
+    pub steps: u64,
+    /// Image pairs per step.
+    pub batch: usize,
+    /// Adam learning rate (rpautrat MagicPoint: 1e-3).
+    pub lr: f64,
+    /// Homographic mode: the random homographies (fisheye mode uses the training bank).
+    pub homography: warp_lut::HomographyConfig,
+}
+
+impl Default for DetectorRoundConfig {
+    /// rpautrat `magic-point_coco_train.yaml`: 200 000 steps of 32 images (16 pairs), lr 1e-3.
+    fn default() -> Self {
+        DetectorRoundConfig {
+            rounds: 1,
+            steps: 200_000,
+            batch: 16,
+            lr: 1e-3,
+            homography: rpautrat_detector_homographies(),
+        }
+    }
+}
+
+/// The recipe of the committed MagicPoint (`data/magicpoint/config.json`, read at build time).
+fn committed_magicpoint() -> TrainConfig {
+    serde_json::from_str(include_str!("../../../data/magicpoint/config.json"))
+        .expect("data/magicpoint/config.json is a valid MagicPoint configuration (checked by the tests)")
+}
+
+/// `cpu` preset budgets (`docs/training.md`: chosen from step times measured with bf16 on 2 cores).
+const CPU_IMAGES: usize = 600;
+const CPU_ADAPTATION_NUM: usize = 50;
+const CPU_DETECTOR_STEPS: u64 = 3000;
+const CPU_DETECTOR_BATCH: usize = 2;
+const CPU_SUPERPOINT_STEPS: u64 = 12_000;
+
 /// Every hyperparameter of `train --stage all`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PipelineConfig {
-    /// Adaptation → SuperPoint rounds (the paper: 2).
+    /// Adaptation → training rounds (the paper: 2).
     pub rounds: usize,
+    /// Train on an even sample of this many of the training images (0 = all of them).
+    pub images: usize,
     pub magicpoint: TrainConfig,
     pub adaptation: AdaptStageConfig,
+    /// The detector-only rounds (the first `detector.rounds` of `rounds`).
+    pub detector: DetectorRoundConfig,
     pub superpoint: SuperPointConfig,
 }
 
@@ -88,12 +157,16 @@ pub enum Preset {
     Paper,
     /// Minutes on a 2-core CPU: the same pipeline with tiny budgets.
     Demo,
+    /// Both rounds of one mode in under 3 hours on a 2-core CPU with bf16 (`docs/training.md`
+    /// says how the budgets were chosen).
+    Cpu,
 }
 
 impl PipelineConfig {
     pub fn paper() -> Self {
         PipelineConfig {
             rounds: 2,
+            images: 0,
             magicpoint: TrainConfig {
                 steps: 50_000,
                 batch: 64,
@@ -101,14 +174,34 @@ impl PipelineConfig {
                 ..TrainConfig::default()
             },
             adaptation: AdaptStageConfig::default(),
+            detector: DetectorRoundConfig::default(),
             superpoint: SuperPointConfig::default(),
+        }
+    }
+
+    /// The SuperPoint stage's configuration for round `r` (1-based): detector-only for the first
+    /// `detector.rounds` rounds, the full SuperPoint after.
+    pub fn round_stage(&self, r: usize) -> SuperPointConfig {
+        if r > self.detector.rounds {
+            return self.superpoint.clone();
+        }
+        let d = &self.detector;
+        SuperPointConfig {
+            descriptor: false,
+            init_from_detector: true,
+            steps: d.steps,
+            batch: d.batch,
+            lr: d.lr,
+            homography: d.homography.clone(),
+            ..self.superpoint.clone()
         }
     }
 
     pub fn demo() -> Self {
         let paper = Self::paper();
         PipelineConfig {
-            rounds: 1,
+            rounds: 2,
+            images: 0,
             magicpoint: TrainConfig {
                 steps: 100,
                 batch: 8,
@@ -117,6 +210,7 @@ impl PipelineConfig {
                 ..paper.magicpoint
             },
             adaptation: AdaptStageConfig { num: 10, ..AdaptStageConfig::default() },
+            detector: DetectorRoundConfig { steps: 40, batch: 2, ..DetectorRoundConfig::default() },
             superpoint: SuperPointConfig {
                 steps: 100,
                 batch: 1,
@@ -129,10 +223,41 @@ impl PipelineConfig {
         }
     }
 
+    /// The `cpu` preset: the committed MagicPoint's recipe (`data/magicpoint/config.json`), then
+    /// the paper's two rounds on an even sample of the training images, sized by the step times
+    /// measured on a 2-core CPU with bf16 (`docs/training.md`): the SuperPoint round starts from the
+    /// round-1 detector and uses the faster descriptor schedule found there (lr 1e-3, λ_d 0.25).
+    pub fn cpu() -> Self {
+        let sp = SuperPointConfig::default();
+        PipelineConfig {
+            rounds: 2,
+            images: CPU_IMAGES,
+            magicpoint: committed_magicpoint(),
+            adaptation: AdaptStageConfig { num: CPU_ADAPTATION_NUM, ..AdaptStageConfig::default() },
+            detector: DetectorRoundConfig {
+                steps: CPU_DETECTOR_STEPS,
+                batch: CPU_DETECTOR_BATCH,
+                ..DetectorRoundConfig::default()
+            },
+            superpoint: SuperPointConfig {
+                steps: CPU_SUPERPOINT_STEPS,
+                batch: 2,
+                lr: 1e-3,
+                loss: superpoint_net::LossConfig { lambda_d: 0.25, ..sp.loss },
+                init_from_detector: true,
+                checkpoint_every: 250,
+                threads: 2,
+                validation: ValidationConfig { every: 1000, images: 20, ..ValidationConfig::default() },
+                ..sp
+            },
+        }
+    }
+
     pub fn preset(p: Preset) -> Self {
         match p {
             Preset::Paper => Self::paper(),
             Preset::Demo => Self::demo(),
+            Preset::Cpu => Self::cpu(),
         }
     }
 
@@ -148,6 +273,19 @@ impl PipelineConfig {
 
     pub fn validate(&self) -> Result<()> {
         ensure!(self.rounds >= 1, "rounds must be at least 1");
+        ensure!(
+            self.detector.rounds < self.rounds,
+            "detector.rounds = {} of {} rounds: the last round must train the descriptor",
+            self.detector.rounds,
+            self.rounds
+        );
+        if self.detector.rounds > 0 {
+            let d = &self.detector;
+            ensure!(d.steps >= 1 && d.batch >= 1, "detector.steps and .batch must be ≥ 1");
+            ensure!(d.lr.is_finite() && d.lr > 0.0, "detector.lr = {} must be positive", d.lr);
+            d.homography.validate().context("detector.homography")?;
+            self.round_stage(1).validate().context("detector round")?;
+        }
         ensure!(
             self.adaptation.num >= 1 && self.adaptation.batch >= 1,
             "adaptation.num and .batch must be ≥ 1"
@@ -166,7 +304,7 @@ mod tests {
 
     #[test]
     fn presets_round_trip_and_overrides_touch_only_their_fields() {
-        for p in [Preset::Paper, Preset::Demo] {
+        for p in [Preset::Paper, Preset::Demo, Preset::Cpu] {
             let c = PipelineConfig::preset(p);
             c.validate().unwrap();
             let back: PipelineConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
@@ -175,6 +313,22 @@ mod tests {
         }
         let paper = PipelineConfig::paper();
         assert_eq!((paper.rounds, paper.adaptation.num, paper.superpoint.bank_warps), (2, 100, 2000));
+        // the paper's schedule: round 1 trains the detector only, round 2 the full SuperPoint
+        let (r1, r2) = (paper.round_stage(1), paper.round_stage(2));
+        assert!(!r1.descriptor && r1.init_from_detector && r2.descriptor);
+        assert_eq!((r1.steps, r1.batch, r1.lr), (200_000, 16, 1e-3));
+        assert_eq!(r2, paper.superpoint);
+        let d = &r1.homography;
+        assert_eq!((d.perspective_amplitude_x, d.perspective_amplitude_y), (0.4, 0.3));
+        assert_eq!(d.max_angle, 314.0 / 100.0, "rpautrat's 3.14");
+        assert_eq!((r1.mode, r1.size, r1.sampling.clone()), (r2.mode, r2.size, r2.sampling.clone()));
+        assert!(PipelineConfig::with_overrides(Preset::Paper, r#"{"detector": {"rounds": 2}}"#, "t").is_err());
+        // the cpu preset starts from the committed MagicPoint's recipe
+        let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/magicpoint/config.json");
+        let mp: TrainConfig = serde_json::from_str(&std::fs::read_to_string(committed).unwrap()).unwrap();
+        let cpu = PipelineConfig::cpu();
+        assert_eq!(cpu.magicpoint, mp);
+        assert!(cpu.round_stage(2).init_from_detector && !cpu.round_stage(1).descriptor);
         assert_eq!(
             (paper.superpoint.size, paper.superpoint.steps, paper.superpoint.lr),
             (256, 600_000, 1e-4)

@@ -33,8 +33,9 @@ fn targets(
 /// The batch of `pairs` (all `side × side`): detector targets of `I` (all valid) and `I′` (eroded
 /// `M′`), positive cell pairs, and the pair mask = A cells whose centre maps × valid B cells
 /// (rpautrat's normalisation, see `superpoint_net::loss::descriptor_loss`). `ties` labels the A
-/// images; the B images draw from the next seed.
-pub fn batch_tensors(pairs: &[Pair], side: u32, ties: LabelTies) -> TrainBatch {
+/// images; the B images draw from the next seed. Without `descriptor` (detector-only training) the
+/// batch has no cell pairs.
+pub fn batch_tensors(pairs: &[Pair], side: u32, ties: LabelTies, descriptor: bool) -> TrainBatch {
     let side = side as usize;
     let ties_b = match ties {
         LabelTies::Random { seed } => LabelTies::Random { seed: seed.wrapping_add(1) },
@@ -54,6 +55,9 @@ pub fn batch_tensors(pairs: &[Pair], side: u32, ties: LabelTies) -> TrainBatch {
         side,
         ties_b,
     );
+    if !descriptor {
+        return TrainBatch { a, b: Some(b), positive: None, pair_mask: None };
+    }
     let corr: Vec<_> = pairs.iter().map(|p| p.correspondence.shallow_copy()).collect();
     let (positive, valid_a) = stack_correspondences(&corr, Device::Cpu);
     let valid_cells_b = b.valid.flatten(1, 2).to_kind(Kind::Float);
@@ -97,7 +101,10 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let pairs: Vec<Pair> =
             (0..2).map(|_| make_pair(&img, &h, &PhotometricConfig::disabled(), 3, &mut rng)).collect();
-        let b = batch_tensors(&pairs, 32, LabelTies::First);
+        let only_detector = batch_tensors(&pairs, 32, LabelTies::First, false);
+        assert!(only_detector.positive.is_none() && only_detector.pair_mask.is_none());
+        assert!(only_detector.b.is_some());
+        let b = batch_tensors(&pairs, 32, LabelTies::First, true);
         assert_eq!(b.a.image.size(), vec![2, 1, 32, 32]);
         // label of I: (9, 2) is cell (0, 1), in-cell index 2·8 + 1 = 17; of I′: (17, 2) → cell (0, 2)
         assert_eq!(b.a.labels.int64_value(&[0, 0, 1]), 17);

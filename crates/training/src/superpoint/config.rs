@@ -85,6 +85,10 @@ pub struct SuperPointConfig {
     /// Start the encoder and detector head from the detector that made the labels (otherwise from
     /// scratch, as rpautrat). The descriptor head always starts fresh.
     pub init_from_detector: bool,
+    /// Train the descriptor head too (SuperPoint). `false`: the detector only, in the labelling
+    /// detector's architecture (MagicPoint: no descriptor head), on the detector losses of both
+    /// images of each pair — the paper's first round. Needs `init_from_detector`.
+    pub descriptor: bool,
     /// Fisheye mode: warps in the training bank (`docs/conventions.md` §4: 2000) and their sampling ranges.
     pub bank_warps: usize,
     /// Seed of the training bank (the same bank `adapt` uses with this seed).
@@ -144,6 +148,7 @@ impl Default for SuperPointConfig {
             loss: LossConfig::rpautrat(),
             logits_bn: true,
             init_from_detector: false,
+            descriptor: true,
             bank_warps: 2000,
             bank_seed: 0,
             sampling: WarpSampling::default(),
@@ -156,6 +161,16 @@ impl Default for SuperPointConfig {
 }
 
 impl SuperPointConfig {
+    /// File name of the stage's final weights: `superpoint.safetensors`, or `detector.safetensors`
+    /// for detector-only training.
+    pub fn weights_name(&self) -> &'static str {
+        if self.descriptor {
+            "superpoint.safetensors"
+        } else {
+            "detector.safetensors"
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
         ensure!(
             self.size >= 16 && self.size.is_multiple_of(8),
@@ -168,6 +183,10 @@ impl SuperPointConfig {
         ensure!(self.checkpoint_every >= 1, "checkpoint_every must be at least 1");
         ensure!(self.prefetch >= 1, "prefetch must be at least 1");
         ensure!(self.bank_warps >= 1, "bank_warps must be at least 1");
+        ensure!(
+            self.descriptor || self.init_from_detector,
+            "descriptor = false (detector-only training) needs init_from_detector: the architecture is the labelling detector's"
+        );
         let l = &self.loss;
         ensure!(
             [l.lambda, l.lambda_d, l.positive_margin, l.negative_margin].iter().all(|v| v.is_finite()),

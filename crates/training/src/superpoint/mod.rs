@@ -8,7 +8,8 @@
 //!   photometric augmentation) and the `(seed, step)` schedule.
 //! - [`batch`]: pairs → tensors, and the background data thread.
 //! - [`validate`]: repeatability and M_c on held-out fisheye pairs.
-//! - [`run`]: the loop (Adam with saved state, atomic checkpoints, exact resume, log, loss curve).
+//! - [`run`]: the loop (Adam with saved state, atomic checkpoints, exact resume, log, loss and
+//!   validation curves); the detector-only variant (`SuperPointConfig::descriptor = false`).
 
 pub mod batch;
 pub mod config;
@@ -18,4 +19,7 @@ pub mod run;
 pub mod validate;
 
 pub use config::{SuperPointConfig, ValidationConfig, WarpMode};
-pub use run::{train_superpoint, train_superpoint as train, SuperPointJob, SuperPointReport};
+pub use run::{
+    train_superpoint, train_superpoint as train, write_validation_curves, StepRecord, SuperPointJob,
+    SuperPointReport,
+};

@@ -120,7 +120,7 @@ pub fn data_fingerprint(images: &[TrainImage]) -> String {
 }
 
 /// The architecture trained: rpautrat's layout, or the detector's layout and logits batch-norm when
-/// starting from it.
+/// starting from it — with a descriptor head unless the run trains the detector only.
 fn initial_arch(cfg: &SuperPointConfig, detector: Option<&Path>) -> Result<Arch> {
     if !cfg.init_from_detector {
         return Ok(Arch { logits_bn: cfg.logits_bn, ..Arch::superpoint(Layout::Rpautrat) });
@@ -128,7 +128,7 @@ fn initial_arch(cfg: &SuperPointConfig, detector: Option<&Path>) -> Result<Arch>
     let path = detector.context("init_from_detector needs the detector's weights")?;
     let tensors = superpoint_net::weights::read_safetensors(path)?;
     let arch = superpoint_net::weights::resolve_arch(&tensors, LayoutChoice::Auto, path)?;
-    Ok(Arch { descriptor: true, ..arch })
+    Ok(Arch { descriptor: cfg.descriptor, ..arch })
 }
 
 /// The network: fresh (seeded with `cfg.seed`), then, with `init_from_detector`, every variable the
@@ -155,6 +155,42 @@ fn initial_net(
         }
     });
     Ok(net)
+}
+
+/// `validation.csv` (step, repeatability and M_c of both subsets) and `validation_curve.png` (the
+/// same four series in `plot::SERIES_COLOURS` order) from the validations in the log; nothing when
+/// the run never validated.
+pub fn write_validation_curves(run: &Path, records: &[StepRecord]) -> Result<()> {
+    let vals: Vec<(u64, &ValidationScores)> =
+        records.iter().filter_map(|r| r.validation.as_ref().map(|v| (r.step + 1, v))).collect();
+    if vals.is_empty() {
+        return Ok(());
+    }
+    let cell = |v: Option<f64>| v.map(|x| format!("{x:.6}")).unwrap_or_default();
+    let mut csv = String::from(
+        "step,repeatability_illumination,repeatability_viewpoint,matching_score_illumination,matching_score_viewpoint\n",
+    );
+    for (s, v) in &vals {
+        csv.push_str(&format!(
+            "{s},{},{},{},{}\n",
+            cell(v.repeatability_illumination),
+            cell(v.repeatability_viewpoint),
+            cell(v.matching_score_illumination),
+            cell(v.matching_score_viewpoint)
+        ));
+    }
+    atomic_file::write_bytes(&run.join("validation.csv"), csv.as_bytes())?;
+    let steps: Vec<u64> = vals.iter().map(|v| v.0).collect();
+    let series: Vec<Vec<Option<f64>>> = [
+        |v: &ValidationScores| v.repeatability_illumination,
+        |v: &ValidationScores| v.repeatability_viewpoint,
+        |v: &ValidationScores| v.matching_score_illumination,
+        |v: &ValidationScores| v.matching_score_viewpoint,
+    ]
+    .iter()
+    .map(|f| vals.iter().map(|(_, v)| f(v)).collect())
+    .collect();
+    crate::plot::save_score_curves(&run.join("validation_curve.png"), &steps, &series)
 }
 
 /// Train (or with `opts.resume` continue) the SuperPoint stage in `run`.
@@ -215,7 +251,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
                 } else {
                     LabelTies::First
                 };
-                Ok(batch_tensors(&step_pairs(&images, &warper, &cfg, step)?, cfg.size, ties))
+                Ok(batch_tensors(&step_pairs(&images, &warper, &cfg, step)?, cfg.size, ties, cfg.descriptor))
             })
         };
         for step in start..cfg.steps {
@@ -265,12 +301,13 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
         }
     }
     bar.finish_and_clear();
-    let weights = run.join("superpoint.safetensors");
+    let weights = run.join(cfg.weights_name());
     trainer.net.save(&weights)?;
     let records: Vec<StepRecord> = log::read_as(&log_path)?;
     let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
     let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
     let summary = skeleton::loss_curve(run, &steps, &losses)?;
+    write_validation_curves(run, &records)?;
     let pairs = (n_steps as usize * cfg.batch) as f64;
     let report = SuperPointReport {
         mode: cfg.mode.as_str().into(),
@@ -340,8 +377,13 @@ mod tests {
         r.iter().map(|r| (r.step, r.loss, r.det_a, r.det_b, r.desc)).collect()
     }
 
+    /// libtorch's random generator is global: tests that seed and initialise networks run one at a
+    /// time, or one test's initialisation draws from the other's seed.
+    static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
     #[test]
     fn resumed_runs_repeat_the_uninterrupted_loss_curve() {
+        let _rng = TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner());
         let d = tempfile::tempdir().unwrap();
         let opts = RunOptions { resume: false, progress: false };
         for mode in [WarpMode::Fisheye, WarpMode::Homographic] {
@@ -357,6 +399,7 @@ mod tests {
             assert_eq!(a.len(), 5);
             assert_eq!(a, b, "{mode:?}: resumed loss curve differs");
             assert!(a.iter().all(|r| r.4 > 0.0), "descriptor loss is computed");
+            assert!(!full.join("validation.csv").exists(), "no validation, no curve");
             // the final weights are the same
             let wa = superpoint_net::weights::read_safetensors(&full.join("superpoint.safetensors")).unwrap();
             let wb = superpoint_net::weights::read_safetensors(&part.join("superpoint.safetensors")).unwrap();
@@ -367,6 +410,44 @@ mod tests {
             let err =
                 train_superpoint(other, &part, RunOptions { resume: true, progress: false }).unwrap_err();
             assert!(err.to_string().contains("differ"), "{err}");
+        }
+    }
+
+    #[test]
+    fn detector_only_rounds_train_the_labelling_detectors_architecture() {
+        let _rng = TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner());
+        let d = tempfile::tempdir().unwrap();
+        let detector = d.path().join("magicpoint.safetensors");
+        tch::manual_seed(3);
+        let mp = SuperPointNet::new(Arch::magicpoint(Layout::Rpautrat), Device::Cpu);
+        mp.save(&detector).unwrap();
+        let opts = RunOptions { resume: false, progress: false };
+        for mode in [WarpMode::Fisheye, WarpMode::Homographic] {
+            let mut j = job(mode, 3);
+            j.config.descriptor = false;
+            // the architecture comes from the labelling detector: it is required
+            assert!(j.config.validate().is_err());
+            j.config.init_from_detector = true;
+            j.detector = Some(detector.clone());
+            let run = d.path().join(format!("{mode:?}-det"));
+            let report = train_superpoint(j, &run, opts).unwrap();
+            assert_eq!(report.weights, run.join("detector.safetensors"));
+            let net = SuperPointNet::load(&report.weights, LayoutChoice::Auto, Device::Cpu).unwrap();
+            assert!(!net.arch.descriptor, "{mode:?}: no descriptor head");
+            let l = losses(&run);
+            assert_eq!(l.len(), 3);
+            // both images of the pair are trained on, and no descriptor loss is computed
+            assert!(l.iter().all(|r| r.2 > 0.0 && r.3 > 0.0 && r.4 == 0.0), "{mode:?}: {l:?}");
+            assert!(
+                l.iter().all(|r| (r.1 - r.2 - r.3).abs() < 1e-5 * r.1),
+                "{mode:?}: total = det_a + det_b"
+            );
+            // the encoder started from the detector: its first convolution moved only a little
+            let first = "backbone.0.0.conv.weight";
+            let a = superpoint_net::weights::read_safetensors(&detector).unwrap();
+            let b = superpoint_net::weights::read_safetensors(&report.weights).unwrap();
+            let change = (&a[first] - &b[first]).abs().max().double_value(&[]);
+            assert!(change > 0.0 && change < 0.05, "{mode:?}: conv1a changed by {change}");
         }
     }
 }

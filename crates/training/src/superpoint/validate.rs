@@ -68,7 +68,10 @@ impl Validator {
             let m = p.mapping()?;
             let s = (p.kind == Subset::Viewpoint) as usize;
             rep[s].push(metrics::repeatability(&a, &b, m.as_ref(), k, eps));
-            mc[s].push(metrics::matching_score(&a, &b, m.as_ref(), k, eps)?);
+            // a detector without descriptor head (detector-only rounds) has no M_c
+            if net.arch.descriptor {
+                mc[s].push(metrics::matching_score(&a, &b, m.as_ref(), k, eps)?);
+            }
         }
         Ok(ValidationScores {
             repeatability_illumination: metrics::mean_repeatability(&rep[0]),
