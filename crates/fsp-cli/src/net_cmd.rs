@@ -20,8 +20,9 @@ use superpoint_net::{InferenceNet, LayoutChoice, Precision, SizeMode, SuperPoint
 #[derive(Args, Clone, Debug)]
 pub struct NetOptions {
     /// Weights file: safetensors with PyTorch state_dict names (MagicLeap or rpautrat layout).
+    /// Default: the shipped FisheyeSuperPoint (`data/fisheye-superpoint/`).
     #[arg(long)]
-    weights: PathBuf,
+    weights: Option<PathBuf>,
     /// Resize every image to W×H pixels (area averaging) before detection, e.g. 640x480.
     /// Keypoints are still reported in input-image pixels.
     #[arg(long, value_parser = parse_wxh_8)]
@@ -51,8 +52,18 @@ pub struct NetOptions {
     crop: bool,
 }
 
+impl NetOptions {
+    /// `--weights`, else the shipped FisheyeSuperPoint.
+    fn weights(&self) -> Result<PathBuf> {
+        match &self.weights {
+            Some(w) => Ok(w.clone()),
+            None => pipeline::shipped::ShippedModel::FisheyeSuperPoint.require(),
+        }
+    }
+}
+
 fn build_detector(o: &NetOptions) -> Result<SuperPointDetector> {
-    let net = InferenceNet::load_for(&o.weights, o.layout, o.compute.choice().resolve()?)?;
+    let net = InferenceNet::load_for(&o.weights()?, o.layout, o.compute.choice().resolve()?)?;
     let mut d = SuperPointDetector::new("superpoint", net);
     d.decode.threshold = o.threshold;
     d.decode.border = o.border;
@@ -152,7 +163,7 @@ pub fn detect(args: DetectArgs) -> Result<()> {
     // everything is computed before the first file is written
     let json = DetectJson {
         image: args.image.display().to_string(),
-        weights: args.net.weights.display().to_string(),
+        weights: args.net.weights()?.display().to_string(),
         precision: d.precision(),
         size: [input.grey.width(), input.grey.height()],
         net_size: [input.net_input.width(), input.net_input.height()],
@@ -213,7 +224,7 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
     ensure!(
         keypoints::Detector::has_descriptors(&d),
         "{} has no descriptor head (MagicPoint): cannot match",
-        args.net.weights.display()
+        args.net.weights()?.display()
     );
     let (ia, ib) = (load_image(a, args.net.size)?, load_image(b, args.net.size)?);
     let (da, _) = detect_one(&d, &ia, &args.net)?;
@@ -260,7 +271,7 @@ mod tests {
 
     fn options(weights: PathBuf, size: Option<[u32; 2]>) -> NetOptions {
         NetOptions {
-            weights,
+            weights: Some(weights),
             size,
             nms: 4,
             k: 30,

@@ -1,9 +1,12 @@
 //! The demo sequence: the whole project on the embedded sample data — the pipeline with the demo
 //! preset in both modes (fisheye → FisheyeSuperPoint, homographic → the SuperPoint baseline; the
 //! MagicPoint of the first run labels both), then both benchmarks comparing them with the classical
-//! methods. Layout of `out`: `fisheye/` and `homographic/` (training runs), `eval-robotcar/`,
-//! `bench-hpatches/` (reports), `demo.json` (where everything is, wall times).
+//! methods and, where `data/` has them, the shipped FisheyeSuperPoint and SuperPoint (the demo's
+//! own networks are `fisheye-superpoint-demo` and `superpoint-demo` in the reports). Layout of
+//! `out`: `fisheye/` and `homographic/` (training runs), `eval-robotcar/`, `bench-hpatches/`
+//! (reports), `demo.json` (where everything is, wall times).
 
+use crate::shipped::ShippedModel;
 use crate::train::{pipeline_config, train, ImageFolder, Stage, TrainOutcome, TrainRequest};
 use anyhow::{Context, Result};
 use benchmarks::{
@@ -101,10 +104,19 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
     )?;
     lap("train_homographic_s", t);
     let (fw, hw) = (weights(&fish, "fisheye")?, weights(&homo, "homographic")?);
+    let shipped = shipped_methods();
+    if shipped.is_empty() {
+        progress
+            .note("no shipped FisheyeSuperPoint / SuperPoint weights in data/: comparing the demo runs only");
+    }
     let specs: Vec<String> = ["fast", "harris", "shi", "sift", "orb"]
         .iter()
         .map(|s| s.to_string())
-        .chain([format!("fisheye-superpoint={}", fw.display()), format!("superpoint={}", hw.display())])
+        .chain([
+            format!("fisheye-superpoint-demo={}", fw.display()),
+            format!("superpoint-demo={}", hw.display()),
+        ])
+        .chain(shipped.iter().map(|(name, w)| format!("{name}={}", w.display())))
         .collect();
     let exec = Execution { jobs: None, progress };
 
@@ -125,7 +137,8 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
     };
     let data = RobotcarData::open(&inputs, &protocol)?;
     let methods = Methods::parse(&specs, cfg.compute)?;
-    let rc_report = benchmarks::eval_robotcar(&protocol, &methods, &data, &exec)?;
+    let mut rc_report = benchmarks::eval_robotcar(&protocol, &methods, &data, &exec)?;
+    add_comparisons(&mut rc_report, &shipped)?;
     publish(&rc_report, &robotcar, progress)?;
     lap("eval_robotcar_s", t);
     let t = Instant::now();
@@ -134,13 +147,15 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
     let protocol = HpatchesProtocol::default();
     let data = HpatchesData::open(None, None, protocol.seed, progress)?;
     let methods = Methods::parse(&specs, cfg.compute)?;
-    let hp_report = benchmarks::bench_hpatches(&protocol, &methods, &data, &exec)?;
+    let mut hp_report = benchmarks::bench_hpatches(&protocol, &methods, &data, &exec)?;
+    add_comparisons(&mut hp_report, &shipped)?;
     publish(&hp_report, &hpatches, progress)?;
     lap("bench_hpatches_s", t);
     times.insert("total_s".into(), json!(t0.elapsed().as_secs_f64()));
     let summary = json!({
-        "fisheye_superpoint": fw,
-        "superpoint": hw,
+        "fisheye_superpoint_demo": fw,
+        "superpoint_demo": hw,
+        "shipped": shipped.iter().map(|(n, w)| json!({"name": n, "weights": w})).collect::<Vec<_>>(),
         "magicpoint": fish.magicpoint,
         "training_runs": [out.join("fisheye"), out.join("homographic")],
         "eval_robotcar": robotcar,
@@ -156,6 +171,23 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
         hpatches: (hpatches, hp_report),
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// The shipped FisheyeSuperPoint and SuperPoint that are present, with their report names.
+fn shipped_methods() -> Vec<(&'static str, PathBuf)> {
+    [ShippedModel::FisheyeSuperPoint, ShippedModel::SuperPointHomographic]
+        .into_iter()
+        .filter_map(|m| m.available().map(|w| (m.method_name(), w)))
+        .collect()
+}
+
+/// FisheyeSuperPoint − SuperPoint with bootstrap intervals: the shipped pair when both are present,
+/// and the demo's own pair.
+fn add_comparisons(report: &mut BenchReport, shipped: &[(&str, PathBuf)]) -> Result<()> {
+    if shipped.len() == 2 {
+        report.add_comparison(shipped[0].0, shipped[1].0)?;
+    }
+    report.add_comparison("fisheye-superpoint-demo", "superpoint-demo")
 }
 
 fn publish(report: &BenchReport, dir: &Path, progress: &dyn Progress) -> Result<()> {

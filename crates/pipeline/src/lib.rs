@@ -4,7 +4,9 @@
 //! - [`adapt`]: the adaptation driver — one label file per image, finished images skipped, shards,
 //!   the training bank's LUT file built once into the cache.
 //! - [`train`]: the training pipeline MagicPoint → (adaptation → SuperPoint) × R, or one stage.
-//! - [`demo`]: the demo sequence — both training modes on the sample data, then both benchmarks.
+//! - [`demo`]: the demo sequence — both training modes on the sample data, then both benchmarks
+//!   with the shipped models beside them.
+//! - [`shipped`]: where the networks the project ships are (`data/`).
 //!
 //! This is the one crate that knows both `adaptation` and `training`; neither of them knows the
 //! other.
@@ -37,4 +39,5 @@
 
 pub mod adapt;
 pub mod demo;
+pub mod shipped;
 pub mod train;
