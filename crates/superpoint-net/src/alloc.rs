@@ -2,7 +2,8 @@
 //! large blocks with fresh `mmap`s and returns freed memory at the top of the heap to the kernel, so
 //! every forward pass page-faults its activations in again: measured here, adaptation with one
 //! thread spent 47 % of its CPU time in the kernel (4.65 s system vs 5.29 s user for 6 images × 20
-//! warps), 5 % after this tuning (0.53 s), 1.5× faster in wall time, labels byte-identical. Freed
+//! warps), 8 % after this tuning (0.53 s system vs 6.07 s user); wall time 16.0 → 10.7 s with other
+//! jobs on the machine; labels byte-identical. Freed
 //! memory now stays with the process (its resident size stays at its peak), which is what a
 //! process running networks wants.
 
