@@ -84,7 +84,7 @@ pub struct AdaptArgs {
     #[arg(long, default_value_t = 10)]
     pub batch: usize,
     /// Aggregated probability threshold of a label keypoint.
-    #[arg(long, default_value_t = 0.015)]
+    #[arg(long, default_value_t = 0.015, value_parser = crate::number::probability_f32)]
     pub threshold: f32,
     /// Box-NMS side (px) of the labels.
     #[arg(long, default_value_t = 4)]

@@ -18,7 +18,7 @@ pub struct CommonArgs {
     #[arg(long, value_delimiter = ',', default_value = "fast,harris,shi,sift,orb", help = METHODS_HELP)]
     pub methods: Vec<String>,
     /// Correct distance ε in pixels (repeatability and H_c: d ≤ ε; M_c: d < ε).
-    #[arg(long, default_value_t = metrics::DEFAULT_EPS)]
+    #[arg(long, default_value_t = metrics::DEFAULT_EPS, value_parser = crate::number::positive_f64)]
     pub eps: f64,
     /// Report directory: report.json, report.md, pairs.csv and figures (written at the end, atomically).
     #[arg(long)]

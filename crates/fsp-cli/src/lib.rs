@@ -9,6 +9,7 @@ mod compute_args;
 mod demo_cmd;
 mod fisheye_set_cmd;
 mod net_cmd;
+mod number;
 mod progress;
 mod samples_cmd;
 mod shapes_cmd;
@@ -90,5 +91,37 @@ pub fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The parse error of a command line, or `None` when it parses.
+    fn parse_error(args: &[&str]) -> Option<String> {
+        Cli::try_parse_from(std::iter::once("fsp").chain(args.iter().copied())).err().map(|e| e.to_string())
+    }
+
+    #[test]
+    fn every_real_valued_flag_refuses_nan_and_out_of_range_values() {
+        let cases: [(&[&str], &str); 6] = [
+            (&["eval-robotcar", "--out", "o", "--eps", "NaN"], "--eps"),
+            (&["bench-hpatches", "--out", "o", "--eps=-1"], "--eps"),
+            (&["detect", "--image", "i.png", "--out", "o", "--threshold", "NaN"], "--threshold"),
+            (&["adapt", "--weights", "w", "--images", "d", "--out", "o", "--threshold", "2"], "--threshold"),
+            (
+                &["make-luts", "--camera", "c", "--out", "o", "--max-rotation-deg", "inf"],
+                "--max-rotation-deg",
+            ),
+            (&["make-luts", "--camera", "c", "--out", "o", "--max-translation=-0.1"], "--max-translation"),
+        ];
+        for (args, flag) in cases {
+            let e = parse_error(args).unwrap_or_else(|| panic!("{args:?} parsed"));
+            assert!(e.contains(flag) && e.contains("expected"), "{args:?}: {e}");
+        }
+        // the defaults and ordinary values still parse
+        assert_eq!(parse_error(&["eval-robotcar", "--out", "o", "--eps", "2.5"]), None);
+        assert_eq!(parse_error(&["detect", "--image", "i.png", "--out", "o", "--threshold", "0"]), None);
     }
 }

@@ -39,7 +39,7 @@ pub struct NetOptions {
     #[command(flatten)]
     compute: ComputeArgs,
     /// Discard probabilities below this before NMS.
-    #[arg(long, default_value_t = 0.001)]
+    #[arg(long, default_value_t = 0.001, value_parser = crate::number::probability_f32)]
     threshold: f32,
     /// Drop keypoints closer than this many pixels to the (network input) image border.
     #[arg(long, default_value_t = 4)]

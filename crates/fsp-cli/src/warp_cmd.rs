@@ -29,10 +29,10 @@ pub struct MakeLutsArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Rotation range in degrees: each of rx, ry, rz is uniform in [−R, R].
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = crate::number::non_negative_f64)]
     pub max_rotation_deg: f64,
     /// Translation range in unit-sphere units: each of tx, ty, tz is uniform in [−T, T] (T < 1/√3).
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 0.3, value_parser = crate::number::non_negative_f64)]
     pub max_translation: f64,
     /// Output directory. Writes train_NxN.lut and test_NxN.lut (binary LUT files, format in the
     /// warp-lut crate's `lut` module), camera_NxN.json (the camera at N×N), then train_bank.json
