@@ -68,18 +68,12 @@ impl Default for AdaptStageConfig {
 /// patch ratio 0.85, artifacts allowed).
 #[allow(clippy::approx_constant)] // rpautrat's file says 3.14, not π
 pub fn rpautrat_detector_homographies() -> warp_lut::HomographyConfig {
+    // the export settings but for the perspective amplitudes and the rotation range
     warp_lut::HomographyConfig {
-        perspective: true,
-        scaling: true,
-        rotation: true,
-        translation: true,
-        scaling_amplitude: 0.2,
         perspective_amplitude_x: 0.4,
         perspective_amplitude_y: 0.3,
-        patch_ratio: 0.85,
         max_angle: 3.14,
-        allow_artifacts: true,
-        ..warp_lut::HomographyConfig::default()
+        ..rpautrat_export_homographies()
     }
 }
 
