@@ -141,11 +141,9 @@ impl FisheyeSetConfig {
             train: SplitConfig { count: 6, side: 64, bayer: false },
             validation: SplitConfig { count: 2, side: 64, bayer: false },
             test: SplitConfig { count: 3, side: 96, bayer: true },
-            camera: None,
             photos: PhotoConfig::none(),
-            test_fraction: 0.2,
-            validation_fraction: 0.1,
             procedural_textures: 4,
+            ..Self::default()
         }
     }
 
