@@ -93,6 +93,8 @@ pub struct DetectorRoundConfig {
     pub lr: f64,
     /// Homographic mode: the random homographies (fisheye mode uses the training bank).
     pub homography: warp_lut::HomographyConfig,
+    /// Zoom augmentation of the detector rounds (`SuperPointConfig::zoom`; `[1, 1]` = off).
+    pub zoom: [f64; 2],
 }
 
 impl Default for DetectorRoundConfig {
@@ -104,6 +106,7 @@ impl Default for DetectorRoundConfig {
             batch: 16,
             lr: 1e-3,
             homography: rpautrat_detector_homographies(),
+            zoom: [1.0, 1.0],
         }
     }
 }
@@ -187,6 +190,7 @@ impl PipelineConfig {
             batch: d.batch,
             lr: d.lr,
             homography: d.homography.clone(),
+            zoom: d.zoom,
             ..self.superpoint.clone()
         }
     }

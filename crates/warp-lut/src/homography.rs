@@ -50,6 +50,24 @@ impl Homography {
         std::array::from_fn(|i| std::array::from_fn(|j| self.h[(i, j)]))
     }
 
+    /// The mapping B → A.
+    pub fn inverted(&self) -> Homography {
+        Homography { h: self.h_inv, h_inv: self.h, size_a: self.size_b, size_b: self.size_a }
+    }
+
+    /// The square crop-and-zoom of a `side × side` image: the square of side `side / zoom` whose
+    /// top-left pixel centre is `origin` (pixels, `docs/conventions.md` §1) scaled up to `side × side`,
+    /// as the mapping from the whole image to the zoomed one: `x' = (x + 0.5 − origin)·zoom − 0.5`.
+    pub fn crop_zoom(side: u32, zoom: f64, origin: [f64; 2]) -> Result<Homography> {
+        ensure!(zoom.is_finite() && zoom >= 1.0, "zoom {zoom} must be at least 1");
+        let t = |o: f64| zoom * (0.5 - o) - 0.5;
+        Homography::new(
+            [[zoom, 0.0, t(origin[0])], [0.0, zoom, t(origin[1])], [0.0, 0.0, 1.0]],
+            [side, side],
+            [side, side],
+        )
+    }
+
     /// The matrix B → A, row-major.
     pub fn inverse_matrix(&self) -> [[f64; 3]; 3] {
         std::array::from_fn(|i| std::array::from_fn(|j| self.h_inv[(i, j)]))
@@ -352,6 +370,20 @@ mod tests {
             Homography::new([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.01, 0.0, -1.0]], [64, 64], [64, 64])
                 .unwrap();
         assert_eq!(neg.forward([10.0, 5.0]), h.forward([10.0, 5.0]));
+    }
+
+    #[test]
+    fn crop_zoom_maps_the_crop_onto_the_whole_image() {
+        // the 64-pixel square at pixel (10, 20) of a 128² image, zoomed 2×
+        let z = Homography::crop_zoom(128, 2.0, [10.0, 20.0]).unwrap();
+        let close = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12;
+        assert!(close(z.forward([9.5, 19.5]).unwrap(), [-0.5, -0.5]));
+        assert!(close(z.forward([9.5 + 64.0, 19.5 + 64.0]).unwrap(), [127.5, 127.5]));
+        let inv = z.inverted();
+        assert!(close(inv.forward([127.5, -0.5]).unwrap(), [73.5, 19.5]));
+        assert!(close(inv.inverse([73.5, 19.5]).unwrap(), [127.5, -0.5]));
+        assert!(Homography::crop_zoom(128, 0.5, [0.0, 0.0]).is_err());
+        assert!(Homography::crop_zoom(128, f64::NAN, [0.0, 0.0]).is_err());
     }
 
     #[test]

@@ -44,7 +44,7 @@ pub use fingerprint::{camera_fingerprint, warps_fingerprint, Fnv64};
 pub use fisheye_warp::{FisheyeWarp, WarpParams};
 pub use homography::{homography_from_points, sample_homography, Homography, HomographyConfig};
 pub use lut::{LutFile, LutHeader};
-pub use mapping::{Identity, ImageMapping};
+pub use mapping::{Composed, Identity, ImageMapping};
 pub use mask::Mask;
 pub use pixel_map::{to_f32, PixelMap, PixelMapBuf, INVALID};
 pub use points::{unwarp_points, unwarp_points_inside, warp_points, warp_points_inside};

@@ -98,6 +98,12 @@ pub struct SuperPointConfig {
     pub homography: HomographyConfig,
     /// Photometric augmentation, drawn independently for both images of a pair.
     pub photometric: PhotometricConfig,
+    /// Zoom augmentation `[min, max]` (both ≥ 1; `[1, 1]` = off, the paper's recipe): each image of a
+    /// pair is, independently, the square crop of side `size / z` at a uniform random position scaled
+    /// back to `size × size`, `z` uniform in the range. It shows the network content up to `max` times
+    /// larger in pixels than the training images have it — what images at `max` times the training
+    /// resolution look like — and breaks the fixed place of the fisheye image circle in the frame.
+    pub zoom: [f64; 2],
     /// Erosion radius (px) of the warped image's valid mask (rpautrat `valid_border_margin`).
     pub valid_border_margin: u32,
     pub validation: ValidationConfig,
@@ -154,6 +160,7 @@ impl Default for SuperPointConfig {
             sampling: WarpSampling::default(),
             homography: rpautrat_warped_pair(),
             photometric: rpautrat_photometric(),
+            zoom: [1.0, 1.0],
             valid_border_margin: 3,
             validation: ValidationConfig::default(),
         }
@@ -191,6 +198,12 @@ impl SuperPointConfig {
         ensure!(
             [l.lambda, l.lambda_d, l.positive_margin, l.negative_margin].iter().all(|v| v.is_finite()),
             "loss weights must be finite"
+        );
+        let [z0, z1] = self.zoom;
+        ensure!(
+            z0.is_finite() && z1.is_finite() && 1.0 <= z0 && z0 <= z1 && z1 <= 8.0,
+            "zoom = {:?} must be a range within [1, 8]",
+            self.zoom
         );
         self.sampling.validate().context("sampling")?;
         self.homography.validate().context("homography")?;

@@ -3,6 +3,9 @@
 //! [`ImageMapping`]), the labels of `I` mapped through `F` (points whose image is undefined or falls
 //! outside `I′` dropped), `I′`'s valid mask `M′` eroded by the border margin, the descriptor cell
 //! correspondences through `F`, and independent photometric augmentation of both images.
+//! With zoom augmentation each image of the pair is moreover an independent random crop of its
+//! view scaled back to the full side (`SuperPointConfig::zoom`): the pair's mapping is then
+//! `Z′ ∘ F ∘ Z⁻¹`, composed through the same trait.
 //! Pixels follow `docs/conventions.md` §1; images are `f32` grey in `[0, 1]`.
 
 use super::config::{SuperPointConfig, WarpMode};
@@ -14,8 +17,8 @@ use rand_chacha::ChaCha8Rng;
 use superpoint_net::loss::{cell_correspondence, CellCorrespondence};
 use synthetic_shapes::{photometric, Canvas, PhotometricConfig};
 use warp_lut::{
-    derive_seed, remap_into, sample_homography, warp_points_inside, FisheyeWarp, HomographyConfig,
-    ImageMapping, Mask, PixelMapBuf, WarpBank, WarpSampling,
+    derive_seed, remap_into, sample_homography, warp_points_inside, Composed, FisheyeWarp, Homography,
+    HomographyConfig, ImageMapping, Mask, PixelMapBuf, WarpBank, WarpSampling,
 };
 
 /// Draws the mapping `F` of a pair.
@@ -92,12 +95,48 @@ pub fn make_pair<R: Rng>(
     border_margin: u32,
     rng: &mut R,
 ) -> Pair {
+    make_pair_of_views(img, None, mapping, photometric, border_margin, rng)
+        .expect("a mapping from the image itself composes")
+}
+
+/// A random crop-and-zoom of a `side × side` image ([`Homography::crop_zoom`]): zoom uniform in
+/// `range`, the crop's origin uniform over the positions that keep it inside the image.
+pub fn sample_zoom<R: Rng>(range: [f64; 2], side: u32, rng: &mut R) -> Result<Homography> {
+    let zoom = if range[1] > range[0] { rng.random_range(range[0]..=range[1]) } else { range[0] };
+    let slack = side as f64 - side as f64 / zoom;
+    let mut origin = || if slack > 0.0 { rng.random_range(0.0..=slack) } else { 0.0 };
+    let o = [origin(), origin()];
+    Homography::crop_zoom(side, zoom, o)
+}
+
+/// Build the pair whose first image is `img` seen through `to_a` (a crop-and-zoom of `I`; `None`: `I`
+/// itself) and whose second is `img` seen through `to_b` (`I → I′`). Labels of `I′` are `img`'s labels
+/// mapped through `to_b`; the cell correspondences follow `to_b ∘ to_a⁻¹`.
+pub fn make_pair_of_views<R: Rng>(
+    img: &TrainImage,
+    to_a: Option<&Homography>,
+    to_b: &dyn ImageMapping,
+    photometric: &PhotometricConfig,
+    border_margin: u32,
+    rng: &mut R,
+) -> Result<Pair> {
     let (w, h) = img.image.dimensions();
-    let a: Vec<f32> = img.image.as_raw().iter().map(|&v| v as f32 / 255.0).collect();
-    let map = PixelMapBuf::warp_map(mapping);
-    let mut b = vec![0f32; a.len()];
-    remap_into(&a, [w, h], map.view(), &mut b);
-    let valid_b = Mask::from_map(map.view(), [w, h]).eroded(border_margin);
+    let source: Vec<f32> = img.image.as_raw().iter().map(|&v| v as f32 / 255.0).collect();
+    let view = |mapping: &dyn ImageMapping| {
+        let map = PixelMapBuf::warp_map(mapping);
+        let mut out = vec![0f32; source.len()];
+        remap_into(&source, [w, h], map.view(), &mut out);
+        (out, map)
+    };
+    let (b, map_b) = view(to_b);
+    let valid_b = Mask::from_map(map_b.view(), [w, h]).eroded(border_margin);
+    let (a, keypoints_a, correspondence) = match to_a {
+        None => (source.clone(), img.keypoints.clone(), cell_correspondence(to_b)),
+        Some(z) => {
+            let a_to_b = Composed::new(z.inverted(), to_b)?;
+            (view(z).0, warp_keypoints(z, &img.keypoints), cell_correspondence(&a_to_b))
+        }
+    };
     let augment = |data: Vec<f32>, rng: &mut R| {
         let mut c = Canvas { width: w as usize, height: h as usize, data };
         photometric::apply(rng, &mut c, photometric);
@@ -105,14 +144,14 @@ pub fn make_pair<R: Rng>(
     };
     let image_a = augment(a, rng);
     let image_b = augment(b, rng);
-    Pair {
+    Ok(Pair {
         image_a,
         image_b,
-        keypoints_b: warp_keypoints(mapping, &img.keypoints),
-        keypoints_a: img.keypoints.clone(),
+        keypoints_b: warp_keypoints(to_b, &img.keypoints),
+        keypoints_a,
         valid_b,
-        correspondence: cell_correspondence(mapping),
-    }
+        correspondence,
+    })
 }
 
 /// Which image, and which random stream, sample number `s = step·batch + j` uses: images are
@@ -142,7 +181,14 @@ pub fn step_pairs(
         .map(|s| {
             let (i, mut rng) = schedule(cfg.seed, images.len(), s);
             let mapping = warper.sample(&mut rng)?;
-            Ok(make_pair(&images[i], mapping.as_ref(), &cfg.photometric, cfg.valid_border_margin, &mut rng))
+            let (photometric, margin) = (&cfg.photometric, cfg.valid_border_margin);
+            if cfg.zoom == [1.0, 1.0] {
+                return Ok(make_pair(&images[i], mapping.as_ref(), photometric, margin, &mut rng));
+            }
+            let z_a = sample_zoom(cfg.zoom, cfg.size, &mut rng)?;
+            let z_b = sample_zoom(cfg.zoom, cfg.size, &mut rng)?;
+            let to_b = Composed::new(mapping.as_ref(), &z_b)?;
+            make_pair_of_views(&images[i], Some(&z_a), &to_b, photometric, margin, &mut rng)
         })
         .collect()
 }
@@ -202,6 +248,77 @@ mod tests {
         assert_eq!(pos.sum(Kind::Float).double_value(&[]), 12.0);
         assert_eq!(pos.double_value(&[0, 1]), 1.0);
         assert_eq!(pos.double_value(&[5, 6]), 1.0);
+    }
+
+    #[test]
+    fn zoomed_views_follow_the_composed_mapping() {
+        // a smooth image, so bilinear samples of the two views agree closely where they correspond
+        let side = 64;
+        let image = GrayImage::from_fn(side, side, |x, y| {
+            let (x, y) = (x as f64, y as f64);
+            image::Luma([(128.0 + 60.0 * (x / 9.0).sin() * (y / 7.0).cos()) as u8])
+        });
+        let img =
+            TrainImage { name: "z".into(), image, keypoints: vec![[20.0, 20.0], [40.0, 30.0], [2.0, 60.0]] };
+        let z_a = Homography::crop_zoom(side, 2.0, [10.0, 12.0]).unwrap();
+        let z_b = Homography::crop_zoom(side, 1.5, [4.0, 0.0]).unwrap();
+        let f = shift(3.0, -2.0, side);
+        let to_b = Composed::new(&f, &z_b).unwrap();
+        let off = PhotometricConfig::disabled();
+        let p =
+            make_pair_of_views(&img, Some(&z_a), &to_b, &off, 0, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+        // labels: A's through the zoom (the point at (2, 60) is outside the crop), B's through F then Z′
+        let expect_a: Vec<[f32; 2]> = vec![[20.5, 16.5], [60.5, 36.5]];
+        assert_eq!(p.keypoints_a, expect_a);
+        let kb = |q: [f64; 2]| {
+            let r = [(q[0] + 3.0 + 0.5 - 4.0) * 1.5 - 0.5, (q[1] - 2.0 + 0.5) * 1.5 - 0.5];
+            [r[0] as f32, r[1] as f32]
+        };
+        let expect_b: Vec<[f32; 2]> = vec![kb([20.0, 20.0]), kb([40.0, 30.0])];
+        assert_eq!(p.keypoints_b.len(), 2, "{:?}", p.keypoints_b);
+        for (g, e) in p.keypoints_b.iter().zip(&expect_b) {
+            assert!((g[0] - e[0]).abs() < 1e-4 && (g[1] - e[1]).abs() < 1e-4, "{g:?} vs {e:?}");
+        }
+        // pixels: A(x) = B(M(x)) with M = Z′ ∘ F ∘ Z⁻¹, wherever M(x) is well inside B
+        let m = Composed::new(z_a.inverted(), &to_b).unwrap();
+        let bilinear = |img: &[f32], q: [f64; 2]| {
+            let (x0, y0) = (q[0].floor() as usize, q[1].floor() as usize);
+            let (fx, fy) = (q[0] - x0 as f64, q[1] - y0 as f64);
+            let v = |x: usize, y: usize| img[y * side as usize + x] as f64;
+            (1.0 - fy) * ((1.0 - fx) * v(x0, y0) + fx * v(x0 + 1, y0))
+                + fy * ((1.0 - fx) * v(x0, y0 + 1) + fx * v(x0 + 1, y0 + 1))
+        };
+        let mut checked = 0;
+        for y in (2..62).step_by(5) {
+            for x in (2..62).step_by(5) {
+                let q = m.forward([x as f64, y as f64]).unwrap();
+                if q.iter().all(|&v| (2.0..61.0).contains(&v)) {
+                    let a = p.image_a[y * side as usize + x] as f64;
+                    assert!((a - bilinear(&p.image_b, q)).abs() < 0.06, "({x}, {y}) → {q:?}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 30, "{checked}");
+        // cells: the correspondences are those of M, not of F
+        assert_eq!(p.correspondence.positive.size(), vec![64, 64]);
+        let direct = cell_correspondence(&m);
+        assert!(p.correspondence.positive.equal(&direct.positive));
+        assert!(!p.correspondence.positive.equal(&cell_correspondence(&f).positive));
+    }
+
+    #[test]
+    fn zoom_off_draws_nothing_and_zoom_on_stays_inside_the_image() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let z = sample_zoom([1.0, 1.0], 64, &mut rng).unwrap();
+        assert_eq!(z.forward([10.0, 20.0]), Some([10.0, 20.0]));
+        for _ in 0..50 {
+            let z = sample_zoom([1.0, 3.0], 64, &mut rng).unwrap().inverted();
+            for c in [[-0.5, -0.5], [63.5, 63.5], [-0.5, 63.5]] {
+                let q = z.forward(c).unwrap();
+                assert!(q.iter().all(|&v| (-0.5 - 1e-9..=63.5 + 1e-9).contains(&v)), "{q:?}");
+            }
+        }
     }
 
     #[test]
