@@ -1,3 +1,4 @@
+use crate::FieldOfView;
 use rayon::prelude::*;
 
 /// Points per rayon task in the bulk operations.
@@ -88,6 +89,13 @@ pub trait Camera: Send + Sync {
             }
         });
         out
+    }
+
+    /// The field of view the image covers, from its valid pixels, in degrees: horizontal, vertical and
+    /// diagonal along lines through the principal point, and the largest angle from the optical axis.
+    /// Definitions and conventions in [`FieldOfView`]; not the model's range `2·θ_max`.
+    fn field_of_view(&self) -> FieldOfView {
+        crate::fov::field_of_view(self)
     }
 
     /// Fraction of the image's pixel centres that can be unprojected.

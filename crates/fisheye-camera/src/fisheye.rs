@@ -54,7 +54,8 @@ impl FisheyeCamera {
     pub fn rho_max(&self) -> f64 {
         self.poly.rho_max()
     }
-    /// Full field of view the model can represent, `2·θ_max`, in degrees.
+    /// Full field of view the *model* can represent, `2·θ_max`, in degrees — not what the image covers
+    /// (360° for WoodScape's cameras, whose `θ_max = π`); that is [`Camera::field_of_view`].
     pub fn fov_deg(&self) -> f64 {
         2.0 * self.theta_max().to_degrees()
     }

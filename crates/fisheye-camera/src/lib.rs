@@ -9,7 +9,7 @@
 //!   (or NaN in bulk grids), never a guess.
 //!
 //! Modules: the [`Camera`] trait with parallel bulk operations (`project_points`, `unproject_points`,
-//! `unproject_grid`), [`RadialPoly`] with its exact fast inverse, [`FisheyeCamera`] and [`PinholeCamera`],
+//! `unproject_grid`) and the image's [`FieldOfView`] (`Camera::field_of_view`), [`RadialPoly`] with its exact fast inverse, [`FisheyeCamera`] and [`PinholeCamera`],
 //! [`io`] (our camera JSON, WoodScape calibrations, RobotCar models folders — readers and writers) and
 //! [`fit`] (the radial polynomial fitted to a RobotCar distortion LUT).
 //!
@@ -27,6 +27,7 @@ mod angle;
 mod camera;
 mod fisheye;
 pub mod fit;
+mod fov;
 pub mod io;
 mod pinhole;
 mod poly;
@@ -35,6 +36,7 @@ pub use angle::incidence_angle;
 pub use camera::{inside_image, Camera};
 pub use fisheye::{FisheyeCamera, PROJECT_BLOCK};
 pub use fit::{fit_lut, FitReport};
+pub use fov::FieldOfView;
 pub use io::load_camera;
 pub use pinhole::PinholeCamera;
 pub use poly::{RadialPoly, INVERSE_REL_TOL, MAX_COEFFS};

@@ -5,7 +5,7 @@ use clap::Args;
 use fisheye_camera::io::{load_camera_with_format, robotcar, write_camera_json, CameraFormat};
 use fisheye_camera::{fit_lut, Camera, FisheyeCamera};
 use serde_json::{json, Map};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct CameraInfoArgs {
@@ -14,35 +14,62 @@ pub struct CameraInfoArgs {
     camera: PathBuf,
 }
 
-/// Print what a camera file describes: size, principal point, coefficients, θ_max, field of view,
-/// ρ_max and how much of the image the model can unproject.
+/// Print what a camera file describes: size, principal point, coefficients, θ_max, the field of view
+/// the image covers, ρ_max and how much of the image the model can unproject.
 pub fn camera_info(args: CameraInfoArgs) -> Result<()> {
-    let (cam, format) = load_camera_with_format(&args.camera)?;
+    print!("{}", camera_info_text(&args.camera)?);
+    Ok(())
+}
+
+/// The text `camera-info` prints for the camera file at `path`.
+fn camera_info_text(path: &Path) -> Result<String> {
+    let (cam, format) = load_camera_with_format(path)?;
     let kind = match format {
         CameraFormat::Project => "camera file (radial_poly)",
         CameraFormat::WoodScape => "WoodScape calibration",
     };
-    println!("{}: {kind}", args.camera.display());
-    print_camera(&cam);
-    Ok(())
+    Ok(format!("{}: {kind}\n{}", path.display(), describe_camera(&cam)))
 }
 
 fn print_camera(cam: &FisheyeCamera) {
+    print!("{}", describe_camera(cam));
+}
+
+/// The camera's lines of `camera-info` (and of `fit-camera`'s report).
+fn describe_camera(cam: &FisheyeCamera) -> String {
     let [w, h] = cam.size();
     let [cx, cy] = cam.principal_point();
-    println!("  size:             {w} x {h} px");
-    println!("  principal point:  ({cx:.4}, {cy:.4}) px");
-    println!("  aspect ratio:     {}", cam.aspect_ratio());
-    println!("  coefficients:     {:?} (px / rad^i, k1 first)", cam.coeffs());
-    println!("  theta_max:        {:.6} rad ({:.3} deg)", cam.theta_max(), cam.theta_max().to_degrees());
-    println!("  field of view:    {:.3} deg", cam.fov_deg());
-    println!("  rho_max:          {:.3} px", cam.rho_max());
-    println!("  valid pixels:     {:.4} %", 100.0 * cam.valid_pixel_fraction());
+    // The field of view of the image's valid pixels (`docs/conventions.md` §2), not the model's 2·θ_max.
+    let fov = cam.field_of_view();
+    let deg = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} deg"));
     let corners =
         [[0.0, 0.0], [w as f64 - 1.0, 0.0], [0.0, h as f64 - 1.0], [w as f64 - 1.0, h as f64 - 1.0]];
     let valid: Vec<&str> =
         corners.iter().map(|&c| if cam.unproject(c).is_some() { "valid" } else { "invalid" }).collect();
-    println!("  corner pixels:    {} (top-left, top-right, bottom-left, bottom-right)", valid.join(", "));
+    [
+        format!("  size:             {w} x {h} px"),
+        format!("  principal point:  ({cx:.4}, {cy:.4}) px"),
+        format!("  aspect ratio:     {}", cam.aspect_ratio()),
+        format!("  coefficients:     {:?} (px / rad^i, k1 first)", cam.coeffs()),
+        format!("  theta_max:        {:.6} rad ({:.3} deg)", cam.theta_max(), cam.theta_max().to_degrees()),
+        format!(
+            "  field of view:    horizontal {}, vertical {}, diagonal {} {}",
+            deg(fov.horizontal_deg),
+            deg(fov.vertical_deg),
+            deg(fov.diagonal_deg),
+            "(valid pixels, lines through the principal point)"
+        ),
+        format!(
+            "  max off-axis:     {} (largest angle of a valid pixel from the optical axis)",
+            deg(fov.max_off_axis_deg)
+        ),
+        format!("  rho_max:          {:.3} px", cam.rho_max()),
+        format!("  valid pixels:     {:.4} %", 100.0 * cam.valid_pixel_fraction()),
+        format!("  corner pixels:    {} (top-left, top-right, bottom-left, bottom-right)", valid.join(", ")),
+    ]
+    .iter()
+    .map(|l| format!("{l}\n"))
+    .collect()
 }
 
 #[derive(Args)]
@@ -127,6 +154,41 @@ mod tests {
         let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
         assert!(doc["fit_report"]["rms_px"].as_f64().unwrap() < 0.05);
         camera_info(CameraInfoArgs { camera: out }).unwrap();
+    }
+
+    /// A WoodScape-like camera (made-up numbers, θ_max = π) in the project's camera JSON: the model's
+    /// range 2·θ_max is 360°, the image covers about 190° across; camera-info prints the latter.
+    #[test]
+    fn camera_info_prints_the_image_field_of_view_not_360() {
+        let d = tempfile::tempdir().unwrap();
+        let path = d.path().join("front_like.json");
+        let doc = json!({
+            "model": "radial_poly",
+            "coefficients": [331.5, -24.0, 41.0, -6.5],
+            "principal_point": [642.25, 478.375],
+            "aspect_ratio": 1.0,
+            "size": [1280, 966],
+        });
+        std::fs::write(&path, doc.to_string()).unwrap();
+        let text = camera_info_text(&path).unwrap();
+        assert!(!text.contains("360.0"), "{text}");
+        let cam = load_camera_with_format(&path).unwrap().0;
+        assert!((cam.fov_deg() - 360.0).abs() < 1e-9, "the model's range is the whole sphere");
+        // "  field of view:    horizontal H deg, vertical V deg, diagonal D deg (…)"
+        let line =
+            text.lines().find(|l| l.trim_start().starts_with("field of view:")).expect("field of view line");
+        let value = |name: &str| -> f64 {
+            let rest = &line[line.find(name).unwrap_or_else(|| panic!("{name} in `{line}`")) + name.len()..];
+            rest.split_whitespace().next().unwrap().parse().unwrap()
+        };
+        let (h, v, diag) = (value("horizontal "), value("vertical "), value("diagonal "));
+        assert!((180.0..200.0).contains(&h) && v < h && diag > h && diag < 360.0, "{line}");
+        let fov = cam.field_of_view();
+        assert!((h - fov.horizontal_deg.unwrap()).abs() < 1e-3, "{line}");
+        assert!(
+            text.contains("max off-axis:") && text.contains("corner pixels:    valid, valid, valid, valid"),
+            "{text}"
+        );
     }
 
     #[test]
