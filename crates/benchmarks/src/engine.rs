@@ -54,12 +54,18 @@ impl Measure {
 }
 
 /// One evaluation of a set of pairs: which metric, with which NMS sides and k.
+/// The protocols' border rule: the 4 px frame the SuperPoint evaluation removes (`remove_borders`).
+pub const DEFAULT_BORDER: u32 = 4;
+
 pub struct Task<'a> {
     pub dataset: &'a str,
     pub measure: Measure,
     /// Box-NMS sides, each evaluated on its own.
     pub nms: &'a [u32],
     pub k: usize,
+    /// Points closer than this to the image edge are dropped before the top k, for every method alike
+    /// (the SuperPoint evaluation's `remove_borders`: 4 px).
+    pub border: u32,
     /// Correct distance ε, pixels.
     pub eps: f64,
     /// Match figures per method and subset (matching measures only; drawn at the last NMS value).
@@ -109,8 +115,8 @@ pub fn evaluate(
                 .par_iter()
                 .map(|p| {
                     let t0 = Instant::now();
-                    let det_a = method.detect(&p.image_a, &p.key_a, nms, task.k)?;
-                    let det_b = method.detect(&p.image_b, &p.key_b, nms, task.k)?;
+                    let det_a = method.detect(&p.image_a, &p.key_a, nms, task.k, task.border)?;
+                    let det_b = method.detect(&p.image_b, &p.key_b, nms, task.k, task.border)?;
                     let t_det = t0.elapsed();
                     let v = measure(task, &det_a, &det_b, p)
                         .with_context(|| format!("pair {} with method {}", p.name, method.name()))?;
@@ -137,7 +143,7 @@ pub fn evaluate(
             for subset in [Subset::Illumination, Subset::Viewpoint] {
                 for p in pairs.iter().filter(|p| p.subset == subset).take(task.figures) {
                     let nms = *task.nms.last().expect("an NMS value");
-                    let fig = figure(method, p, nms, task.k, task.eps)?;
+                    let fig = figure(method, p, nms, task.k, task.border, task.eps)?;
                     let file = format!("matches_{}_{}.png", sanitize(method.name()), sanitize(&p.name));
                     out.figures.push((file, fig));
                 }
@@ -229,19 +235,22 @@ fn aggregate(
             let used = v.iter().filter(|r| r.matching_score.is_some()).count();
             out.results.push(record("M_c", used, mean_matching_score(&v)));
             out.results.push(record("RMSE", v.len(), rmse(&v)));
+            out.results.push(record("RMSE_inliers", v.len(), metrics::inlier_rmse(&v)));
             for (&i, r) in idx.iter().zip(&v) {
                 out.per_pair.push(pair_record(i, "M_c", r.matching_score));
                 let pair_rmse = (r.matches > 0).then(|| (r.sum_sq_distance / r.matches as f64).sqrt());
                 out.per_pair.push(pair_record(i, "RMSE", pair_rmse));
+                let inl = (r.inliers > 0).then(|| (r.sum_sq_inlier_distance / r.inliers as f64).sqrt());
+                out.per_pair.push(pair_record(i, "RMSE_inliers", inl));
             }
         }
     }
 }
 
 /// Mutual nearest-neighbour matches of one pair, green when the truth puts them within ε.
-fn figure(method: &Method, p: &EvalPair, nms: u32, k: usize, eps: f64) -> Result<RgbImage> {
-    let a = method.detect(&p.image_a, &p.key_a, nms, k)?;
-    let b = method.detect(&p.image_b, &p.key_b, nms, k)?;
+fn figure(method: &Method, p: &EvalPair, nms: u32, k: usize, border: u32, eps: f64) -> Result<RgbImage> {
+    let a = method.detect(&p.image_a, &p.key_a, nms, k, border)?;
+    let b = method.detect(&p.image_b, &p.key_b, nms, k, border)?;
     let (Some(da), Some(db)) = (&a.descriptors, &b.descriptors) else {
         return Ok(match_figure(&p.image_a, &p.image_b, &[]));
     };
@@ -318,6 +327,21 @@ impl Session {
         if sample {
             md.push_str("**Ran on the embedded sample data**, not on the real dataset: the numbers test the pipeline, they are not the paper's.\n\n");
         }
+        let mut rules = vec![format!("ε = {} px", config["eps"])];
+        if let Some(b) = config.get("border") {
+            rules.push(format!(
+                "points within {b} px of the image edge dropped for every method before the top k"
+            ));
+        }
+        if let Some(r) = config.get("resize").and_then(|r| r.as_str()) {
+            let how = if r == "crop" {
+                "scaled to cover the size, centre-cropped"
+            } else {
+                "stretched to the size"
+            };
+            rules.push(format!("images {how} (--resize {r})"));
+        }
+        md.push_str(&format!("Protocol: {}.\n\n", rules.join("; ")));
         md.push_str(&tables(&results));
         if let Some(nets) = config.get("networks").and_then(|v| v.as_object()).filter(|m| !m.is_empty()) {
             let list: Vec<String> = nets

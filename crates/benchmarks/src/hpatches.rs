@@ -3,12 +3,13 @@
 
 use crate::engine::{
     col, evaluate, repeatability_table, sample_paths, size_of, EvalPair, Measure, Outcome, Session, Task,
+    DEFAULT_BORDER,
 };
 use crate::method::Methods;
 use crate::progress::{Execution, Progress};
 use crate::report::{markdown_table, BenchReport, ResultRecord};
 use anyhow::{Context, Result};
-use datasets::hpatches::Sequence;
+use datasets::hpatches::{ResizeMode, Sequence};
 use std::path::{Path, PathBuf};
 use warp_lut::Homography;
 
@@ -19,10 +20,15 @@ pub struct HpatchesProtocol {
     pub rep_size: [u32; 2],
     /// `[W, H]` for H_c (the paper: 640×480).
     pub hc_size: [u32; 2],
+    /// How images are brought to those sizes (the SuperPoint evaluation: crop).
+    pub resize: ResizeMode,
     pub rep_nms: Vec<u32>,
     pub rep_k: usize,
     pub hc_nms: u32,
     pub hc_k: usize,
+    /// Points within this many pixels of the image edge are dropped, for every method alike, before
+    /// the top k (the SuperPoint evaluation's `remove_borders`: 4).
+    pub border: u32,
     /// Correct distance ε, pixels.
     pub eps: f64,
     /// Seed of the sample data (recorded in the report).
@@ -36,10 +42,12 @@ impl Default for HpatchesProtocol {
         HpatchesProtocol {
             rep_size: [320, 240],
             hc_size: [640, 480],
+            resize: ResizeMode::Crop,
             rep_nms: vec![4, 8],
             rep_k: 300,
             hc_nms: 8,
             hc_k: 1000,
+            border: DEFAULT_BORDER,
             eps: metrics::DEFAULT_EPS,
             seed: 0,
             figures: 2,
@@ -81,14 +89,19 @@ impl HpatchesData {
     }
 }
 
-/// Imported features for HPatches are `DIR/<sequence>_<n>_<W>x<H>.npz`, computed on image n of the
-/// sequence resized to W×H (320×240 for repeatability, 640×480 for H_c).
-fn hpatches_pairs(seqs: &[Sequence], size: [u32; 2]) -> Result<Vec<EvalPair>> {
-    let pairs = datasets::hpatches::load_pairs(seqs, size)?;
+/// Imported features for HPatches are `DIR/<sequence>_<n>_<W>x<H>.npz` (`…_<W>x<H>_stretch.npz` with
+/// stretch resizing), computed on image n of the sequence brought to W×H (320×240 for repeatability,
+/// 640×480 for H_c).
+fn hpatches_pairs(seqs: &[Sequence], size: [u32; 2], resize: ResizeMode) -> Result<Vec<EvalPair>> {
+    let pairs = datasets::hpatches::load_pairs(seqs, size, resize)?;
+    let suffix = match resize {
+        ResizeMode::Crop => "",
+        ResizeMode::Stretch => "_stretch",
+    };
     pairs
         .into_iter()
         .map(|p| {
-            let key = |n: usize| format!("{}_{}_{}x{}", p.sequence, n, size[0], size[1]);
+            let key = |n: usize| format!("{}_{}_{}x{}{suffix}", p.sequence, n, size[0], size[1]);
             let h = [
                 [p.h[(0, 0)], p.h[(0, 1)], p.h[(0, 2)]],
                 [p.h[(1, 0)], p.h[(1, 1)], p.h[(1, 2)]],
@@ -126,16 +139,17 @@ pub fn bench_hpatches(
         measure: Measure::Repeatability,
         nms: &p.rep_nms,
         k: p.rep_k,
+        border: p.border,
         eps: p.eps,
         figures: p.figures,
     };
     let hc_nms = [p.hc_nms];
     let hc_task = Task { measure: Measure::Homography, nms: &hc_nms, k: p.hc_k, ..rep_task };
     let (rep, hc) = pool.install(|| -> Result<(Outcome, Outcome)> {
-        let rep_pairs = hpatches_pairs(&data.sequences, p.rep_size)?;
+        let rep_pairs = hpatches_pairs(&data.sequences, p.rep_size, p.resize)?;
         let rep = evaluate(methods, &rep_pairs, &rep_task, &session.clock, exec.progress)?;
         drop(rep_pairs);
-        let hc_pairs = hpatches_pairs(&data.sequences, p.hc_size)?;
+        let hc_pairs = hpatches_pairs(&data.sequences, p.hc_size, p.resize)?;
         let hc = evaluate(methods, &hc_pairs, &hc_task, &session.clock, exec.progress)?;
         Ok((rep, hc))
     })?;
@@ -145,7 +159,9 @@ pub fn bench_hpatches(
         "methods": methods.specs(),
         "networks": methods.networks(),
         "eps": p.eps,
+        "border": p.border,
         "seed": p.seed,
+        "resize": p.resize.as_str(),
         "repeatability": {"size": p.rep_size, "nms": p.rep_nms, "k": p.rep_k},
         "H_c": {"size": p.hc_size, "nms": p.hc_nms, "k": p.hc_k, "ransac": "OpenCV-style RANSAC, 3 px"},
     });
@@ -153,10 +169,17 @@ pub fn bench_hpatches(
 }
 
 fn hpatches_tables(results: &[ResultRecord]) -> String {
+    let size = size_of(results, "H_c");
+    let paper = markdown_table(
+        &format!(
+            "Table 2 as the paper reports it — H_c, HPatches viewpoint pairs ({size}, NMS = 8, k = 1000)"
+        ),
+        results,
+        &[col("hpatches", "H_c", "viewpoint", "H_c", 8)],
+    );
     let t2 = markdown_table(
         &format!(
-            "Table 2 — homography estimation correctness H_c, HPatches ({}, NMS = 8, k = 1000)",
-            size_of(results, "H_c")
+            "Table 2 by subset — homography estimation correctness H_c, HPatches ({size}, NMS = 8, k = 1000)"
         ),
         results,
         &[
@@ -164,5 +187,10 @@ fn hpatches_tables(results: &[ResultRecord]) -> String {
             col("hpatches", "viewpoint", "viewpoint", "H_c", 8),
         ],
     );
-    format!("{}\n{t2}", repeatability_table("hpatches", "HPatches", results))
+    format!(
+        "{}\n{}\n{paper}\n{t2}\n{}\n",
+        repeatability_table("hpatches", "HPatches", results),
+        crate::report::REPEATABILITY_DEFINITION,
+        crate::report::HOMOGRAPHY_DEFINITION
+    )
 }

@@ -32,6 +32,7 @@ mod progress;
 pub mod report;
 mod robotcar;
 
+pub use engine::DEFAULT_BORDER;
 pub use hpatches::{bench_hpatches, HpatchesData, HpatchesProtocol};
 pub use method::{Method, Methods, METHODS_HELP};
 pub use progress::{Execution, Progress, Quiet};

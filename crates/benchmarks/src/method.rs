@@ -70,16 +70,25 @@ impl Method {
     }
 
     /// Detections on `image` (whose imported-features file is `<key>.npz`), box NMS of side `nms`,
-    /// top `k`.
-    pub fn detect(&self, image: &GrayImage, key: &str, nms: u32, k: usize) -> Result<Detections> {
+    /// top `k` of the points at least `border` px inside the image (the protocol's one border rule,
+    /// [`keypoints::Detector::detect_inside`]).
+    pub fn detect(
+        &self,
+        image: &GrayImage,
+        key: &str,
+        nms: u32,
+        k: usize,
+        border: u32,
+    ) -> Result<Detections> {
         match self {
-            Method::Detector { detector, name, .. } => {
-                detector.detect(image, nms, k).with_context(|| format!("method {name} on image {key}"))
-            }
+            Method::Detector { detector, name, .. } => detector
+                .detect_inside(image, nms, k, border)
+                .with_context(|| format!("method {name} on image {key}")),
             Method::Features { dir, .. } => {
                 let det =
                     feature_file::read_for_image(&feature_file::key_path(dir, key), image.dimensions())?;
-                Ok(select_points(det, nms, k))
+                let all = select_points(det, nms, usize::MAX);
+                Ok(keypoints::keep_inside_border(&all, [image.width(), image.height()], border, k))
             }
         }
     }

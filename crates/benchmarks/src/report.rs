@@ -157,26 +157,41 @@ pub struct Column {
     pub nms: u32,
 }
 
-/// Lower is better for RMSE, higher for every other metric.
+/// The definitions printed under the tables of `report.md` (`docs/protocol.md` has the long form).
+pub const REPEATABILITY_DEFINITION: &str = "*Repeatability*: each image keeps its k most confident points \
+(after NMS) that the ground-truth mapping sends inside the other image; a point is repeated when a point of \
+the other image lies within ε of its mapped position (both directions counted); the value is the repeated \
+count over the points of both images, averaged over the n pairs.";
+/// See [`REPEATABILITY_DEFINITION`].
+pub const MATCHING_DEFINITION: &str = "*M_c* (matching correctness): each of the k first-image points is \
+matched to the second-image point nearest in descriptor space; M_c is the fraction of matches within ε \
+(d < ε) of the true position, averaged over the n pairs. *RMSE* is the paper's: √(mean d²) pooled over all \
+n × k matches, outliers included — which is why values of 100 px and more occur; *inlier RMSE* pools only \
+the matches with d < ε, the localisation error of the correct ones.";
+/// See [`REPEATABILITY_DEFINITION`].
+pub const HOMOGRAPHY_DEFINITION: &str = "*H_c* (homography correctness): mutual nearest-neighbour \
+descriptor matches of the k points, a RANSAC homography (3 px), and the four image corners mapped by the \
+estimated and the true homography; the pair is correct when their mean distance is ≤ ε; H_c is the \
+fraction of correct pairs among the n.";
+
+/// Lower is better for the RMSEs, higher for every other metric.
 fn higher_is_better(metric: &str) -> bool {
-    metric != "RMSE"
+    !metric.starts_with("RMSE")
 }
 
 /// A Markdown table: one row per method (in first-seen order), one column per [`Column`], the best
 /// value of each column in bold, `–` where no record exists.
 pub fn markdown_table(title: &str, results: &[ResultRecord], columns: &[Column]) -> String {
-    let find = |m: &str, c: &Column| {
-        results
-            .iter()
-            .find(|r| {
-                r.method == m
-                    && r.dataset == c.dataset
-                    && r.subset == c.subset
-                    && r.metric == c.metric
-                    && r.nms == c.nms
-            })
-            .map(|r| r.value)
+    let record = |m: &str, c: &Column| {
+        results.iter().find(|r| {
+            r.method == m
+                && r.dataset == c.dataset
+                && r.subset == c.subset
+                && r.metric == c.metric
+                && r.nms == c.nms
+        })
     };
+    let find = |m: &str, c: &Column| record(m, c).map(|r| r.value);
     // Methods with at least one cell in this table, in first-seen order.
     let mut methods: Vec<&str> = Vec::new();
     for r in results {
@@ -213,7 +228,38 @@ pub fn markdown_table(title: &str, results: &[ResultRecord], columns: &[Column])
         }
         s.push('\n');
     }
+    s.push_str(&pair_count_line(columns, |c| {
+        methods.iter().filter_map(|m| record(m, c)).map(|r| r.pairs).collect()
+    }));
     s
+}
+
+/// The line under a table giving the number of pairs n each value averages: one number when every
+/// cell shares it, else each column's (a range where the methods differ).
+fn pair_count_line(columns: &[Column], counts: impl Fn(&Column) -> Vec<usize>) -> String {
+    let ranges: Vec<Option<(usize, usize)>> = columns
+        .iter()
+        .map(|c| {
+            let n = counts(c);
+            Some((*n.iter().min()?, *n.iter().max()?))
+        })
+        .collect();
+    let shown = |r: (usize, usize)| if r.0 == r.1 { r.0.to_string() } else { format!("{}–{}", r.0, r.1) };
+    let present: Vec<(usize, usize)> = ranges.iter().flatten().copied().collect();
+    match present.first() {
+        None => String::new(),
+        Some(&first) if present.iter().all(|&r| r == first) && first.0 == first.1 => {
+            format!("\nn = {} pairs per value.\n", first.0)
+        }
+        Some(_) => {
+            let parts: Vec<String> = columns
+                .iter()
+                .zip(&ranges)
+                .filter_map(|(c, r)| r.map(|r| format!("{} {}", c.header, shown(r))))
+                .collect();
+            format!("\nn (pairs per value): {}.\n", parts.join(", "))
+        }
+    }
 }
 
 fn fmt_value(v: f64) -> String {

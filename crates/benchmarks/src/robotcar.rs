@@ -2,7 +2,9 @@
 //! test pairs made from RobotCar, any fisheye image folder, or the embedded sample set
 //! (`docs/conventions.md` §6, pairs as in §7).
 
-use crate::engine::{col, evaluate, repeatability_table, size_of, EvalPair, Measure, Outcome, Session, Task};
+use crate::engine::{
+    col, evaluate, repeatability_table, size_of, EvalPair, Measure, Outcome, Session, Task, DEFAULT_BORDER,
+};
 use crate::method::Methods;
 use crate::progress::Execution;
 use crate::report::{markdown_table, BenchReport, ResultRecord};
@@ -25,6 +27,9 @@ pub struct RobotcarProtocol {
     pub rep_k: usize,
     pub match_nms: u32,
     pub match_k: usize,
+    /// Points within this many pixels of the image edge are dropped, for every method alike, before
+    /// the top k (the SuperPoint evaluation's `remove_borders`: 4).
+    pub border: u32,
     /// Correct distance ε, pixels.
     pub eps: f64,
     /// Seed of every random choice (sample data, the default test bank, pair plans, gammas).
@@ -45,6 +50,7 @@ impl Default for RobotcarProtocol {
             rep_k: 300,
             match_nms: 8,
             match_k: 300,
+            border: DEFAULT_BORDER,
             eps: metrics::DEFAULT_EPS,
             seed: 0,
             test_warps: 300,
@@ -160,6 +166,7 @@ pub fn eval_robotcar(
         measure: Measure::Repeatability,
         nms: &p.rep_nms,
         k: p.rep_k,
+        border: p.border,
         eps: p.eps,
         figures: p.figures,
     };
@@ -203,6 +210,7 @@ pub fn eval_robotcar(
         "methods": methods.specs(),
         "networks": methods.networks(),
         "eps": p.eps,
+        "border": p.border,
         "seed": p.seed,
         "repeatability": {"size": [p.rep_side, p.rep_side], "nms": p.rep_nms, "k": p.rep_k},
         "M_c": {"size": [p.match_side, p.match_side], "nms": p.match_nms, "k": p.match_k},
@@ -211,10 +219,15 @@ pub fn eval_robotcar(
 }
 
 fn robotcar_tables(results: &[ResultRecord]) -> String {
+    let size = size_of(results, "M_c");
+    let paper = markdown_table(
+        &format!("Table 2 as the paper reports it — RobotCar viewpoint pairs ({size}, NMS = 8, k = 300)"),
+        results,
+        &[col("robotcar", "M_c", "viewpoint", "M_c", 8), col("robotcar", "RMSE", "viewpoint", "RMSE", 8)],
+    );
     let t2 = markdown_table(
         &format!(
-            "Table 2 — matching correctness M_c and RMSE (px), RobotCar ({}, NMS = 8, k = 300)",
-            size_of(results, "M_c")
+            "Table 2 by subset — matching correctness M_c and RMSE (px), RobotCar ({size}, NMS = 8, k = 300)"
         ),
         results,
         &[
@@ -222,7 +235,14 @@ fn robotcar_tables(results: &[ResultRecord]) -> String {
             col("robotcar", "M_c viewp.", "viewpoint", "M_c", 8),
             col("robotcar", "RMSE illum.", "illumination", "RMSE", 8),
             col("robotcar", "RMSE viewp.", "viewpoint", "RMSE", 8),
+            col("robotcar", "inlier RMSE illum.", "illumination", "RMSE_inliers", 8),
+            col("robotcar", "inlier RMSE viewp.", "viewpoint", "RMSE_inliers", 8),
         ],
     );
-    format!("{}\n{t2}", repeatability_table("robotcar", "RobotCar", results))
+    format!(
+        "{}\n{}\n{paper}\n{t2}\n{}\n",
+        repeatability_table("robotcar", "RobotCar", results),
+        crate::report::REPEATABILITY_DEFINITION,
+        crate::report::MATCHING_DEFINITION
+    )
 }

@@ -81,4 +81,8 @@ impl Detector for DenseDetector {
         let map = self.score_map(image).with_context(|| format!("{} score map", self.name()))?;
         Ok(select_from_score_map(&map, image.width() as usize, image.height() as usize, nms, k, 0))
     }
+    fn detect_inside(&self, image: &GrayImage, nms: u32, k: usize, border: u32) -> Result<Detections> {
+        let map = self.score_map(image).with_context(|| format!("{} score map", self.name()))?;
+        Ok(select_from_score_map(&map, image.width() as usize, image.height() as usize, nms, k, border))
+    }
 }

@@ -2,9 +2,12 @@
 //! illumination and `v_*` for viewpoint changes, each holding `1.ppm … 6.ppm` and `H_1_2 … H_1_6`
 //! (3×3, whitespace separated) mapping pixels of image 1 to pixels of image n. Pairs are (1, n).
 //!
-//! Benchmarks resize both images of a pair to one target size (320×240 for repeatability, 640×480
-//! for H_c). Each image has its own scale factors, and the homography is adjusted for both with the
-//! `docs/conventions.md` §1 convention `x' = (x + 0.5)·s − 0.5`: `H' = S_n · H · S_1⁻¹` ([`resized_homography`]).
+//! Benchmarks bring both images of a pair to one target size (320×240 for repeatability, 640×480
+//! for H_c), each image on its own ([`ResizeMode`]): by default as the SuperPoint evaluation does
+//! (one scale factor so that the image covers the target, then a centred crop), or stretched with
+//! separate x and y factors. The homography is adjusted for both images with the
+//! `docs/conventions.md` §1 convention `x' = (x + 0.5)·s − 0.5`: `H' = T_n · H · T_1⁻¹`, `T` the
+//! image's resize (and crop) ([`resized_homography`], [`resize_transform`]).
 
 use crate::Subset;
 use anyhow::{bail, Context, Result};
@@ -44,6 +47,78 @@ impl Sequence {
             bail!("sequence {}: no homography H_1_{n} (pairs are (1, n), n = 2..=6)", self.name);
         }
         Ok(self.homographies[n - 2])
+    }
+}
+
+/// How an image is brought to a benchmark's target size.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ResizeMode {
+    /// Scale by one factor, the smallest that makes the image cover the target, then crop the
+    /// centre (rpautrat/SuperPoint's `ratio_preserving_resize`): no distortion, a margin lost.
+    #[default]
+    Crop,
+    /// Scale x and y by separate factors to the target: nothing lost, portrait and odd-aspect images
+    /// squashed.
+    Stretch,
+}
+
+impl std::str::FromStr for ResizeMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "crop" => Ok(ResizeMode::Crop),
+            "stretch" => Ok(ResizeMode::Stretch),
+            _ => Err(format!("{s:?}: expected crop or stretch")),
+        }
+    }
+}
+
+impl ResizeMode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ResizeMode::Crop => "crop",
+            ResizeMode::Stretch => "stretch",
+        }
+    }
+}
+
+/// The resize of an image of `size` pixels to `target` (`[w, h]`) under `mode`: the intermediate
+/// size it is resampled to, the top-left pixel of the crop taken from that, and the matrix of the
+/// whole step (original pixels → target pixels).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResizeTransform {
+    pub resized: [u32; 2],
+    pub crop_origin: [u32; 2],
+    pub matrix: Matrix3<f64>,
+}
+
+/// See [`ResizeTransform`]. Crop mode resizes to `round(size · s)` with `s = max(tw/w, th/h)` (at least
+/// the target on both axes) and crops the centre, offset `⌊(resized − target)/2⌋` as TensorFlow's
+/// `resize_image_with_crop_or_pad`; the matrix uses the exact per-axis factors of that integer size.
+pub fn resize_transform(size: [u32; 2], target: [u32; 2], mode: ResizeMode) -> ResizeTransform {
+    match mode {
+        ResizeMode::Stretch => {
+            ResizeTransform { resized: target, crop_origin: [0, 0], matrix: resize_matrix(size, target) }
+        }
+        ResizeMode::Crop => {
+            let s = (target[0] as f64 / size[0] as f64).max(target[1] as f64 / size[1] as f64);
+            let resized: [u32; 2] =
+                std::array::from_fn(|i| ((size[i] as f64 * s).round() as u32).max(target[i]));
+            let crop_origin: [u32; 2] = std::array::from_fn(|i| (resized[i] - target[i]) / 2);
+            let shift = Matrix3::new(
+                1.0,
+                0.0,
+                -(crop_origin[0] as f64),
+                0.0,
+                1.0,
+                -(crop_origin[1] as f64),
+                0.0,
+                0.0,
+                1.0,
+            );
+            ResizeTransform { resized, crop_origin, matrix: shift * resize_matrix(size, resized) }
+        }
     }
 }
 
@@ -189,30 +264,38 @@ pub fn apply_homography(h: &Matrix3<f64>, p: [f64; 2]) -> Option<[f64; 2]> {
     Some([v[0] / v[2], v[1] / v[2]])
 }
 
-/// Load pair (1, n) of `seq`, both images converted to grey and resized to `target` (`[w, h]`), with
-/// the homography adjusted to the resized images.
-pub fn load_pair(seq: &Sequence, n: usize, target: [u32; 2]) -> Result<Pair> {
+/// Load pair (1, n) of `seq`, both images converted to grey and brought to `target` (`[w, h]`) by
+/// `mode`, with the homography adjusted to the resized images.
+pub fn load_pair(seq: &Sequence, n: usize, target: [u32; 2], mode: ResizeMode) -> Result<Pair> {
     let h = seq.homography(n)?;
-    let (image_a, size_a) = load_resized(&seq.image_path(1), target)?;
-    let (image_b, size_b) = load_resized(&seq.image_path(n), target)?;
-    let h = resized_homography(&h, size_a, target, size_b, target);
+    let (image_a, t_a) = load_resized(&seq.image_path(1), target, mode)?;
+    let (image_b, t_b) = load_resized(&seq.image_path(n), target, mode)?;
+    let t_a_inv = t_a.try_inverse().expect("resize matrices are invertible");
+    let h = t_b * h * t_a_inv;
     Ok(Pair { sequence: seq.name.clone(), subset: seq.subset, index: n, image_a, image_b, h })
 }
 
 /// All pairs (1, 2) … (1, 6) of every sequence, in sequence order.
-pub fn load_pairs(seqs: &[Sequence], target: [u32; 2]) -> Result<Vec<Pair>> {
+pub fn load_pairs(seqs: &[Sequence], target: [u32; 2], mode: ResizeMode) -> Result<Vec<Pair>> {
     use rayon::prelude::*;
     let jobs: Vec<(usize, usize)> =
         (0..seqs.len()).flat_map(|s| (2..=IMAGES_PER_SEQUENCE).map(move |n| (s, n))).collect();
-    jobs.par_iter().map(|&(s, n)| load_pair(&seqs[s], n, target)).collect()
+    jobs.par_iter().map(|&(s, n)| load_pair(&seqs[s], n, target, mode)).collect()
 }
 
-/// Read an image, convert to grey and resize to `target`; returns it with its original size.
-fn load_resized(path: &Path, target: [u32; 2]) -> Result<(GrayImage, [u32; 2])> {
+/// Read an image, convert to grey and bring it to `target` by `mode`; returns it with the matrix of
+/// that step (original pixels → returned pixels).
+fn load_resized(path: &Path, target: [u32; 2], mode: ResizeMode) -> Result<(GrayImage, Matrix3<f64>)> {
     let img = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
-    let size = [img.width(), img.height()];
-    let grey = resize_grey(&preprocess::grey_f32(&img), target);
-    Ok((preprocess::round_to_u8(&grey), size))
+    let t = resize_transform([img.width(), img.height()], target, mode);
+    let grey = resize_grey(&preprocess::grey_f32(&img), t.resized);
+    let [ox, oy] = t.crop_origin;
+    let grey = if t.resized == target {
+        grey
+    } else {
+        image::imageops::crop_imm(&grey, ox, oy, target[0], target[1]).to_image()
+    };
+    Ok((preprocess::round_to_u8(&grey), t.matrix))
 }
 
 /// Resize a grey image: area averaging (OpenCV `INTER_AREA`) when both axes shrink; when either axis

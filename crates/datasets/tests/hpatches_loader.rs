@@ -57,7 +57,7 @@ fn adjusted_homography_maps_points_of_the_resized_images() {
     write_sequence(&seq, &img1, &rest);
 
     let seqs = hpatches::load_sequences(d.path()).unwrap();
-    let pair = hpatches::load_pair(&seqs[0], 3, [320, 240]).unwrap();
+    let pair = hpatches::load_pair(&seqs[0], 3, [320, 240], hpatches::ResizeMode::Stretch).unwrap();
     let naive = Matrix3::new(0.25, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0, 1.0)
         * h
         * Matrix3::new(2.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 1.0);
@@ -100,7 +100,7 @@ fn small_images_are_enlarged_and_large_ones_shrunk() {
     let rest: Vec<(RgbImage, Matrix3<f64>)> = (0..5).map(|_| (small.clone(), Matrix3::identity())).collect();
     write_sequence(&d.path().join("i_small"), &small, &rest);
     let seqs = hpatches::load_sequences(d.path()).unwrap();
-    let pair = hpatches::load_pair(&seqs[0], 2, [320, 240]).unwrap();
+    let pair = hpatches::load_pair(&seqs[0], 2, [320, 240], hpatches::ResizeMode::Stretch).unwrap();
     assert_eq!(pair.image_a.dimensions(), (320, 240));
     let c = centroid(&pair.image_a, [159.5, 119.5], 30);
     // Centre of the blob: (100 + 0.5)·1.6 − 0.5 = 160.3, (75 + 0.5)·1.6 − 0.5 = 120.3.
@@ -131,10 +131,76 @@ fn missing_files_and_malformed_homographies_are_named() {
     std::fs::write(seq.join("H_1_5"), "1 0 0 0 1 0 0 0 1").unwrap();
     std::fs::write(seq.join("2.ppm"), b"P6 garbage").unwrap();
     let seqs = hpatches::load_sequences(d.path()).unwrap();
-    let e = format!("{:#}", hpatches::load_pair(&seqs[0], 2, [8, 6]).unwrap_err());
+    let e =
+        format!("{:#}", hpatches::load_pair(&seqs[0], 2, [8, 6], hpatches::ResizeMode::Crop).unwrap_err());
     assert!(e.contains("2.ppm"), "{e}");
 
     let empty = tempfile::tempdir().unwrap();
     let e = format!("{:#}", hpatches::load_sequences(empty.path()).unwrap_err());
     assert!(e.contains("no HPatches sequence"), "{e}");
+}
+
+/// Crop resizing (the default) keeps the aspect ratio and crops the centre; the adjusted H maps the
+/// blob centres measured in the cropped images onto each other, for a landscape image 1 with a
+/// portrait image n and the other way round, and stretch resizing stays right on the same files.
+#[test]
+fn crop_and_stretch_homographies_map_measured_blob_centres() {
+    use hpatches::ResizeMode;
+    // image 1 → image n: a similarity (blobs stay round), n of another size and aspect ratio
+    let h = Matrix3::new(0.8, 0.0, 40.0, 0.0, 0.8, 250.0, 0.0, 0.0, 1.0);
+    let cases = [([640u32, 480u32], [600u32, 900u32]), ([480, 720], [800, 560])];
+    for (size1, size_n) in cases {
+        let d = tempfile::tempdir().unwrap();
+        // blobs near the centre of image 1, where both crops keep them
+        let c1 = [size1[0] as f64 / 2.0, size1[1] as f64 / 2.0];
+        let pts1: Vec<[f64; 2]> = [[-60.0, -40.0], [55.0, -30.0], [-35.0, 45.0], [50.0, 35.0]]
+            .iter()
+            .map(|o| [c1[0] + o[0], c1[1] + o[1]])
+            .collect();
+        let h_case = {
+            // keep the blobs of image n near its centre too: re-centre the translation per case
+            let cn = [size_n[0] as f64 / 2.0, size_n[1] as f64 / 2.0];
+            Matrix3::new(
+                h[(0, 0)],
+                0.0,
+                cn[0] - 0.8 * c1[0] + 3.7,
+                0.0,
+                h[(1, 1)],
+                cn[1] - 0.8 * c1[1] - 2.3,
+                0.0,
+                0.0,
+                1.0,
+            )
+        };
+        let pts_n: Vec<[f64; 2]> = pts1.iter().map(|&p| apply_homography(&h_case, p).unwrap()).collect();
+        let img1 = blobs(size1[0], size1[1], &pts1, 7.0);
+        let imgn = blobs(size_n[0], size_n[1], &pts_n, 7.0 * 0.8);
+        let rest: Vec<(RgbImage, Matrix3<f64>)> = (0..5).map(|_| (imgn.clone(), h_case)).collect();
+        write_sequence(&d.path().join("v_aspect"), &img1, &rest);
+        let seqs = hpatches::load_sequences(d.path()).unwrap();
+        for mode in [ResizeMode::Crop, ResizeMode::Stretch] {
+            let pair = hpatches::load_pair(&seqs[0], 2, [320, 240], mode).unwrap();
+            assert_eq!(pair.image_a.dimensions(), (320, 240));
+            assert_eq!(pair.image_b.dimensions(), (320, 240));
+            let t1 = hpatches::resize_transform(size1, [320, 240], mode);
+            let mut worst = 0.0f64;
+            for &p in &pts1 {
+                let ca = centroid(&pair.image_a, apply_homography(&t1.matrix, p).unwrap(), 7);
+                let cb_pred = apply_homography(&pair.h, ca).unwrap();
+                let cb = centroid(&pair.image_b, cb_pred, 7);
+                worst = worst.max((cb[0] - cb_pred[0]).hypot(cb[1] - cb_pred[1]));
+            }
+            // stretching squashes the blobs of a portrait image; their centroids still follow H
+            assert!(worst < 0.15, "{mode:?} {size1:?} → {size_n:?}: adjusted H misses by {worst} px");
+        }
+        // crop keeps one scale for both axes: image 1's blob spacing is scaled equally in x and y
+        let t = hpatches::resize_transform(size1, [320, 240], ResizeMode::Crop);
+        let (sx, sy) = (t.matrix[(0, 0)], t.matrix[(1, 1)]);
+        assert!((sx - sy).abs() < 0.01 * sx, "{sx} vs {sy}");
+        assert!(t.resized[0] >= 320 && t.resized[1] >= 240 && (t.resized[0] == 320 || t.resized[1] == 240));
+    }
+    // the crop is centred: 640×480 → 320×240 needs none, 480×720 → 320×480 then rows 120..360
+    let t = hpatches::resize_transform([480, 720], [320, 240], ResizeMode::Crop);
+    assert_eq!((t.resized, t.crop_origin), ([320, 480], [0, 120]));
+    assert_eq!(hpatches::resize_transform([640, 480], [320, 240], ResizeMode::Crop).crop_origin, [0, 0]);
 }

@@ -36,7 +36,7 @@ fn hpatches_samples_load_with_six_images_and_five_homographies() {
             assert!(s.homographies.iter().all(|h| (h - nalgebra::Matrix3::identity()).abs().max() > 1e-3));
         }
     }
-    let pairs = hpatches::load_pairs(&seqs, [40, 30]).unwrap();
+    let pairs = hpatches::load_pairs(&seqs, [40, 30], hpatches::ResizeMode::Stretch).unwrap();
     assert_eq!(pairs.len(), 20);
     assert!(pairs.iter().all(|p| p.image_a.dimensions() == (40, 30) && p.image_b.dimensions() == (40, 30)));
 }
@@ -72,7 +72,7 @@ fn hpatches_sample_homographies_explain_the_images_after_resizing() {
     let seqs = hpatches::load_sequences(&paths.hpatches).unwrap();
     for s in seqs.iter().filter(|s| s.subset == Subset::Viewpoint) {
         for n in [2, 6] {
-            let p = hpatches::load_pair(s, n, [64, 48]).unwrap();
+            let p = hpatches::load_pair(s, n, [64, 48], hpatches::ResizeMode::Stretch).unwrap();
             let good = warp_error(&p, &p.h);
             let wrong = warp_error(&p, &nalgebra::Matrix3::identity());
             assert!(

@@ -20,6 +20,10 @@ pub struct CommonArgs {
     /// Correct distance ε in pixels (repeatability and H_c: d ≤ ε; M_c: d < ε).
     #[arg(long, default_value_t = metrics::DEFAULT_EPS, value_parser = crate::number::positive_f64)]
     pub eps: f64,
+    /// Drop points within this many pixels of the image edge, for every method alike, before the top
+    /// k (the SuperPoint evaluation removes a 4 px frame; 0 keeps every point).
+    #[arg(long, default_value_t = benchmarks::DEFAULT_BORDER)]
+    pub border: u32,
     /// Report directory: report.json, report.md, pairs.csv and figures (written at the end, atomically).
     #[arg(long)]
     pub out: PathBuf,
@@ -77,6 +81,11 @@ pub struct BenchHpatchesArgs {
     /// Image size WxH for H_c (the paper: 640x480).
     #[arg(long, default_value = "640x480", value_parser = parse_wxh_16)]
     pub hc_size: [u32; 2],
+    /// How images reach those sizes: crop (one scale factor so the image covers the size, then the
+    /// centre — the SuperPoint evaluation) or stretch (separate x and y factors; squashes portrait
+    /// images).
+    #[arg(long, default_value = "crop", value_parser = |s: &str| s.parse::<datasets::hpatches::ResizeMode>())]
+    pub resize: datasets::hpatches::ResizeMode,
     #[command(flatten)]
     pub common: CommonArgs,
 }
@@ -87,7 +96,9 @@ impl BenchHpatchesArgs {
         HpatchesProtocol {
             rep_size: self.rep_size,
             hc_size: self.hc_size,
+            resize: self.resize,
             eps: c.eps,
+            border: c.border,
             seed: c.seed,
             figures: c.figures,
             ..Default::default()
@@ -152,6 +163,7 @@ impl EvalRobotcarArgs {
             rep_side: self.rep_side,
             match_side: self.match_side,
             eps: c.eps,
+            border: c.border,
             seed: c.seed,
             figures: c.figures,
             ..Default::default()

@@ -51,4 +51,12 @@ pub trait Detector: Send + Sync {
     /// Detect on an 8-bit grey image: box NMS of side `nms` px (`docs/conventions.md` §5), then at most `k` points,
     /// best first.
     fn detect(&self, image: &GrayImage, nms: u32, k: usize) -> Result<Detections>;
+    /// [`Detector::detect`] under a benchmark's border rule: only points at least `border` px inside
+    /// the image (`border ≤ x < W − border`, likewise y) are kept, chosen before the top `k` (points
+    /// dropped at the border still suppress their neighbours in NMS). Detectors with a border rule
+    /// of their own replace it by this one.
+    fn detect_inside(&self, image: &GrayImage, nms: u32, k: usize, border: u32) -> Result<Detections> {
+        let all = self.detect(image, nms, usize::MAX)?;
+        Ok(crate::nms::keep_inside_border(&all, [image.width(), image.height()], border, k))
+    }
 }

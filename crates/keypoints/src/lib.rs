@@ -24,6 +24,6 @@ pub mod npz;
 pub use detections::{Descriptors, Detections, Detector};
 pub use feature_file::feature_path;
 pub use nms::{
-    box_nms, dense_candidates, gather_descriptors, gather_detections, maxpool_nms, select_from_score_map,
-    select_points, NMS_IOU,
+    box_nms, dense_candidates, gather_descriptors, gather_detections, keep_inside_border, maxpool_nms,
+    select_from_score_map, select_points, NMS_IOU,
 };

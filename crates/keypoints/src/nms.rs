@@ -232,6 +232,15 @@ pub fn gather_detections(det: &Detections, idx: &[usize]) -> Detections {
     }
 }
 
+/// The first `k` points of `det` (best first) at least `border` px inside a `size = [W, H]` image,
+/// in their order, descriptors kept aligned.
+pub fn keep_inside_border(det: &Detections, size: [u32; 2], border: u32, k: usize) -> Detections {
+    let (w, h) = (size[0] as usize, size[1] as usize);
+    let kept: Vec<usize> =
+        (0..det.len()).filter(|&i| inside_border(det.points[i], w, h, border)).take(k).collect();
+    gather_detections(det, &kept)
+}
+
 /// Box NMS (side `nms`, IoU 0.1) and top-`k` for sparse detectors (SIFT, ORB, imported features):
 /// returns the kept points best first, their descriptors kept aligned.
 pub fn select_points(det: Detections, nms: u32, k: usize) -> Detections {
@@ -273,6 +282,22 @@ pub fn maxpool_nms(map: &[f32], width: usize, height: usize, radius: usize) -> V
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn keep_inside_border_keeps_order_and_descriptors_and_counts_k_after_the_border() {
+        let det = Detections {
+            points: vec![[1.0, 5.0], [5.0, 5.0], [6.0, 8.5], [5.0, 9.0], [9.0, 9.0]],
+            scores: vec![0.9, 0.8, 0.7, 0.6, 0.5],
+            descriptors: Some(Descriptors::Float { dim: 1, data: vec![0.0, 1.0, 2.0, 3.0, 4.0] }),
+        };
+        // 12×10 image, border 2: x in [2, 10), y in [2, 8) — (1, 5), (6, 8.5), (5, 9) are outside
+        let got = keep_inside_border(&det, [12, 10], 2, 5);
+        assert_eq!(got.points, vec![[5.0, 5.0]]);
+        let got = keep_inside_border(&det, [12, 10], 1, 2);
+        assert_eq!(got.points, vec![[1.0, 5.0], [5.0, 5.0]]);
+        assert_eq!(got.descriptors, Some(Descriptors::Float { dim: 1, data: vec![0.0, 1.0] }));
+        assert_eq!(keep_inside_border(&det, [12, 10], 0, 9), det);
+    }
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

@@ -27,7 +27,7 @@ mod test_mapping;
 
 pub use bootstrap::{paired_difference, DifferenceInterval};
 pub use homography_accuracy::{corners, homography_accuracy, homography_accuracy_rate, HomographyPair};
-pub use matching_score::{matching_score, mean_matching_score, rmse, MatchingPair};
+pub use matching_score::{inlier_rmse, matching_score, mean_matching_score, rmse, MatchingPair};
 pub use ransac::{find_homography, HomographyEstimate, RansacParams};
 pub use repeatability::{mean_repeatability, repeatability, RepeatabilityPair};
 

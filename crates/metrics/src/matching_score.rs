@@ -22,6 +22,8 @@ pub struct MatchingPair {
     pub matching_score: Option<f64>,
     /// `Σ d²` over the matches, pixels² (for the pooled RMSE).
     pub sum_sq_distance: f64,
+    /// `Σ d²` over the inliers (`d < eps`), pixels² (for the pooled inlier RMSE).
+    pub sum_sq_inlier_distance: f64,
     /// `d` of every match, pixels of B, in the order of the kept first-image points.
     #[serde(skip)]
     pub distances: Vec<f64>,
@@ -61,6 +63,7 @@ pub fn matching_score(
         inliers,
         matching_score: (matches > 0).then(|| inliers as f64 / matches as f64),
         sum_sq_distance: distances.iter().map(|d| d * d).sum(),
+        sum_sq_inlier_distance: distances.iter().filter(|&&d| d < eps).map(|d| d * d).sum(),
         distances,
     })
 }
@@ -74,6 +77,14 @@ pub fn mean_matching_score(pairs: &[MatchingPair]) -> Option<f64> {
 pub fn rmse(pairs: &[MatchingPair]) -> Option<f64> {
     let n: usize = pairs.iter().map(|p| p.matches).sum();
     let s: f64 = pairs.iter().map(|p| p.sum_sq_distance).sum();
+    (n > 0).then(|| (s / n as f64).sqrt())
+}
+
+/// Inlier RMSE `√(mean d²)` over the matches with `d < eps` of all pairs (pooled), pixels: the
+/// localisation error of the correct matches, which the paper's RMSE (outliers included) hides.
+pub fn inlier_rmse(pairs: &[MatchingPair]) -> Option<f64> {
+    let n: usize = pairs.iter().map(|p| p.inliers).sum();
+    let s: f64 = pairs.iter().map(|p| p.sum_sq_inlier_distance).sum();
     (n > 0).then(|| (s / n as f64).sqrt())
 }
 
@@ -112,6 +123,9 @@ mod tests {
         assert_eq!(r2.matching_score, Some(1.0));
         let want = ((9.0 + 8.41 + 16.0 + 1.0) / 5.0f64).sqrt();
         assert!((rmse(&[r.clone(), r2.clone()]).unwrap() - want).abs() < 1e-5);
+        // inliers: d = 0, 2.9 and 1 (d = 3 and 4 are not below ε = 3)
+        let want_in = ((0.0 + 8.41 + 1.0) / 3.0f64).sqrt();
+        assert!((inlier_rmse(&[r.clone(), r2.clone()]).unwrap() - want_in).abs() < 1e-5);
         assert_eq!(mean_matching_score(&[r, r2]), Some(0.75));
     }
 

@@ -93,7 +93,17 @@ impl SuperPointDetector {
 
     /// Detections from dense results: decoding, then descriptors sampled at the kept points.
     pub fn decode(&self, dense: &DenseResult, nms: u32, k: usize) -> Result<Detections> {
-        let mut det = select(&dense.prob, dense.width, dense.height, nms, k, &self.decode);
+        self.decode_with(dense, nms, k, &self.decode)
+    }
+
+    fn decode_with(
+        &self,
+        dense: &DenseResult,
+        nms: u32,
+        k: usize,
+        config: &DecodeConfig,
+    ) -> Result<Detections> {
+        let mut det = select(&dense.prob, dense.width, dense.height, nms, k, config);
         if let Some(desc) = &dense.desc {
             let s = sample_descriptors(desc, &det.points);
             let dim = s.size()[1] as usize;
@@ -115,6 +125,10 @@ impl Detector for SuperPointDetector {
         let dense = self.dense(image)?;
         self.decode(&dense, nms, k)
     }
+    fn detect_inside(&self, image: &GrayImage, nms: u32, k: usize, border: u32) -> Result<Detections> {
+        let dense = self.dense(image)?;
+        self.decode_with(&dense, nms, k, &DecodeConfig { border, ..self.decode })
+    }
 }
 
 #[cfg(test)]
@@ -133,6 +147,20 @@ mod tests {
 
     fn noise(w: u32, h: u32) -> GrayImage {
         GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 37 + y * 91 + x * y * 13) % 251) as u8]))
+    }
+
+    #[test]
+    fn the_benchmark_border_rule_replaces_the_decoders_own() {
+        let det = detector();
+        let img = noise(64, 48);
+        // the default decoder drops a 4 px frame: the 4 px rule gives the very same detections
+        assert_eq!(det.detect_inside(&img, 4, 50, 4).unwrap(), det.detect(&img, 4, 50).unwrap());
+        // border 0 keeps frame points the default drops; a wider border keeps none within 10 px
+        let all = det.detect_inside(&img, 4, usize::MAX, 0).unwrap();
+        assert!(all.points.iter().any(|p| p[0] < 4.0 || p[1] < 4.0 || p[0] >= 60.0 || p[1] >= 44.0));
+        let wide = det.detect_inside(&img, 4, usize::MAX, 10).unwrap();
+        assert!(!wide.is_empty());
+        assert!(wide.points.iter().all(|p| p[0] >= 10.0 && p[1] >= 10.0 && p[0] < 54.0 && p[1] < 38.0));
     }
 
     #[test]
