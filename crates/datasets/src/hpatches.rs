@@ -286,7 +286,7 @@ pub fn load_pairs(seqs: &[Sequence], target: [u32; 2], mode: ResizeMode) -> Resu
 /// Read an image, convert to grey and bring it to `target` by `mode`; returns it with the matrix of
 /// that step (original pixels → returned pixels).
 fn load_resized(path: &Path, target: [u32; 2], mode: ResizeMode) -> Result<(GrayImage, Matrix3<f64>)> {
-    let img = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
+    let img = crate::image_file::open(path)?;
     let t = resize_transform([img.width(), img.height()], target, mode);
     let grey = resize_grey(&preprocess::grey_f32(&img), t.resized);
     let [ox, oy] = t.crop_origin;

@@ -10,6 +10,7 @@ pub mod atomic_dir;
 pub mod bayer;
 pub mod fisheye_set;
 pub mod hpatches;
+pub mod image_file;
 pub mod pairs;
 pub mod robotcar;
 pub mod samples;

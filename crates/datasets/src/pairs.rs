@@ -227,7 +227,7 @@ impl ExportedPair {
     /// Read both images (8-bit grey, of the listed size) into a [`TestPair`].
     pub fn load(&self) -> Result<TestPair> {
         let read = |p: &Path| -> Result<GrayImage> {
-            let img = image::open(p).with_context(|| format!("reading pair image {}", p.display()))?;
+            let img = crate::image_file::open(p).with_context(|| format!("pair image {}", p.display()))?;
             let g = match img {
                 image::DynamicImage::ImageLuma8(g) => g,
                 other => bail!("{}: expected an 8-bit grey PNG, found {:?}", p.display(), other.color()),

@@ -48,6 +48,25 @@ pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
+/// [`list_images`] for folders whose files are keyed by their stem (labels `<stem>.npz`, feature
+/// files, pair names): two images with one stem (`x.jpg` and `x.png`) would share every output, so
+/// such a folder is refused with both files named.
+pub fn list_keyed_images(dir: &Path) -> Result<Vec<PathBuf>> {
+    let files = list_images(dir)?;
+    let mut seen: std::collections::HashMap<String, &PathBuf> = std::collections::HashMap::new();
+    for f in &files {
+        let stem = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        if let Some(other) = seen.insert(stem.clone(), f) {
+            bail!(
+                "{} and {} share the name {stem:?}: their outputs ({stem}.npz) would overwrite each other; rename one",
+                other.display(),
+                f.display()
+            );
+        }
+    }
+    Ok(files)
+}
+
 /// Every `n`-th item starting with the first (training subsampling). `n = 0` is treated as 1.
 pub fn every_nth<T: Clone>(items: &[T], n: usize) -> Vec<T> {
     items.iter().step_by(n.max(1)).cloned().collect()
@@ -64,7 +83,7 @@ pub fn even_sample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
 
 /// Read one image file as the grey float image of `docs/conventions.md` §8 (demosaicing Bayer mosaics first).
 pub fn read_grey(path: &Path, kind: ImageKind) -> Result<GrayF32> {
-    let img = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
+    let img = crate::image_file::open(path)?;
     match kind {
         ImageKind::Plain => Ok(grey_f32(&img)),
         ImageKind::BayerRggb => match img {
@@ -157,7 +176,7 @@ impl FisheyeFolder {
     /// RobotCar: raw Bayer PNGs in `images_dir`; the camera fitted to `models_dir/<camera>.txt` and
     /// `<camera>_distortion_lut.bin` (the LUT's size is taken from the first image).
     pub fn robotcar(images_dir: &Path, models_dir: &Path, camera: &str) -> Result<Self> {
-        let images = list_images(images_dir)?;
+        let images = list_keyed_images(images_dir)?;
         let (w, h) = image::image_dimensions(&images[0])
             .with_context(|| format!("reading image {}", images[0].display()))?;
         let model = fisheye_camera::io::robotcar::read_models(models_dir, camera, Some([w, h]))?;
@@ -168,7 +187,7 @@ impl FisheyeFolder {
 
     /// Any folder of fisheye images (jpg/png) with a camera file (ours or WoodScape's).
     pub fn plain(images_dir: &Path, camera_file: &Path) -> Result<Self> {
-        let images = list_images(images_dir)?;
+        let images = list_keyed_images(images_dir)?;
         let camera = fisheye_camera::io::load_camera(camera_file)?;
         Ok(FisheyeFolder { images, kind: ImageKind::Plain, camera, fit: None })
     }

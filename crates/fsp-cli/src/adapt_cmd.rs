@@ -5,7 +5,7 @@ use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use anyhow::{ensure, Result};
 use clap::{Args, ValueEnum};
-use datasets::robotcar::{list_images, ImageKind};
+use datasets::robotcar::{list_keyed_images, ImageKind};
 use pipeline::adapt::{adapt_images, AdaptJob, Shard};
 use std::path::PathBuf;
 use training::pipeline::AdaptStageConfig;
@@ -108,7 +108,7 @@ impl Mode {
 
 pub fn run_adapt(args: AdaptArgs) -> Result<()> {
     ensure!(args.folder.every >= 1, "--every must be ≥ 1");
-    let all = list_images(&args.images)?;
+    let all = list_keyed_images(&args.images)?;
     let job = AdaptJob {
         weights: args.weights,
         images: all.iter().step_by(args.folder.every).cloned().collect(),

@@ -63,6 +63,21 @@ enum Cmd {
     Train(train_cmd::TrainArgs),
     /// The whole project on the sample data: train both modes, evaluate, report (the README's first command).
     Demo(demo_cmd::DemoArgs),
+    /// Print a shell completion script, e.g. `fsp completions bash > ~/.local/share/bash-completion/completions/fsp`.
+    Completions(CompletionsArgs),
+}
+
+#[derive(clap::Args)]
+struct CompletionsArgs {
+    /// The shell: bash, zsh, fish, elvish or powershell.
+    shell: clap_complete::Shell,
+}
+
+/// The completion script of `shell` for the whole command line.
+fn completions(args: CompletionsArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
+    let mut cmd = <Cli as clap::CommandFactory>::command();
+    clap_complete::generate(args.shell, &mut cmd, "fsp", out);
+    Ok(())
 }
 
 /// Parse the process's arguments, run the command, and turn its result into the exit code.
@@ -84,6 +99,7 @@ pub fn main() -> ExitCode {
         Cmd::MakeFisheyeSet(a) => fisheye_set_cmd::make_fisheye_set(a),
         Cmd::Train(a) => train_cmd::train(a),
         Cmd::Demo(a) => demo_cmd::demo(a),
+        Cmd::Completions(a) => completions(a, &mut std::io::stdout()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -101,6 +117,19 @@ mod tests {
     /// The parse error of a command line, or `None` when it parses.
     fn parse_error(args: &[&str]) -> Option<String> {
         Cli::try_parse_from(std::iter::once("fsp").chain(args.iter().copied())).err().map(|e| e.to_string())
+    }
+
+    #[test]
+    fn completions_cover_every_command_and_top_k_replaces_k() {
+        let mut out = Vec::new();
+        completions(CompletionsArgs { shell: clap_complete::Shell::Bash }, &mut out).unwrap();
+        let script = String::from_utf8(out).unwrap();
+        for c in ["eval-robotcar", "bench-hpatches", "detect", "train", "completions", "--top-k"] {
+            assert!(script.contains(c), "{c} missing from the bash completions");
+        }
+        assert!(parse_error(&["detect", "--image", "a.png", "--out", "o", "--top-k", "5"]).is_none());
+        assert!(parse_error(&["detect", "--image", "a.png", "--out", "o", "--k", "5"]).is_none());
+        assert!(parse_error(&["completions", "tcsh"]).is_some());
     }
 
     #[test]

@@ -30,8 +30,8 @@ pub struct NetOptions {
     /// Box NMS side in pixels (`docs/conventions.md` §5); with --maxpool-nms the window radius is nms/2.
     #[arg(long, default_value_t = 4)]
     nms: u32,
-    /// Keep at most this many keypoints, best first.
-    #[arg(long, default_value_t = 1000)]
+    /// Keep at most this many keypoints, best first (`--k` is accepted too).
+    #[arg(long = "top-k", visible_alias = "k", default_value_t = 1000)]
     k: usize,
     /// Weight layout: auto (from the tensor names), magicleap or rpautrat.
     #[arg(long, default_value = "auto")]
@@ -79,7 +79,7 @@ struct Input {
 }
 
 fn load_image(path: &Path, size: Option<[u32; 2]>) -> Result<Input> {
-    let img: DynamicImage = image::open(path).with_context(|| format!("reading image {}", path.display()))?;
+    let img: DynamicImage = datasets::image_file::open(path)?;
     let grey_f = warp_lut::preprocess::grey_f32(&img);
     let grey = warp_lut::preprocess::round_to_u8(&grey_f);
     let net_input = match size {

@@ -99,7 +99,7 @@ fn prepare(args: &WarpInputArgs) -> Result<(GrayImage, FisheyeWarp)> {
     let camera = load_camera(&args.camera)?;
     let bank = WarpBank::load(&args.bank)?;
     let params = bank.get(args.index).with_context(|| format!("warp bank {}", args.bank.display()))?;
-    let img = image::open(&args.image).with_context(|| format!("reading image {}", args.image.display()))?;
+    let img = datasets::image_file::open(&args.image)?;
     let (grey, cam) = prepared_image(&img, &camera, args.size, &args.image)?;
     Ok((grey, FisheyeWarp::new(cam, params)?))
 }

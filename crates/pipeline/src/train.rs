@@ -13,7 +13,7 @@
 use crate::adapt::{adapt_images, AdaptJob, AdaptTiming, Shard};
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
-use datasets::robotcar::{even_sample, list_images, load_base_images, ImageKind};
+use datasets::robotcar::{even_sample, list_keyed_images, load_base_images, ImageKind};
 use datasets::{fisheye_set, samples};
 use fisheye_camera::FisheyeCamera;
 use serde::Serialize;
@@ -175,7 +175,7 @@ fn data(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainData> {
     if cfg.superpoint.mode == WarpMode::Fisheye && camera.is_none() {
         bail!("fisheye training needs --camera (the camera file of the training images)");
     }
-    let all = list_images(&folder)?;
+    let all = list_keyed_images(&folder)?;
     let mut selected: Vec<PathBuf> = all.iter().step_by(f.every).cloned().collect();
     if cfg.images > 0 && cfg.images < selected.len() {
         selected = even_sample(&selected, cfg.images);

@@ -224,7 +224,8 @@ impl PipelineConfig {
     /// The `cpu` preset: the committed MagicPoint's recipe (`data/magicpoint/config.json`), then
     /// the paper's two rounds on an even sample of the training images, sized by the step times
     /// measured on a 2-core CPU with bf16 (`docs/training.md`): the SuperPoint round starts from the
-    /// round-1 detector and uses the faster descriptor schedule found there (lr 1e-3, λ_d 0.25).
+    /// round-1 detector and uses the faster descriptor schedule found there (lr 1e-3, λ_d 0.25) and
+    /// zoom augmentation up to 2× (the evaluation's matching side is twice the training side).
     pub fn cpu() -> Self {
         let sp = SuperPointConfig::default();
         PipelineConfig {
@@ -245,6 +246,9 @@ impl PipelineConfig {
                 init_from_detector: true,
                 checkpoint_every: 250,
                 threads: 2,
+                // the test split is matched at twice the training side (512² vs 256²): without this the
+                // fisheye-trained network's matching collapses there (docs/training.md)
+                zoom: [1.0, 2.0],
                 validation: ValidationConfig { every: 1000, images: 20, ..ValidationConfig::default() },
                 ..sp
             },

@@ -1,0 +1,87 @@
+//! Bad input through the binary (issue classes of `docs/reliability.md`): one clear error naming the
+//! file and the problem, a non-zero exit, no panic and no output written.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn fsp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fsp-e2e")).args(args).output().expect("running fsp")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn jpeg(path: &Path) -> Vec<u8> {
+    let img = image::GrayImage::from_fn(96, 64, |x, y| image::Luma([((x * 7 + y * 13) % 251) as u8]));
+    img.save(path).unwrap();
+    std::fs::read(path).unwrap()
+}
+
+#[test]
+fn a_truncated_jpeg_is_refused_by_detect_with_its_name_and_nothing_written() {
+    let d = tempfile::tempdir().unwrap();
+    let full = d.path().join("full.jpg");
+    let bytes = jpeg(&full);
+    let cut = d.path().join("cut.jpg");
+    std::fs::write(&cut, &bytes[..bytes.len() / 50]).unwrap();
+    let out = d.path().join("out");
+    let weights = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/magicpoint/magicpoint.safetensors");
+    let o = fsp(&[
+        "detect",
+        "--weights",
+        weights,
+        "--image",
+        cut.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert!(!o.status.success(), "a truncated JPEG was accepted: {e}");
+    assert!(e.contains("cut.jpg") && e.contains("truncated JPEG"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(!d.path().join("out.json").exists() && !d.path().join("out.npz").exists());
+    // the complete file goes through
+    let o = fsp(&[
+        "detect",
+        "--weights",
+        weights,
+        "--image",
+        full.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(d.path().join("out.json").exists());
+}
+
+#[test]
+fn images_sharing_a_name_are_refused_before_any_label_is_written() {
+    let d = tempfile::tempdir().unwrap();
+    let images = d.path().join("images");
+    std::fs::create_dir(&images).unwrap();
+    jpeg(&images.join("x.jpg"));
+    image::GrayImage::from_pixel(96, 64, image::Luma([90])).save(images.join("x.png")).unwrap();
+    let labels = d.path().join("labels");
+    let weights = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/magicpoint/magicpoint.safetensors");
+    let o = fsp(&[
+        "adapt",
+        "--weights",
+        weights,
+        "--images",
+        images.to_str().unwrap(),
+        "--mode",
+        "homographic",
+        "--num",
+        "2",
+        "--size",
+        "64",
+        "--out",
+        labels.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert!(!o.status.success(), "{e}");
+    assert!(e.contains("x.jpg") && e.contains("x.png") && e.contains("share the name"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(!labels.join("x.npz").exists());
+}
