@@ -78,6 +78,13 @@ where
     if !source.is_empty() && source.size_a() != size_a {
         bail!("image is {:?} but the mappings are for {:?} images", size_a, source.size_a());
     }
+    ensure!(
+        source.len() >= config.num - 1,
+        "num = {} mappings (the identity and {} more) but the source holds only {}: use a larger bank or a smaller num",
+        config.num,
+        config.num - 1,
+        source.len()
+    );
     let indices = select_indices(source.len(), config.num, config.seed, image_index);
     let n_pixels = image.as_raw().len();
     let mut sum = vec![0f32; n_pixels];

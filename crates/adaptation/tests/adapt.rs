@@ -129,3 +129,13 @@ fn wrong_sizes_are_errors() {
     let err = adapt(&image(), &src, &mut bad, &config(2, 0), 0).unwrap_err();
     assert!(err.to_string().contains("map for a"), "{err}");
 }
+
+#[test]
+fn a_source_smaller_than_num_is_an_error_not_a_silent_cap() {
+    let maps = [translation(4.0, 0.0), translation(0.0, -3.0)];
+    let src = OwnedMapSource::from_mappings(&maps).unwrap();
+    // the identity and two mappings: exactly what the source holds
+    assert!(adapt(&image(), &src, &mut echo, &config(3, 0), 0).is_ok());
+    let err = adapt(&image(), &src, &mut echo, &config(4, 0), 0).unwrap_err().to_string();
+    assert!(err.contains("num = 4") && err.contains("holds only 2"), "{err}");
+}

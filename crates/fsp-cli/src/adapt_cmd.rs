@@ -19,7 +19,7 @@ pub struct FolderOptions {
     pub bayer: bool,
     /// Use every N-th image of the sorted folder (RobotCar training: 10); `train` holds the others
     /// out for validation.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::number::count)]
     pub every: usize,
     /// Camera file of the full-size images (our JSON or WoodScape's); needed for fisheye mode.
     #[arg(long)]
@@ -66,7 +66,7 @@ pub struct AdaptArgs {
     #[arg(long, value_enum, default_value = "fisheye")]
     pub mode: Mode,
     /// Mappings per image, the identity included.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = crate::number::count)]
     pub num: usize,
     /// Side of the square the images are centre-cropped and resized to (a multiple of 8).
     #[arg(long, default_value_t = 256)]

@@ -73,7 +73,7 @@ pub struct BenchHpatchesArgs {
     #[arg(long)]
     pub hpatches: Option<PathBuf>,
     /// Use at most this many sequences of each subset (default: all).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::number::count)]
     pub max_sequences: Option<usize>,
     /// Image size WxH for repeatability (the paper: 320x240, i.e. 240×320 H×W).
     #[arg(long, default_value = "320x240", value_parser = parse_wxh_16)]
@@ -134,7 +134,7 @@ pub struct EvalRobotcarArgs {
     #[arg(long, conflicts_with = "robotcar")]
     pub images: Option<PathBuf>,
     /// Number of base test images, sampled evenly (all images when fewer).
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = crate::number::count)]
     pub count: usize,
     /// The test warp bank (JSON, docs/formats.md §4). Default: 300 warps drawn from --seed.
     #[arg(long)]

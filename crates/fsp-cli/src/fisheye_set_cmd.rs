@@ -14,13 +14,13 @@ pub struct MakeFisheyeSetArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Training pictures.
-    #[arg(long, default_value_t = 5000)]
+    #[arg(long, default_value_t = 5000, value_parser = crate::number::count)]
     pub count: usize,
     /// Validation pictures.
     #[arg(long, default_value_t = 200)]
     pub validation: usize,
     /// Test pictures (RobotCar layout: the default data of eval-robotcar).
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = crate::number::count)]
     pub test: usize,
     /// Side of the training and validation pictures (pixels).
     #[arg(long, default_value_t = 256)]

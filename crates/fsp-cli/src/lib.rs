@@ -120,6 +120,23 @@ mod tests {
     }
 
     #[test]
+    fn empty_work_and_oversized_requests_are_refused_by_the_parser() {
+        let cases: [(&[&str], &str); 7] = [
+            (&["eval-robotcar", "--out", "o", "--count", "0"], "nothing to do"),
+            (&["bench-hpatches", "--out", "o", "--max-sequences", "0"], "nothing to do"),
+            (&["make-luts", "--camera", "c.json", "--out", "o", "--train", "0"], "nothing to do"),
+            (&["make-luts", "--camera", "c.json", "--out", "o", "--train", "100000000"], "above the limit"),
+            (&["make-luts", "--camera", "c.json", "--out", "o", "--size", "100000"], "outside 16 to 2048"),
+            (&["adapt", "--weights", "w", "--images", "i", "--out", "o", "--num", "0"], "nothing to do"),
+            (&["make-fisheye-set", "--count", "0"], "nothing to do"),
+        ];
+        for (args, want) in cases {
+            let e = parse_error(args).unwrap_or_else(|| panic!("{args:?} parsed"));
+            assert!(e.contains(want), "{args:?}: {e}");
+        }
+    }
+
+    #[test]
     fn completions_cover_every_command_and_top_k_replaces_k() {
         let mut out = Vec::new();
         completions(CompletionsArgs { shell: clap_complete::Shell::Bash }, &mut out).unwrap();

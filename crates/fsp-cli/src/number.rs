@@ -33,9 +33,58 @@ pub fn probability_f32(s: &str) -> Result<f32, String> {
     parse_in(s, 0.0..=1.0, false, "a probability in [0, 1]")
 }
 
+/// Most warps one `make-luts` bank may hold (each warp is `N²·16` bytes of LUT file).
+pub const MAX_WARPS: usize = 20_000;
+/// Largest square side `make-luts` builds LUTs for (one warp at 2048² is 64 MiB).
+pub const MAX_LUT_SIDE: u32 = 2048;
+
+/// An integer count in `1..=max`: zero would make the command succeed having done nothing.
+fn count_in(s: &str, max: usize) -> Result<usize, String> {
+    let v: usize =
+        s.trim().parse().map_err(|_| format!("{s:?} is not a whole number; expected 1 to {max}"))?;
+    if v == 0 {
+        return Err("0 leaves nothing to do; expected at least 1".into());
+    }
+    if v > max {
+        return Err(format!("{v} is above the limit of {max}"));
+    }
+    Ok(v)
+}
+
+/// A count ≥ 1 (images, pairs, sequences, warps per image).
+pub fn count(s: &str) -> Result<usize, String> {
+    count_in(s, 100_000_000)
+}
+
+/// A warp count for a LUT bank, `1..=MAX_WARPS`.
+pub fn warp_count(s: &str) -> Result<usize, String> {
+    count_in(s, MAX_WARPS)
+}
+
+/// A square LUT side in `16..=MAX_LUT_SIDE` pixels.
+pub fn lut_side(s: &str) -> Result<u32, String> {
+    let v: u32 = s.trim().parse().map_err(|_| format!("{s:?} is not a whole number of pixels"))?;
+    if !(16..=MAX_LUT_SIDE).contains(&v) {
+        return Err(format!("{v} px is outside 16 to {MAX_LUT_SIDE} px"));
+    }
+    Ok(v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_refuse_zero_and_sizes_beyond_their_limits() {
+        assert_eq!(count("3").unwrap(), 3);
+        for bad in ["0", "-1", "x", "1.5", ""] {
+            assert!(count(bad).is_err(), "{bad:?}");
+        }
+        assert!(
+            warp_count("20000").is_ok() && warp_count("20001").is_err() && warp_count("100000000").is_err()
+        );
+        assert!(lut_side("256").is_ok() && lut_side("100000").is_err() && lut_side("8").is_err());
+    }
 
     #[test]
     fn non_finite_and_out_of_range_values_are_refused() {

@@ -15,15 +15,17 @@ pub struct MakeLutsArgs {
     /// Camera file: the project's camera JSON (docs/formats.md §1) or a WoodScape calibration JSON (auto-detected).
     #[arg(long)]
     pub camera: PathBuf,
-    /// Side N of the square images the LUTs are for: the camera is centre-cropped to a square
-    /// (offset floor((W−H)/2) along the longer side) and scaled to N×N.
-    #[arg(long, default_value_t = 256)]
+    /// Side N of the square images the LUTs are for (16 to 2048): the camera is centre-cropped to a
+    /// square (offset floor((W−H)/2) along the longer side) and scaled to N×N.
+    #[arg(long, default_value_t = 256, value_parser = crate::number::lut_side)]
     pub size: u32,
-    /// Number of training warps.
-    #[arg(long, default_value_t = 2000)]
+    /// Number of training warps (1 to 20 000). Each warp takes N²·16 bytes of LUT file: 1 MiB at
+    /// 256², so the default 2000 warps write a 2 GiB file.
+    #[arg(long, default_value_t = 2000, value_parser = crate::number::warp_count)]
     pub train: usize,
-    /// Number of test warps (seed derived from --seed; checked to share no warp with the training bank).
-    #[arg(long, default_value_t = 300)]
+    /// Number of test warps (1 to 20 000; seed derived from --seed; checked to share no warp with
+    /// the training bank).
+    #[arg(long, default_value_t = 300, value_parser = crate::number::warp_count)]
     pub test: usize,
     /// Seed of the training bank (ChaCha8); the test bank's seed is derived from it.
     #[arg(long, default_value_t = 0)]
