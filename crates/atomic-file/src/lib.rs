@@ -54,6 +54,36 @@ where
     result
 }
 
+/// Remove the temporary files that killed writers left in `dir` (`.<name>.tmp-<pid>-<n>` of a process
+/// that no longer runs; a live process's are kept, so concurrent writers are safe). Returns how many
+/// were removed. Where running processes cannot be told (no `/proc`), nothing is removed.
+pub fn remove_stale_temps(dir: &Path) -> Result<usize> {
+    if !Path::new("/proc/self").exists() {
+        return Ok(0);
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(0) };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = stale_pid(&name) else { continue };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("removing stale {}", e.path().display()))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// The writer's pid in a temporary name `.<name>.tmp-<pid>-<n>`.
+fn stale_pid(name: &str) -> Option<u32> {
+    let rest = name.strip_prefix('.')?;
+    let (_, tail) = rest.rsplit_once(".tmp-")?;
+    let (pid, n) = tail.split_once('-')?;
+    n.parse::<u64>().ok()?;
+    pid.parse().ok()
+}
+
 /// Write `bytes` to `dest` atomically.
 pub fn write_bytes(dest: &Path, bytes: &[u8]) -> Result<()> {
     write_with(dest, |w| w.write_all(bytes).map_err(Into::into))
@@ -62,6 +92,27 @@ pub fn write_bytes(dest: &Path, bytes: &[u8]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stale_temporaries_of_dead_writers_are_removed_live_ones_kept() {
+        let d = tempfile::tempdir().unwrap();
+        // a pid far above any the kernel hands out, and our own
+        let dead = d.path().join(".train_256x256.lut.tmp-4294967290-0");
+        let live = d.path().join(format!(".a.txt.tmp-{}-3", std::process::id()));
+        let other = d.path().join("keep.tmp-1-2");
+        for p in [&dead, &live, &other] {
+            std::fs::write(p, b"x").unwrap();
+        }
+        let n = remove_stale_temps(d.path()).unwrap();
+        if Path::new("/proc/self").exists() {
+            assert_eq!(n, 1);
+            assert!(!dead.exists());
+        }
+        assert!(live.exists() && other.exists());
+        assert_eq!(stale_pid(".x.lut.tmp-12-7"), Some(12));
+        assert_eq!(stale_pid("x.lut"), None);
+        assert_eq!(remove_stale_temps(&d.path().join("missing")).unwrap(), 0);
+    }
 
     #[test]
     fn writes_and_replaces() {

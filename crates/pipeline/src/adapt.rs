@@ -173,6 +173,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         WarpMode::Homographic => None,
     };
     std::fs::create_dir_all(&job.out).with_context(|| format!("creating {}", job.out.display()))?;
+    atomic_file::remove_stale_temps(&job.out)?;
     let mut todo: Vec<(usize, &PathBuf, PathBuf)> = Vec::new();
     for (i, path) in images.iter().enumerate() {
         let label = feature_path(&job.out, path)?;

@@ -245,6 +245,10 @@ impl LutFile {
             bank_fingerprint: bank.fingerprint(),
             data_crc32: 0,
         };
+        // a killed writer of a LUT leaves a temporary as large as the file: clear those first
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            atomic_file::remove_stale_temps(dir)?;
+        }
         atomic_file::write_with(path, |w| {
             w.write_all(&header.encode())?;
             let mut crc = crc32fast::Hasher::new();
