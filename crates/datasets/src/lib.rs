@@ -8,6 +8,7 @@
 
 pub mod atomic_dir;
 pub mod bayer;
+pub mod env;
 pub mod fisheye_set;
 pub mod hpatches;
 pub mod image_file;

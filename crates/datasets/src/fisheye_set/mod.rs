@@ -308,20 +308,7 @@ impl DataSummary {
     }
 }
 
-/// The cache directory: `$FSP_CACHE_DIR`, else `~/.cache/fisheye-superpoint` (`$XDG_CACHE_HOME`
-/// when set), else `.fsp-cache`.
-pub fn cache_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("FSP_CACHE_DIR") {
-        return PathBuf::from(d);
-    }
-    let base = std::env::var_os("XDG_CACHE_HOME")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".cache")));
-    match base {
-        Some(b) => b.join("fisheye-superpoint"),
-        None => PathBuf::from(".fsp-cache"),
-    }
-}
+pub use crate::env::cache_dir;
 
 /// Where the default set lives: `<cache>/fisheye-set`.
 pub fn default_root() -> PathBuf {

@@ -279,7 +279,7 @@ pub fn install_missing(pkgs: &[&str]) -> Vec<String> {
 
 /// scikit-image's `data` folder and version, asked of `$FSP_PYTHON`.
 fn skimage_data() -> Option<(PathBuf, String)> {
-    let py = std::env::var_os("FSP_PYTHON")?;
+    let py = crate::env::python()?;
     let out = Command::new(py)
         .args([
             "-c",

@@ -90,12 +90,10 @@ impl SamplePaths {
     }
 }
 
-/// The default root: `$FSP_CACHE_DIR/samples` (the runner sets it), else `.fsp-cache/samples`.
+/// The default root: `<cache>/samples` ([`crate::env::cache_dir`]: the same cache for the binary
+/// and `cargo xtask`).
 pub fn default_root() -> PathBuf {
-    std::env::var_os("FSP_CACHE_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(".fsp-cache"))
-        .join("samples")
+    crate::env::cache_dir().join("samples")
 }
 
 fn marker_value(cfg: &SampleConfig, source_kind: &str) -> Value {

@@ -93,7 +93,7 @@ impl Pictures {
 
 /// scikit-image's `data` folder, asked of `$FSP_PYTHON`; `None` when Python or the package is missing.
 pub fn skimage_data_dir() -> Option<PathBuf> {
-    let py = std::env::var_os("FSP_PYTHON")?;
+    let py = crate::env::python()?;
     let out = std::process::Command::new(py)
         .args(["-c", "import skimage, os; print(os.path.dirname(skimage.__file__))"])
         .stderr(std::process::Stdio::null())
