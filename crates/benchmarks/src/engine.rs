@@ -372,12 +372,13 @@ impl Session {
     }
 }
 
-/// `H×W` of the images a metric was measured on (the paper's tables give sizes as H×W).
+/// `W×H` of the images a metric was measured on, width first as every size in the project (the
+/// paper's tables write H×W: its 240×320 is 320×240 here).
 pub(crate) fn size_of(results: &[ResultRecord], metric: &str) -> String {
     results
         .iter()
         .find(|r| r.metric == metric)
-        .map_or("–".into(), |r| format!("{}×{}", r.size[1], r.size[0]))
+        .map_or("–".into(), |r| format!("{}×{} (W×H)", r.size[0], r.size[1]))
 }
 
 /// A table column of `dataset`.

@@ -69,7 +69,7 @@ pub struct AdaptArgs {
     #[arg(long, default_value_t = 100, value_parser = crate::number::count)]
     pub num: usize,
     /// Side of the square the images are centre-cropped and resized to (a multiple of 8).
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = crate::size::parse_square)]
     pub size: u32,
     /// Fisheye mode: the training warp bank (JSON). Default: 2000 warps drawn from --seed.
     #[arg(long)]

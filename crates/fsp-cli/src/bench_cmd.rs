@@ -146,10 +146,10 @@ pub struct EvalRobotcarArgs {
     #[arg(long)]
     pub export_pairs: Option<PathBuf>,
     /// Square side for repeatability (the paper: 256).
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = crate::size::parse_square)]
     pub rep_side: u32,
     /// Square side for M_c and RMSE (the paper: 512).
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, default_value_t = 512, value_parser = crate::size::parse_square)]
     pub match_side: u32,
     #[command(flatten)]
     pub common: CommonArgs,

@@ -23,7 +23,7 @@ pub struct MakeFisheyeSetArgs {
     #[arg(long, default_value_t = 300, value_parser = crate::number::count)]
     pub test: usize,
     /// Side of the training and validation pictures (pixels).
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = crate::size::parse_square)]
     pub side: u32,
     /// Side of the test pictures (pixels; eval-robotcar resizes to 256 and 512).
     #[arg(long, default_value_t = 512)]

@@ -126,7 +126,7 @@ mod tests {
             (&["bench-hpatches", "--out", "o", "--max-sequences", "0"], "nothing to do"),
             (&["make-luts", "--camera", "c.json", "--out", "o", "--train", "0"], "nothing to do"),
             (&["make-luts", "--camera", "c.json", "--out", "o", "--train", "100000000"], "above the limit"),
-            (&["make-luts", "--camera", "c.json", "--out", "o", "--size", "100000"], "outside 16 to 2048"),
+            (&["make-luts", "--camera", "c.json", "--out", "o", "--size", "100000"], "must be 16 to"),
             (&["adapt", "--weights", "w", "--images", "i", "--out", "o", "--num", "0"], "nothing to do"),
             (&["make-fisheye-set", "--count", "0"], "nothing to do"),
         ];

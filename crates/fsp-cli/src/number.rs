@@ -61,9 +61,9 @@ pub fn warp_count(s: &str) -> Result<usize, String> {
     count_in(s, MAX_WARPS)
 }
 
-/// A square LUT side in `16..=MAX_LUT_SIDE` pixels.
+/// A square LUT side (`N` or `NxN`) in `16..=MAX_LUT_SIDE` pixels.
 pub fn lut_side(s: &str) -> Result<u32, String> {
-    let v: u32 = s.trim().parse().map_err(|_| format!("{s:?} is not a whole number of pixels"))?;
+    let v = crate::size::parse_square(s)?;
     if !(16..=MAX_LUT_SIDE).contains(&v) {
         return Err(format!("{v} px is outside 16 to {MAX_LUT_SIDE} px"));
     }
@@ -84,6 +84,7 @@ mod tests {
             warp_count("20000").is_ok() && warp_count("20001").is_err() && warp_count("100000000").is_err()
         );
         assert!(lut_side("256").is_ok() && lut_side("100000").is_err() && lut_side("8").is_err());
+        assert!(lut_side("4096").unwrap_err().contains("2048"));
     }
 
     #[test]

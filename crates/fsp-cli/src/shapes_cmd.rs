@@ -12,10 +12,9 @@ pub struct ShapesArgs {
     /// Number of images.
     #[arg(long, default_value_t = 100)]
     pub count: u64,
-    /// Image size as HEIGHTxWIDTH (rows × columns, the SuperPoint paper's order) [default: 120x160,
-    /// or the config's].
-    #[arg(long)]
-    pub size: Option<String>,
+    /// Image size WxH, width first like every size flag [default: 160x120, or the config's].
+    #[arg(long, value_parser = crate::size::parse_wxh_8)]
+    pub size: Option<[u32; 2]>,
     /// Seed: image i of a seed is always the same image, whatever --count.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -59,8 +58,8 @@ pub fn shapes(args: ShapesArgs) -> Result<()> {
         }
         None => GeneratorConfig::default(),
     };
-    if let Some(size) = &args.size {
-        (cfg.height, cfg.width) = crate::size::parse_hxw(size)?;
+    if let Some([w, h]) = args.size {
+        (cfg.width, cfg.height) = (w as usize, h as usize);
     }
     if let Some(t) = &args.types {
         cfg.types = parse_types(t)?;

@@ -92,7 +92,7 @@ pub struct WarpInputArgs {
     /// Work at N×N: the image is centre-cropped to a square (offset floor((W−H)/2) along the longer
     /// side), area-downscaled to N×N and rounded to 8 bits (`docs/conventions.md` §8), and the camera is cropped and
     /// scaled with it. Without --size the image is used at its own size, which must be the camera's.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::size::parse_square)]
     pub size: Option<u32>,
 }
 
