@@ -18,8 +18,14 @@ pub struct FisheyeCamera {
     size: [u32; 2],
 }
 
+/// Largest image side (pixels) a camera may declare: beyond it, grids of rays run to gigabytes.
+pub const MAX_IMAGE_SIDE: u32 = 16_384;
+
 impl FisheyeCamera {
     /// Errors on non-finite values, a non-positive aspect ratio or size, or a non-invertible polynomial.
+    /// Errors name the field: a coefficient non-finite or beyond [`RadialPoly::MAX_COEFF`], a
+    /// non-positive k1, a principal point more than an image size outside the image, a
+    /// non-positive aspect ratio, or a side of 0 or above [`MAX_IMAGE_SIDE`].
     pub fn new(coeffs: &[f64], principal_point: [f64; 2], aspect_ratio: f64, size: [u32; 2]) -> Result<Self> {
         let poly = RadialPoly::new(coeffs)?;
         if !principal_point.iter().all(|v| v.is_finite()) {
@@ -30,6 +36,18 @@ impl FisheyeCamera {
         }
         if size[0] == 0 || size[1] == 0 {
             bail!("image size {size:?} must be positive");
+        }
+        if size.iter().any(|&s| s > MAX_IMAGE_SIDE) {
+            bail!("image size {size:?} is beyond the {MAX_IMAGE_SIDE} px per side this library handles");
+        }
+        let (w, h) = (size[0] as f64, size[1] as f64);
+        let [cx, cy] = principal_point;
+        if !((-w..=2.0 * w).contains(&cx) && (-h..=2.0 * h).contains(&cy)) {
+            bail!(
+                "principal point {principal_point:?} is more than an image size outside the {}×{} image",
+                size[0],
+                size[1]
+            );
         }
         Ok(FisheyeCamera { poly, principal_point, aspect_ratio, size })
     }

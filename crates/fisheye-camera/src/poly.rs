@@ -63,12 +63,23 @@ impl RadialPoly {
     ///
     /// Errors when a coefficient is not finite, when there are 0 or more than 6 coefficients, or when
     /// the polynomial is not invertible at all (`p'(0) = k1 ≤ 0`).
+    /// Largest coefficient magnitude accepted (pixels per radianⁱ): real cameras are below 10⁴.
+    pub const MAX_COEFF: f64 = 1e7;
+
     pub fn new(coeffs: &[f64]) -> Result<Self> {
         if coeffs.is_empty() || coeffs.len() > MAX_COEFFS {
             bail!("radial polynomial needs 1..={MAX_COEFFS} coefficients, got {}", coeffs.len());
         }
         if let Some(i) = coeffs.iter().position(|c| !c.is_finite()) {
             bail!("coefficient k{} is not finite ({})", i + 1, coeffs[i]);
+        }
+        if let Some(i) = coeffs.iter().position(|c| c.abs() > Self::MAX_COEFF) {
+            bail!(
+                "coefficient k{} = {:e} is beyond ±{:e}: no camera has it, and the polynomial overflows",
+                i + 1,
+                coeffs[i],
+                Self::MAX_COEFF
+            );
         }
         if coeffs[0] <= 0.0 {
             bail!(

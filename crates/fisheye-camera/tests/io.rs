@@ -149,3 +149,15 @@ fn non_monotone_polynomial_with_tiny_range_still_loads_but_reports_theta_max() {
     assert!((cam.theta_max() - 0.5).abs() < 1e-12);
     assert!((cam.fov_deg() - 2.0 * 0.5f64.to_degrees()).abs() < 1e-9);
 }
+
+#[test]
+fn degenerate_cameras_are_refused_with_the_field_named() {
+    use fisheye_camera::FisheyeCamera;
+    let ok = FisheyeCamera::new(&[330.0, -10.0, 20.0, -3.0], [512.0, 510.0], 1.0, [1024, 1024]);
+    assert!(ok.is_ok());
+    let e = |r: anyhow::Result<FisheyeCamera>| format!("{:#}", r.unwrap_err());
+    assert!(e(FisheyeCamera::new(&[1e300, 0.0], [512.0, 512.0], 1.0, [1024, 1024])).contains("k1"));
+    assert!(e(FisheyeCamera::new(&[330.0, 5e9], [512.0, 512.0], 1.0, [1024, 1024])).contains("k2"));
+    assert!(e(FisheyeCamera::new(&[330.0], [1e9, 512.0], 1.0, [1024, 1024])).contains("principal point"));
+    assert!(e(FisheyeCamera::new(&[330.0], [512.0, 512.0], 1.0, [u32::MAX, u32::MAX])).contains("image size"));
+}
