@@ -85,3 +85,26 @@ fn images_sharing_a_name_are_refused_before_any_label_is_written() {
     assert!(!e.contains("panicked"), "{e}");
     assert!(!labels.join("x.npz").exists());
 }
+
+#[test]
+fn detect_checks_every_output_before_writing_any() {
+    let d = tempfile::tempdir().unwrap();
+    let img = d.path().join("a.jpg");
+    jpeg(&img);
+    // x.json is a folder: the command must fail before x.npz is written
+    std::fs::create_dir(d.path().join("x.json")).unwrap();
+    let weights = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/magicpoint/magicpoint.safetensors");
+    let out = d.path().join("x");
+    let o = fsp(&[
+        "detect",
+        "--weights",
+        weights,
+        "--image",
+        img.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert!(!o.status.success() && e.contains("x.json") && e.contains("is a folder"), "{e}");
+    assert!(!d.path().join("x.npz").exists(), "x.npz written before the failing x.json");
+}

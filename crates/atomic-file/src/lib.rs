@@ -54,6 +54,27 @@ where
     result
 }
 
+/// Check, before anything is written, that `dest` can be written: not a folder, and its folder
+/// either exists as a folder or can be created (no file in the way). Commands that write several
+/// outputs check them all first, so a bad one fails the command before the others are written.
+pub fn check_destination(dest: &Path) -> Result<()> {
+    anyhow::ensure!(!dest.is_dir(), "cannot write {}: it is a folder", dest.display());
+    let mut dir = dest.parent();
+    while let Some(d) = dir.filter(|d| !d.as_os_str().is_empty()) {
+        if d.exists() {
+            anyhow::ensure!(
+                d.is_dir(),
+                "cannot write {}: {} is a file, not a folder",
+                dest.display(),
+                d.display()
+            );
+            return Ok(());
+        }
+        dir = d.parent();
+    }
+    Ok(())
+}
+
 /// Remove the temporary files that killed writers left in `dir` (`.<name>.tmp-<pid>-<n>` of a process
 /// that no longer runs; a live process's are kept, so concurrent writers are safe). Returns how many
 /// were removed. Where running processes cannot be told (no `/proc`), nothing is removed.
@@ -112,6 +133,18 @@ mod tests {
         assert_eq!(stale_pid(".x.lut.tmp-12-7"), Some(12));
         assert_eq!(stale_pid("x.lut"), None);
         assert_eq!(remove_stale_temps(&d.path().join("missing")).unwrap(), 0);
+    }
+
+    #[test]
+    fn destinations_are_checked_before_writing() {
+        let d = tempfile::tempdir().unwrap();
+        assert!(check_destination(&d.path().join("new/sub/a.json")).is_ok());
+        std::fs::create_dir(d.path().join("x.json")).unwrap();
+        let e = format!("{:#}", check_destination(&d.path().join("x.json")).unwrap_err());
+        assert!(e.contains("is a folder"), "{e}");
+        std::fs::write(d.path().join("f"), b"").unwrap();
+        let e = format!("{:#}", check_destination(&d.path().join("f/a.json")).unwrap_err());
+        assert!(e.contains("is a file"), "{e}");
     }
 
     #[test]

@@ -194,6 +194,9 @@ pub fn detect(args: DetectArgs) -> Result<()> {
     });
     let npz_path = with_ext(&args.out, "npz");
     let json_path = with_ext(&args.out, "json");
+    for p in [Some(&npz_path), Some(&json_path), args.viz.as_ref()].into_iter().flatten() {
+        atomic_file::check_destination(p)?;
+    }
     det.write_npz_with(&npz_path, arrays)?;
     atomic_file::write_bytes(&json_path, &json)
         .with_context(|| format!("writing {}", json_path.display()))?;
