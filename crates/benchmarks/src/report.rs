@@ -249,7 +249,7 @@ fn pair_count_line(columns: &[Column], counts: impl Fn(&Column) -> Vec<usize>) -
     match present.first() {
         None => String::new(),
         Some(&first) if present.iter().all(|&r| r == first) && first.0 == first.1 => {
-            format!("\nn = {} pairs per value.\n", first.0)
+            format!("\nn = {} pair{} per value.\n", first.0, if first.0 == 1 { "" } else { "s" })
         }
         Some(_) => {
             let parts: Vec<String> = columns
@@ -392,6 +392,18 @@ mod tests {
         let md = markdown_table("T", &r, &[col("M_c"), col("RMSE")]);
         assert!(md.contains("| a | 0.500 | **1.200** |"), "{md}");
         assert!(md.contains("| b | **0.700** | 1.500 |"), "{md}");
+        assert!(md.trim_end().ends_with("n = 3 pairs per value."), "{md}");
+    }
+
+    #[test]
+    fn pair_counts_that_differ_are_given_per_column() {
+        let mut r = vec![rec("a", "M_c", 0.5), rec("b", "M_c", 0.7), rec("a", "RMSE", 1.2)];
+        r[1].pairs = 5;
+        let md = markdown_table("T", &r, &[col("M_c"), col("RMSE")]);
+        assert!(md.contains("n (pairs per value): M_c 3–5, RMSE 3."), "{md}");
+        r.truncate(1);
+        r[0].pairs = 1;
+        assert!(markdown_table("T", &r, &[col("M_c")]).contains("n = 1 pair per value."));
     }
 
     #[test]

@@ -250,12 +250,12 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
     })?;
     progress.finish();
     let total = start.elapsed().as_secs_f64();
-    progress.note(&format!(
-        "done: {:.1} s in all, {:.1} s in forward passes (total / forward = {:.3})",
-        total,
-        forward.as_secs_f64(),
-        if forward.as_secs_f64() > 0.0 { total / forward.as_secs_f64() } else { f64::NAN }
-    ));
+    let f = forward.as_secs_f64();
+    progress.note(&if f > 0.0 {
+        format!("done: {total:.1} s in all, {f:.1} s in forward passes (total / forward = {:.3})", total / f)
+    } else {
+        format!("done: nothing left to label ({total:.1} s)")
+    });
     Ok(AdaptTiming { images: images.len(), total_s: total, forward_s: forward.as_secs_f64() })
 }
 
