@@ -8,7 +8,7 @@ use crate::size::parse_wxh_8;
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
 use image::{DynamicImage, GrayImage, Rgb, RgbImage};
-use keypoints::draw::{hue, line, ring, side_by_side, Snap};
+use keypoints::draw::ring;
 use keypoints::npz::{NpyArray, NpyData};
 use keypoints::{Descriptors, Detections};
 use serde::Serialize;
@@ -143,7 +143,7 @@ struct DetectJson<'a> {
 
 fn with_ext(prefix: &Path, ext: &str) -> PathBuf {
     let name = prefix.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let stem = name.strip_suffix(".json").or_else(|| name.strip_suffix(".npz")).unwrap_or(&name);
+    let stem = [".json", ".npz", ".png"].iter().find_map(|e| name.strip_suffix(e)).unwrap_or(&name);
     prefix.with_file_name(format!("{stem}.{ext}"))
 }
 
@@ -214,9 +214,49 @@ pub struct MatchArgs {
     /// The two images, A then B (give --image twice).
     #[arg(long, required = true)]
     image: Vec<PathBuf>,
-    /// Output PNG: A and B side by side, mutual-nearest-neighbour matches as lines.
+    /// Output prefix: writes OUT.json (summary and every match), OUT.npz (`keypoints_a` N×2,
+    /// `keypoints_b` M×2, `matches` K×2 indices into them, `distances` K, `inliers` K as 0/1) and
+    /// OUT.png (A and B side by side, inliers green, outliers red, with a legend).
     #[arg(long)]
     out: PathBuf,
+    /// Keep only cross-checked matches (each the other's nearest neighbour); `--mutual false` keeps
+    /// every point of A's nearest neighbour.
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    mutual: bool,
+    /// Lowe's ratio test: keep a match only when its descriptor distance is below R times the
+    /// distance to the second-nearest point of B (e.g. 0.8). Default: no ratio test.
+    #[arg(long, value_parser = crate::number::probability_f32)]
+    ratio: Option<f32>,
+    /// Geometric verification by RANSAC: none, homography (planar scenes, pure rotation) or
+    /// fundamental (general scenes; on fisheye pixels only approximate — allow a larger --ransac-px).
+    #[arg(long, default_value = "none", value_parser = |s: &str| s.parse::<metrics::verify::Verify>())]
+    verify: metrics::verify::Verify,
+    /// RANSAC inlier threshold in pixels (reprojection error for a homography, Sampson distance for
+    /// a fundamental matrix).
+    #[arg(long, default_value_t = 3.0, value_parser = crate::number::positive_f64)]
+    ransac_px: f64,
+    /// Draw at most this many match lines in OUT.png (evenly spread over the matches; all are
+    /// written to OUT.json and OUT.npz).
+    #[arg(long, default_value_t = 300)]
+    max_lines: usize,
+}
+
+/// One match in `match`'s JSON: `[index in A, index in B, descriptor distance, inlier, [x_a, y_a], [x_b, y_b]]`.
+type MatchRow = (usize, usize, f32, bool, [f32; 2], [f32; 2]);
+
+#[derive(Serialize)]
+struct MatchJson {
+    images: [String; 2],
+    weights: String,
+    precision: Precision,
+    sizes: [[u32; 2]; 2],
+    keypoints: [usize; 2],
+    mutual: bool,
+    ratio: Option<f32>,
+    verify: &'static str,
+    ransac_px: f64,
+    inliers: usize,
+    matches: Vec<MatchRow>,
 }
 
 pub fn match_images(args: MatchArgs) -> Result<()> {
@@ -233,20 +273,99 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
     let (da, _) = detect_one(&d, &ia, &args.net)?;
     let (db, _) = detect_one(&d, &ib, &args.net)?;
     let (Some(qa), Some(qb)) = (&da.descriptors, &db.descriptors) else { bail!("no descriptors") };
-    let matches = metrics::matching::mutual_matches(qa, qb)?;
-    let wa = ia.grey.width();
-    let mut canvas = side_by_side(&ia.grey, &ib.grey);
-    for (i, m) in matches.iter().enumerate() {
-        let c = hue(i as f32 * 0.618_034);
-        let (pa, pb) = (da.points[m.a], db.points[m.b]);
-        let pb = [pb[0] + wa as f32, pb[1]];
-        line(&mut canvas, pa, pb, c, Snap::Centre);
-        ring(&mut canvas, pa, 2.0, c);
-        ring(&mut canvas, pb, 2.0, c);
+    let rule = metrics::matching::MatchRule { mutual: args.mutual, ratio: args.ratio };
+    let matches = metrics::matching::match_descriptors(qa, qb, &rule)?;
+    let inliers = metrics::verify::inlier_mask(&da.points, &db.points, &matches, args.verify, args.ransac_px);
+    let n_in = inliers.iter().filter(|&&x| x).count();
+    // everything is computed before the first file is written
+    let name = args.net.weights()?.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let json = MatchJson {
+        images: [a.display().to_string(), b.display().to_string()],
+        weights: args.net.weights()?.display().to_string(),
+        precision: d.precision(),
+        sizes: [ia.grey.dimensions().into(), ib.grey.dimensions().into()],
+        keypoints: [da.len(), db.len()],
+        mutual: args.mutual,
+        ratio: args.ratio,
+        verify: args.verify.as_str(),
+        ransac_px: args.ransac_px,
+        inliers: n_in,
+        matches: matches
+            .iter()
+            .zip(&inliers)
+            .map(|(m, &ok)| (m.a, m.b, m.distance, ok, da.points[m.a], db.points[m.b]))
+            .collect(),
+    };
+    let json = serde_json::to_vec(&json)?;
+    let flat = |p: &[[f32; 2]]| NpyData::F32(p.iter().flatten().copied().collect());
+    let arrays = vec![
+        ("keypoints_a", NpyArray::new(vec![da.len(), 2], flat(&da.points))?),
+        ("keypoints_b", NpyArray::new(vec![db.len(), 2], flat(&db.points))?),
+        (
+            "matches",
+            NpyArray::new(
+                vec![matches.len(), 2],
+                NpyData::I64(matches.iter().flat_map(|m| [m.a as i64, m.b as i64]).collect()),
+            )?,
+        ),
+        (
+            "distances",
+            NpyArray::new(vec![matches.len()], NpyData::F32(matches.iter().map(|m| m.distance).collect()))?,
+        ),
+        (
+            "inliers",
+            NpyArray::new(vec![matches.len()], NpyData::U8(inliers.iter().map(|&x| x as u8).collect()))?,
+        ),
+    ];
+    let step = matches.len().div_ceil(args.max_lines.max(1)).max(1);
+    let drawn: Vec<([f32; 2], [f32; 2], bool)> = matches
+        .iter()
+        .zip(&inliers)
+        .step_by(step)
+        .take(args.max_lines)
+        .map(|(m, &ok)| (da.points[m.a], db.points[m.b], ok))
+        .collect();
+    let figure = keypoints::draw::match_figure(&ia.grey, &ib.grey, &drawn);
+    let ratio_text = args.ratio.map(|r| format!(", ratio < {r}")).unwrap_or_default();
+    let mutual_text = if args.mutual { "mutual" } else { "one-way" };
+    let verify_text = match args.verify {
+        metrics::verify::Verify::None => "no geometric check".to_string(),
+        v => format!("{} RANSAC {} px", v.as_str(), args.ransac_px),
+    };
+    let share = if matches.is_empty() { 0.0 } else { 100.0 * n_in as f64 / matches.len() as f64 };
+    let caption = vec![
+        (
+            format!(
+                "{name}: {} / {} keypoints, {} {mutual_text} matches{ratio_text}",
+                da.len(),
+                db.len(),
+                matches.len()
+            ),
+            Rgb([230, 230, 230]),
+        ),
+        (format!("green: {n_in} inliers ({share:.0} %), {verify_text}"), keypoints::draw::GREEN),
+        (
+            format!(
+                "red: {} outliers; {} of {} matches drawn",
+                matches.len() - n_in,
+                drawn.len(),
+                matches.len()
+            ),
+            keypoints::draw::RED,
+        ),
+    ];
+    let figure = keypoints::draw::with_caption(&figure, &caption);
+    let (json_path, npz_path, png_path) =
+        (with_ext(&args.out, "json"), with_ext(&args.out, "npz"), with_ext(&args.out, "png"));
+    for p in [&json_path, &npz_path, &png_path] {
+        atomic_file::check_destination(p)?;
     }
-    write_png(&args.out, &canvas)?;
+    keypoints::npz::write_npz(&npz_path, &arrays, true)?;
+    atomic_file::write_bytes(&json_path, &json)
+        .with_context(|| format!("writing {}", json_path.display()))?;
+    write_png(&png_path, &figure)?;
     eprintln!(
-        "{} / {} keypoints, {} mutual matches ({}) → {}",
+        "{} / {} keypoints, {} matches, {n_in} inliers ({}) → {}.{{json,npz,png}}",
         da.len(),
         db.len(),
         matches.len(),
@@ -330,15 +449,38 @@ mod tests {
             }
             assert_eq!(image::open(dir.path().join("viz.png")).unwrap().width(), 61);
         }
-        let m = MatchArgs {
+        let args = |image: Vec<PathBuf>, out: &str, verify: metrics::verify::Verify| MatchArgs {
             net: options(weights.clone(), None),
-            image: vec![img_path.clone(), img_path.clone()],
-            out: dir.path().join("m.png"),
+            image,
+            out: dir.path().join(out),
+            mutual: true,
+            ratio: None,
+            verify,
+            ransac_px: 3.0,
+            max_lines: 300,
         };
-        match_images(m).unwrap();
-        assert_eq!(image::open(dir.path().join("m.png")).unwrap().width(), 122);
-        let bad =
-            MatchArgs { net: options(weights, None), image: vec![img_path], out: dir.path().join("x.png") };
+        // an image matched with itself: every keypoint with itself, all inliers of the identity
+        match_images(args(
+            vec![img_path.clone(), img_path.clone()],
+            "m.png",
+            metrics::verify::Verify::Homography,
+        ))
+        .unwrap();
+        let fig = image::open(dir.path().join("m.png")).unwrap();
+        assert_eq!(fig.width(), 122);
+        assert!(fig.height() > 43, "the legend strip is below the pair");
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("m.json")).unwrap()).unwrap();
+        let matches = json["matches"].as_array().unwrap();
+        assert!(!matches.is_empty());
+        assert_eq!(json["inliers"].as_u64().unwrap() as usize, matches.len());
+        assert!(matches.iter().all(|m| m[0] == m[1] && m[3] == true));
+        let arrays = keypoints::npz::read_npz(&dir.path().join("m.npz")).unwrap();
+        let names: Vec<&str> = arrays.iter().map(|(n, _)| n.as_str()).collect();
+        for n in ["keypoints_a", "keypoints_b", "matches", "distances", "inliers"] {
+            assert!(names.contains(&n), "{n} missing from m.npz: {names:?}");
+        }
+        let bad = args(vec![img_path], "x.png", metrics::verify::Verify::None);
         assert!(match_images(bad).unwrap_err().to_string().contains("exactly two"));
     }
 }

@@ -15,6 +15,7 @@
 //! ```
 
 pub mod bootstrap;
+pub mod epipolar;
 mod homography_accuracy;
 pub mod matching;
 mod matching_score;
@@ -24,6 +25,7 @@ mod repeatability;
 mod spatial;
 #[cfg(test)]
 mod test_mapping;
+pub mod verify;
 
 pub use bootstrap::{paired_difference, DifferenceInterval};
 pub use homography_accuracy::{corners, homography_accuracy, homography_accuracy_rate, HomographyPair};

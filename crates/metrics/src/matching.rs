@@ -217,6 +217,52 @@ pub fn mutual_matches(a: &Descriptors, b: &Descriptors) -> Result<Vec<Match>> {
         .collect())
 }
 
+/// Which nearest-neighbour matches to keep (`match`'s `--mutual` and `--ratio`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MatchRule {
+    /// Keep `(i, j)` only when `i` is also the nearest of `j` (cross-check).
+    pub mutual: bool,
+    /// Lowe's ratio test: keep `(i, j)` only when its distance is below `ratio` times the distance
+    /// to `i`'s second-nearest row of `b` (`None`: no test; a single row of `b` always passes).
+    pub ratio: Option<f32>,
+}
+
+impl Default for MatchRule {
+    fn default() -> Self {
+        MatchRule { mutual: true, ratio: None }
+    }
+}
+
+/// The nearest-neighbour matches of every row of `a` in `b` that `rule` keeps, ordered by `a`.
+pub fn match_descriptors(a: &Descriptors, b: &Descriptors, rule: &MatchRule) -> Result<Vec<Match>> {
+    let (ra, rb) = rows(a, b)?;
+    let (na, nb) = (ra.n(), rb.n());
+    if na == 0 || nb == 0 {
+        return Ok(Vec::new());
+    }
+    let d = distance_matrix(ra, rb);
+    let col_best = column_argmin(&d, nb);
+    Ok((0..na)
+        .into_par_iter()
+        .filter_map(|i| {
+            let row = &d[i * nb..(i + 1) * nb];
+            let (j, _) = argmin(row.iter().copied())?;
+            if rule.mutual && col_best[j] != i {
+                return None;
+            }
+            let best = distance(ra, i, rb, j);
+            if let Some(r) = rule.ratio {
+                let second =
+                    (0..nb).filter(|&k| k != j).map(|k| distance(ra, i, rb, k)).fold(f32::INFINITY, f32::min);
+                if second.is_finite() && best >= r * second {
+                    return None;
+                }
+            }
+            Some(Match { a: i, b: j, distance: best })
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -225,6 +271,24 @@ mod tests {
 
     fn float(dim: usize, data: Vec<f32>) -> Descriptors {
         Descriptors::Float { dim, data }
+    }
+
+    #[test]
+    fn match_rules_cross_check_and_ratio_test() {
+        let a = float(2, vec![0.0, 0.0, 10.0, 0.0, 10.0, 1.0]);
+        let b = float(2, vec![10.0, 0.5, 0.0, 1.0]);
+        let pairs = |rule: MatchRule| {
+            match_descriptors(&a, &b, &rule).unwrap().iter().map(|m| (m.a, m.b)).collect::<Vec<_>>()
+        };
+        // mutual: the same as mutual_matches
+        let mm: Vec<_> = mutual_matches(&a, &b).unwrap().iter().map(|m| (m.a, m.b)).collect();
+        assert_eq!(pairs(MatchRule::default()), mm);
+        // one-directional: every row of a
+        assert_eq!(pairs(MatchRule { mutual: false, ratio: None }), vec![(0, 1), (1, 0), (2, 0)]);
+        // best / second: a0 1/√100.25 = 0.0999, a1 0.5/√101 = 0.0498, a2 0.5/10 = 0.05
+        assert_eq!(pairs(MatchRule { mutual: false, ratio: Some(0.5) }).len(), 3);
+        assert_eq!(pairs(MatchRule { mutual: false, ratio: Some(0.06) }), vec![(1, 0), (2, 0)]);
+        assert!(pairs(MatchRule { mutual: false, ratio: Some(0.04) }).is_empty());
     }
 
     #[test]
