@@ -194,3 +194,31 @@ fn hpatches_tables(results: &[ResultRecord]) -> String {
         crate::report::HOMOGRAPHY_DEFINITION
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_2_gives_one_h_c_over_the_viewpoint_pairs() {
+        let rec = |subset: &str, value: f64, pairs: usize| ResultRecord {
+            method: "m".into(),
+            dataset: "hpatches".into(),
+            subset: subset.into(),
+            metric: "H_c".into(),
+            nms: 8,
+            k: 1000,
+            size: [640, 480],
+            pairs,
+            value,
+        };
+        let md = hpatches_tables(&[rec("viewpoint", 0.7, 295), rec("illumination", 0.9, 285)]);
+        let paper = md
+            .split("### ")
+            .find(|t| t.starts_with("Table 2 as the paper reports it"))
+            .expect("paper layout");
+        assert!(paper.contains("| m | **0.700** |") && paper.contains("n = 295 pairs per value."), "{paper}");
+        assert!(md.contains("n (pairs per value): illumination 285, viewpoint 295."), "{md}");
+        assert!(md.contains("*H_c*"), "{md}");
+    }
+}

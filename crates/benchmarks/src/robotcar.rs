@@ -246,3 +246,44 @@ fn robotcar_tables(results: &[ResultRecord]) -> String {
         crate::report::MATCHING_DEFINITION
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(subset: &str, metric: &str, value: f64, pairs: usize) -> ResultRecord {
+        ResultRecord {
+            method: "m".into(),
+            dataset: "robotcar".into(),
+            subset: subset.into(),
+            metric: metric.into(),
+            nms: 8,
+            k: 300,
+            size: [512, 512],
+            pairs,
+            value,
+        }
+    }
+
+    #[test]
+    fn table_2_is_laid_out_as_the_paper_with_n_and_definitions() {
+        let r = vec![
+            rec("viewpoint", "M_c", 0.6, 300),
+            rec("viewpoint", "RMSE", 70.0, 300),
+            rec("viewpoint", "RMSE_inliers", 1.0, 300),
+            rec("illumination", "M_c", 0.8, 300),
+        ];
+        let md = robotcar_tables(&r);
+        let paper = md
+            .split("### ")
+            .find(|t| t.starts_with("Table 2 as the paper reports it"))
+            .expect("paper layout");
+        assert!(
+            paper.contains("| method | M_c | RMSE |") && paper.contains("| m | **0.600** | **70.000** |"),
+            "{paper}"
+        );
+        assert!(paper.contains("n = 300 pairs per value."), "{paper}");
+        assert!(md.contains("inlier RMSE viewp.") && md.contains("outliers included"), "{md}");
+        assert!(md.contains("*Repeatability*") && md.contains("*M_c*"), "{md}");
+    }
+}
