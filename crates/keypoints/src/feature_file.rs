@@ -28,27 +28,61 @@ pub fn key_path(dir: &Path, key: &str) -> PathBuf {
 /// the outer pixel edges, `docs/conventions.md` §1) is an error naming the file.
 pub fn read_for_image(path: &Path, size: (u32, u32)) -> Result<Detections> {
     let det = Detections::read_npz(path)?;
-    let (w, h) = (size.0 as f32, size.1 as f32);
+    check_inside(path, &det.points, [size.0, size.1])?;
+    Ok(det)
+}
+
+/// Write a label file (adaptation's pseudo ground truth: `keypoints`, `scores` and `image_size`
+/// `[W, H]`, the pixels the keypoints are in), refusing non-finite keypoints and keypoints outside
+/// the image.
+pub fn write_labels(path: &Path, det: &Detections, image_size: [u32; 2]) -> Result<()> {
+    if det.points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        bail!("non-finite label keypoint for {}", path.display());
+    }
+    check_inside(path, &det.points, image_size)?;
+    let size = NpyArray::new(vec![2], NpyData::I64(image_size.iter().map(|&v| v as i64).collect()))?;
+    det.write_npz_with(path, vec![("image_size", size)])
+}
+
+/// Read a label file for training on `image_size = [W, H]` images: the file's recorded `image_size`
+/// (files written before it was recorded have none) must be that size, and every keypoint inside it.
+pub fn read_labels(path: &Path, image_size: [u32; 2]) -> Result<Detections> {
+    let arrays = read_npz(path)?;
+    if let Some((_, a)) = arrays.iter().find(|(n, _)| n == "image_size") {
+        let recorded: Vec<i64> = match &a.data {
+            NpyData::I64(v) => v.clone(),
+            NpyData::I32(v) => v.iter().map(|&x| x as i64).collect(),
+            _ => bail!("{}: array 'image_size' is not an integer array", path.display()),
+        };
+        let wanted = [image_size[0] as i64, image_size[1] as i64];
+        if recorded.as_slice() != wanted {
+            bail!(
+                "{}: labels made for {:?} images, used with {}×{} images (adapt and train at one size)",
+                path.display(),
+                recorded,
+                image_size[0],
+                image_size[1]
+            );
+        }
+    }
+    let det = Detections::read_npz(path)?;
+    check_inside(path, &det.points, image_size)?;
+    Ok(det)
+}
+
+fn check_inside(path: &Path, points: &[[f32; 2]], size: [u32; 2]) -> Result<()> {
+    let (w, h) = (size[0] as f32, size[1] as f32);
     if let Some(p) =
-        det.points.iter().find(|p| !(p[0] >= -0.5 && p[1] >= -0.5 && p[0] < w - 0.5 && p[1] < h - 0.5))
+        points.iter().find(|p| !(p[0] >= -0.5 && p[1] >= -0.5 && p[0] < w - 0.5 && p[1] < h - 0.5))
     {
         bail!(
             "{}: keypoint {p:?} lies outside the {}×{} image it belongs to",
             path.display(),
-            size.0,
-            size.1
+            size[0],
+            size[1]
         );
     }
-    Ok(det)
-}
-
-/// Write a label file (adaptation's pseudo ground truth: `keypoints` and `scores`), refusing
-/// non-finite keypoints.
-pub fn write_labels(path: &Path, det: &Detections) -> Result<()> {
-    if det.points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
-        bail!("non-finite label keypoint for {}", path.display());
-    }
-    det.write_npz(path)
+    Ok(())
 }
 
 /// A label file that exists and reads back is finished (files are written atomically, so a killed
@@ -165,6 +199,27 @@ impl Detections {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn labels_record_their_image_size_and_refuse_another() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("x.npz");
+        let det = Detections {
+            points: vec![[10.0, 20.0], [200.0, 5.0]],
+            scores: vec![0.9, 0.5],
+            descriptors: None,
+        };
+        write_labels(&p, &det, [256, 256]).unwrap();
+        assert_eq!(read_labels(&p, [256, 256]).unwrap(), det);
+        let e = format!("{:#}", read_labels(&p, [128, 128]).unwrap_err());
+        assert!(e.contains("x.npz") && e.contains("[256, 256]") && e.contains("128×128"), "{e}");
+        // a keypoint outside the image is refused when writing and, for older files, when reading
+        assert!(write_labels(&p, &det, [128, 128]).is_err());
+        let old = dir.path().join("old.npz");
+        det.write_npz(&old).unwrap();
+        assert!(read_labels(&old, [256, 256]).is_ok());
+        assert!(format!("{:#}", read_labels(&old, [128, 128]).unwrap_err()).contains("outside"));
+    }
 
     #[test]
     fn feature_path_uses_the_stem() {

@@ -243,7 +243,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
                 (None, Some(source)) => adapt(&img, source, &mut detect, &config, global)?,
                 (None, None) => unreachable!("homographic images come with their homographies"),
             };
-            write_labels(label, &result.keypoints)?;
+            write_labels(label, &result.keypoints, [img.width(), img.height()])?;
             progress.advance();
         }
         Ok(())

@@ -7,7 +7,6 @@ use anyhow::{bail, Context, Result};
 use datasets::robotcar::{read_grey, square_images, ImageKind};
 use image::GrayImage;
 use keypoints::feature_file::feature_path;
-use keypoints::Detections;
 use std::path::{Path, PathBuf};
 
 /// One training image and its label keypoints.
@@ -84,8 +83,8 @@ pub fn load_training_set(
             let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
             let image = load_square(p, kind, side)?;
             let label = feature_path(labels, p)?;
-            // reading refuses non-finite keypoints
-            let det = Detections::read_npz(&label)
+            // reading refuses non-finite keypoints, keypoints outside the image and labels of another size
+            let det = keypoints::feature_file::read_labels(&label, [side, side])
                 .with_context(|| format!("label file {} of image {}", label.display(), p.display()))?;
             Ok(TrainImage { name, image, keypoints: det.points })
         })
