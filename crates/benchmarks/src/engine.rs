@@ -302,7 +302,7 @@ impl Session {
         sample: bool,
         config: serde_json::Value,
         parts: Vec<Outcome>,
-        tables: fn(&[ResultRecord]) -> String,
+        tables: fn(&[ResultRecord], &serde_json::Value) -> String,
     ) -> BenchReport {
         let mut results = Vec::new();
         let mut per_pair = Vec::new();
@@ -342,7 +342,7 @@ impl Session {
             rules.push(format!("images {how} (--resize {r})"));
         }
         md.push_str(&format!("Protocol: {}.\n\n", rules.join("; ")));
-        md.push_str(&tables(&results));
+        md.push_str(&tables(&results, &config));
         if let Some(nets) = config.get("networks").and_then(|v| v.as_object()).filter(|m| !m.is_empty()) {
             let list: Vec<String> = nets
                 .iter()
@@ -399,6 +399,17 @@ pub(crate) fn col(
 }
 
 /// Table 1 of the paper for one dataset: repeatability, illumination and viewpoint, NMS 4 and 8.
+/// What the fisheye pairs of a report are, for its headings: "RobotCar" for RobotCar frames, else
+/// "fisheye pairs of <data name>" (the fisheye set's test split, or any `--images` folder).
+pub(crate) fn fisheye_data_label(config: &serde_json::Value) -> String {
+    let name = config["data"]["name"].as_str().unwrap_or("the fisheye images");
+    if !name.starts_with("fisheye-set") && !config["camera_fit"].is_null() {
+        format!("RobotCar ({name})")
+    } else {
+        format!("fisheye pairs of {name}")
+    }
+}
+
 pub(crate) fn repeatability_table(dataset: &str, label: &str, results: &[ResultRecord]) -> String {
     let title =
         format!("Table 1 — detector repeatability, {label} ({}, k = 300)", size_of(results, "repeatability"));

@@ -168,7 +168,7 @@ pub fn bench_hpatches(
     Ok(session.report("bench-hpatches", data.sample, config, vec![rep, hc], hpatches_tables))
 }
 
-fn hpatches_tables(results: &[ResultRecord]) -> String {
+fn hpatches_tables(results: &[ResultRecord], _config: &serde_json::Value) -> String {
     let size = size_of(results, "H_c");
     let paper = markdown_table(
         &format!(
@@ -212,7 +212,10 @@ mod tests {
             pairs,
             value,
         };
-        let md = hpatches_tables(&[rec("viewpoint", 0.7, 295), rec("illumination", 0.9, 285)]);
+        let md = hpatches_tables(
+            &[rec("viewpoint", 0.7, 295), rec("illumination", 0.9, 285)],
+            &serde_json::Value::Null,
+        );
         let paper = md
             .split("### ")
             .find(|t| t.starts_with("Table 2 as the paper reports it"))

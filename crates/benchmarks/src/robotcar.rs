@@ -218,10 +218,11 @@ pub fn eval_robotcar(
     Ok(session.report("eval-robotcar", data.sample, config, vec![rep, mc], robotcar_tables))
 }
 
-fn robotcar_tables(results: &[ResultRecord]) -> String {
+fn robotcar_tables(results: &[ResultRecord], config: &serde_json::Value) -> String {
     let size = size_of(results, "M_c");
+    let label = crate::engine::fisheye_data_label(config);
     let paper = markdown_table(
-        &format!("Table 2 as the paper reports it — RobotCar viewpoint pairs ({size}, NMS = 8, k = 300)"),
+        &format!("Table 2 as the paper reports it — viewpoint pairs, {label} ({size}, NMS = 8, k = 300)"),
         results,
         &[col("robotcar", "M_c", "viewpoint", "M_c", 8), col("robotcar", "RMSE", "viewpoint", "RMSE", 8)],
     );
@@ -241,7 +242,7 @@ fn robotcar_tables(results: &[ResultRecord]) -> String {
     );
     format!(
         "{}\n{}\n{paper}\n{t2}\n{}\n",
-        repeatability_table("robotcar", "RobotCar", results),
+        repeatability_table("robotcar", &label, results),
         crate::report::REPEATABILITY_DEFINITION,
         crate::report::MATCHING_DEFINITION
     )
@@ -273,7 +274,8 @@ mod tests {
             rec("viewpoint", "RMSE_inliers", 1.0, 300),
             rec("illumination", "M_c", 0.8, 300),
         ];
-        let md = robotcar_tables(&r);
+        let md = robotcar_tables(&r, &serde_json::json!({"data": {"name": "woodscape"}, "camera_fit": null}));
+        assert!(md.contains("Table 1 — detector repeatability, fisheye pairs of woodscape"), "{md}");
         let paper = md
             .split("### ")
             .find(|t| t.starts_with("Table 2 as the paper reports it"))

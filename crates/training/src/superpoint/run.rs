@@ -277,7 +277,17 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
                 }
                 _ => None,
             };
-            if validation.is_some() {
+            if let Some(val) = &validation {
+                let f = |x: Option<f64>| x.map_or("–".to_string(), |x| format!("{x:.3}"));
+                bar.println(format!(
+                    "step {}: held-out repeatability illum. {} viewp. {}, M_c illum. {} viewp. {} ({} pairs)",
+                    step + 1,
+                    f(val.repeatability_illumination),
+                    f(val.repeatability_viewpoint),
+                    f(val.matching_score_illumination),
+                    f(val.matching_score_viewpoint),
+                    val.pairs
+                ));
                 last_validation = validation.clone();
             }
             writer.append_as(&StepRecord {
@@ -290,9 +300,13 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
                 data_wait_seconds: wait,
                 validation,
             })?;
+            // the descriptor term as it enters the loss (λ_d and the hinge weighting applied)
             bar.set_message(format!(
-                "loss {:.4} (det {:.3}/{:.3}, desc {:.4})",
-                v.total, v.det_a, v.det_b, v.desc
+                "loss {:.4} (det {:.3}/{:.3}, weighted desc {:.3})",
+                v.total,
+                v.det_a,
+                v.det_b,
+                v.total - v.det_a - v.det_b
             ));
             bar.inc(1);
             if (step + 1) % cfg.checkpoint_every == 0 || last {
