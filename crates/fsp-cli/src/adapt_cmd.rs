@@ -95,6 +95,9 @@ pub struct AdaptArgs {
     /// Device and precision of the detector.
     #[command(flatten)]
     pub compute: ComputeArgs,
+    /// No progress bar or notes; errors only.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 impl Mode {
@@ -131,5 +134,5 @@ pub fn run_adapt(args: AdaptArgs) -> Result<()> {
         },
         device: args.compute.device,
     };
-    adapt_images(&job, &Bars::default()).map(|_| ())
+    adapt_images(&job, &Bars::new(args.quiet)).map(|_| ())
 }

@@ -43,6 +43,9 @@ pub struct CommonArgs {
     /// paired bootstrap interval to the report (repeatable).
     #[arg(long, value_parser = parse_comparison)]
     pub compare: Vec<(String, String)>,
+    /// No progress bars or notes, and report.md is not echoed (it is still written); errors only.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Every `--compare` name is one of the methods (checked before anything is evaluated).
@@ -108,7 +111,7 @@ impl BenchHpatchesArgs {
 
 pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
     let c = &args.common;
-    let bars = Bars::default();
+    let bars = Bars::new(c.quiet);
     let data = HpatchesData::open(args.hpatches.as_deref(), args.max_sequences, c.seed, &bars)?;
     let methods = Methods::parse(&c.methods, c.compute.choice())?;
     check_comparisons(c, &methods)?;
@@ -198,7 +201,7 @@ impl EvalRobotcarArgs {
 
 pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
     let c = &args.common;
-    let bars = Bars::default();
+    let bars = Bars::new(c.quiet);
     let protocol = args.protocol();
     let data = RobotcarData::open(&args.inputs()?, &protocol)?;
     let methods = Methods::parse(&c.methods, c.compute.choice())?;
@@ -218,7 +221,9 @@ fn publish(mut report: BenchReport, c: &CommonArgs) -> Result<()> {
     }
     let out = &c.out;
     report.write(out)?;
-    print!("{}", report.markdown);
-    eprintln!("report written to {}", out.display());
+    if !c.quiet {
+        print!("{}", report.markdown);
+        eprintln!("report written to {}", out.display());
+    }
     Ok(())
 }

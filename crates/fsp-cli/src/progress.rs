@@ -3,14 +3,31 @@
 use indicatif::{ProgressBar, ProgressStyle};
 use std::sync::Mutex;
 
-/// One bar per phase, `label [====>   ] pos/len elapsed/eta`.
+/// One bar per phase, `label [====>   ] pos/len elapsed/eta`; with `quiet` (`--quiet`) no bars and
+/// no notes — errors still reach standard error.
 #[derive(Default)]
 pub struct Bars {
     bar: Mutex<Option<ProgressBar>>,
+    quiet: bool,
+}
+
+impl Bars {
+    pub fn new(quiet: bool) -> Bars {
+        Bars { bar: Mutex::new(None), quiet }
+    }
 }
 
 impl benchmarks::Progress for Bars {
+    fn note(&self, message: &str) {
+        if !self.quiet {
+            eprintln!("{message}");
+        }
+    }
+
     fn start(&self, label: &str, len: u64) {
+        if self.quiet {
+            return;
+        }
         let bar = ProgressBar::new(len);
         bar.set_style(
             ProgressStyle::with_template("{msg:40} [{bar:30}] {pos}/{len} {elapsed}/{eta}")
