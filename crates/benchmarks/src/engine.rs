@@ -7,7 +7,7 @@ use crate::progress::Progress;
 use crate::report::{BenchReport, PairRecord, Report, ResultRecord};
 use anyhow::{Context, Result};
 use datasets::Subset;
-use image::{GrayImage, RgbImage};
+use image::{GrayImage, Rgb, RgbImage};
 use keypoints::draw::match_figure;
 use keypoints::Detections;
 use metrics::{
@@ -247,12 +247,18 @@ fn aggregate(
     }
 }
 
-/// Mutual nearest-neighbour matches of one pair, green when the truth puts them within ε.
+/// Mutual nearest-neighbour matches of one pair, green when the truth puts them within ε, red
+/// otherwise, with a legend naming the method, the pair, the counts and the pair's M_c.
 fn figure(method: &Method, p: &EvalPair, nms: u32, k: usize, border: u32, eps: f64) -> Result<RgbImage> {
     let a = method.detect(&p.image_a, &p.key_a, nms, k, border)?;
     let b = method.detect(&p.image_b, &p.key_b, nms, k, border)?;
+    let title = (format!("{} on {} (NMS {nms}, top {k})", method.name(), p.name), Rgb([230, 230, 230]));
     let (Some(da), Some(db)) = (&a.descriptors, &b.descriptors) else {
-        return Ok(match_figure(&p.image_a, &p.image_b, &[]));
+        let none = (
+            format!("{} and {} points, no descriptors: nothing to match", a.len(), b.len()),
+            Rgb([230, 230, 230]),
+        );
+        return figures::with_caption(&match_figure(&p.image_a, &p.image_b, &[]), &[title, none]);
     };
     let matches = metrics::matching::mutual_matches(da, db)?;
     let lines: Vec<([f32; 2], [f32; 2], bool)> = matches
@@ -265,7 +271,16 @@ fn figure(method: &Method, p: &EvalPair, nms: u32, k: usize, border: u32, eps: f
             (pa, pb, ok)
         })
         .collect();
-    Ok(match_figure(&p.image_a, &p.image_b, &lines))
+    let good = lines.iter().filter(|l| l.2).count();
+    let mc = matching_score(&a, &b, p.mapping.as_ref(), k, eps)?.matching_score;
+    let mc = mc.map_or("no M_c (no shared points)".to_string(), |m| format!("this pair's M_c {m:.3}"));
+    let caption = [
+        title,
+        (format!("{} mutual nearest-neighbour matches; {mc}", lines.len()), Rgb([230, 230, 230])),
+        (format!("green: {good} correct (within ε = {eps} px of the truth)"), keypoints::draw::GREEN),
+        (format!("red: {} wrong", lines.len() - good), keypoints::draw::RED),
+    ];
+    figures::with_caption(&match_figure(&p.image_a, &p.image_b, &lines), &caption)
 }
 
 fn sanitize(s: &str) -> String {

@@ -183,12 +183,12 @@ pub fn eval_robotcar(
         }
         let warp_figure = pairs.iter().find(|q| q.warp.is_some() && q.size() == [p.rep_side; 2]).map(|q| {
             let warp = warp_lut::FisheyeWarp::new(q.camera.clone(), q.warp.expect("viewpoint pair"))?;
-            let (fig, mean) = warp_lut::figure::figure3(&q.image_a, &warp);
+            let (fig, mean) = warp_lut::figure::figure3(&q.image_a, &warp)?;
             exec.progress.note(&format!(
                 "Figure 3 ({}): mean |original − unwarped| inside the mask {mean:.2} grey levels",
                 q.name
             ));
-            anyhow::Ok(("figure3_warp.png".to_string(), image::DynamicImage::ImageLuma8(fig).to_rgb8()))
+            anyhow::Ok(("figure3_warp.png".to_string(), fig))
         });
         let rep_pairs = robotcar_pairs(pairs.clone(), p.rep_side)?;
         let match_pairs = robotcar_pairs(pairs, p.match_side)?;

@@ -185,13 +185,27 @@ pub fn detect(args: DetectArgs) -> Result<()> {
             arrays.push(("desc", NpyArray::new(shape, NpyData::F32(Vec::try_from(t.view([-1]))?))?));
         }
     }
-    let viz = args.viz.as_ref().map(|_| {
-        let mut canvas = DynamicImage::ImageLuma8(input.grey.clone()).to_rgb8();
-        for p in &det.points {
-            ring(&mut canvas, *p, 2.0, Rgb([0, 255, 0]));
+    let viz = match &args.viz {
+        None => None,
+        Some(_) => {
+            let mut canvas = DynamicImage::ImageLuma8(input.grey.clone()).to_rgb8();
+            for p in &det.points {
+                ring(&mut canvas, *p, 2.0, Rgb([0, 255, 0]));
+            }
+            let model = args.net.weights()?;
+            let model = model
+                .file_name()
+                .map_or_else(|| model.display().to_string(), |n| n.to_string_lossy().into_owned());
+            let caption = [
+                (format!("{} — {model} ({})", args.image.display(), d.precision()), Rgb([230, 230, 230])),
+                (
+                    format!("green: {n} keypoints (NMS {}, top {})", args.net.nms, args.net.k),
+                    Rgb([0, 255, 0]),
+                ),
+            ];
+            Some(figures::with_caption(&canvas, &caption)?)
         }
-        canvas
-    });
+    };
     let npz_path = with_ext(&args.out, "npz");
     let json_path = with_ext(&args.out, "json");
     for p in [Some(&npz_path), Some(&json_path), args.viz.as_ref()].into_iter().flatten() {
@@ -354,7 +368,7 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
             keypoints::draw::RED,
         ),
     ];
-    let figure = keypoints::draw::with_caption(&figure, &caption);
+    let figure = figures::with_caption(&figure, &caption)?;
     let (json_path, npz_path, png_path) =
         (with_ext(&args.out, "json"), with_ext(&args.out, "npz"), with_ext(&args.out, "png"));
     for p in [&json_path, &npz_path, &png_path] {
@@ -447,7 +461,14 @@ mod tests {
                 let (x, y) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
                 assert!((-0.5..60.5).contains(&x) && (-0.5..42.5).contains(&y));
             }
-            assert_eq!(image::open(dir.path().join("viz.png")).unwrap().width(), 61);
+            let viz = image::open(dir.path().join("viz.png")).unwrap().to_rgb8();
+            // the image, then a caption strip of two lines (image and model, keypoint count)
+            assert_eq!(viz.dimensions(), (61, 43 + 2 * figures::caption_line_height() + 6));
+            let caption_ink = (43..viz.height()).flat_map(|y| (0..61).map(move |x| (x, y)));
+            assert!(
+                caption_ink.filter(|&(x, y)| viz.get_pixel(x, y)[1] > 150).count() > 20,
+                "the caption is written"
+            );
         }
         let args = |image: Vec<PathBuf>, out: &str, verify: metrics::verify::Verify| MatchArgs {
             net: options(weights.clone(), None),

@@ -158,17 +158,17 @@ pub fn warp_image(args: WarpImageArgs) -> Result<()> {
 pub struct WarpFigureArgs {
     #[command(flatten)]
     pub input: WarpInputArgs,
-    /// Output PNG, four grey panels left to right with 4-px white gaps: the original I, the warped
-    /// I', the unwarped bilinear(I', F(x)), and |I − unwarped| (grey levels, unscaled) inside the
-    /// mask M (F(x) valid and inside I'), 0 outside it.
+    /// Output PNG, four titled panels left to right: the original I, the warped I', the unwarped
+    /// bilinear(I', F(x)), and |I − unwarped| inside the mask M (F(x) valid and inside I') in
+    /// colour scaled to its maximum, with a colour bar in grey levels (mid grey outside M).
     #[arg(long)]
     pub out: PathBuf,
 }
 
 pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
-    let (figure, mean) = warp_lut::figure::figure3(&grey, &warp);
-    write_png(&args.out, &figure)?;
+    let (figure, mean) = warp_lut::figure::figure3(&grey, &warp)?;
+    atomic_file::write_bytes(&args.out, &figures::png_bytes(&figure)?)?;
     println!(
         "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
         args.out.display()
@@ -236,7 +236,8 @@ mod tests {
         let fig = dir.path().join("fig.png");
         warp_figure(WarpFigureArgs { input: input(dir.path(), &bank, 0, Some(32)), out: fig.clone() })
             .unwrap();
-        assert_eq!(image::open(&fig).unwrap().to_luma8().dimensions(), (4 * 32 + 3 * 4, 32));
+        let (w, h) = image::open(&fig).unwrap().to_rgb8().dimensions();
+        assert!(w > 4 * 32 && h > 32, "four titled panels and a colour bar: {w}×{h}");
     }
 
     #[test]

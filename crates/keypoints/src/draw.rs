@@ -1,6 +1,6 @@
 //! Drawing on RGB images: lines, keypoint marks, two images side by side with match lines (the
-//! paper's Figure 4 style). One rasteriser serves the benchmark figures, `detect --viz`, `match` and
-//! the training loss curves.
+//! paper's Figure 4 style). One rasteriser serves the benchmark figures, `detect --viz` and `match`;
+//! their captions and every chart are drawn by the `figures` crate.
 
 use image::{GrayImage, Rgb, RgbImage};
 use std::ops::{Add, Mul, Sub};
@@ -141,47 +141,6 @@ pub fn match_figure(a: &GrayImage, b: &GrayImage, matches: &[([f32; 2], [f32; 2]
     out
 }
 
-/// Height in pixels of one caption line ([`with_caption`]): 8×8 glyphs at scale 1 plus spacing.
-pub const CAPTION_LINE: u32 = 12;
-
-/// `text` drawn with the 8×8 bitmap font at `scale` (pixels per font pixel), top-left at `(x, y)`;
-/// characters outside the font are skipped, anything outside the image clipped.
-pub fn text(img: &mut RgbImage, x: u32, y: u32, text: &str, colour: Rgb<u8>, scale: u32) {
-    use font8x8::UnicodeFonts;
-    let mut cx = x;
-    for ch in text.chars() {
-        if let Some(glyph) = font8x8::BASIC_FONTS.get(ch).or_else(|| font8x8::LATIN_FONTS.get(ch)) {
-            for (row, bits) in glyph.iter().enumerate() {
-                for col in 0..8u32 {
-                    if bits & (1 << col) != 0 {
-                        for sy in 0..scale {
-                            for sx in 0..scale {
-                                let (px, py) = (cx + col * scale + sx, y + row as u32 * scale + sy);
-                                if px < img.width() && py < img.height() {
-                                    img.put_pixel(px, py, colour);
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        cx += 8 * scale;
-    }
-}
-
-/// `img` with a dark strip below it holding one caption line per entry, each in its colour (legends
-/// and titles of figures).
-pub fn with_caption(img: &RgbImage, lines: &[(String, Rgb<u8>)]) -> RgbImage {
-    let h = img.height() + CAPTION_LINE * lines.len() as u32 + 4;
-    let mut out = RgbImage::from_pixel(img.width(), h, Rgb([24, 24, 24]));
-    image::imageops::replace(&mut out, img, 0, 0);
-    for (i, (line, colour)) in lines.iter().enumerate() {
-        text(&mut out, 4, img.height() + 4 + i as u32 * CAPTION_LINE, line, *colour, 1);
-    }
-    out
-}
-
 /// Fully saturated colour of hue `h` (turns, any real).
 pub fn hue(h: f32) -> Rgb<u8> {
     let h = h.rem_euclid(1.0) * 6.0;
@@ -195,27 +154,6 @@ pub fn hue(h: f32) -> Rgb<u8> {
         _ => (1.0, 0.0, x),
     };
     Rgb([(r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8])
-}
-
-#[cfg(test)]
-mod caption_tests {
-    use super::*;
-
-    #[test]
-    fn captions_add_a_strip_of_readable_text() {
-        let img = RgbImage::from_pixel(200, 50, Rgb([200, 200, 200]));
-        let out = with_caption(&img, &[("inliers 12".into(), GREEN), ("outliers 3".into(), RED)]);
-        assert_eq!(out.dimensions(), (200, 50 + 2 * CAPTION_LINE + 4));
-        assert_eq!(out.get_pixel(10, 10), &Rgb([200, 200, 200]), "the figure itself is untouched");
-        let strip = |y0: u32, c: Rgb<u8>| {
-            (y0..y0 + CAPTION_LINE)
-                .flat_map(|y| (0..200).map(move |x| (x, y)))
-                .filter(|&(x, y)| out.get_pixel(x, y) == &c)
-                .count()
-        };
-        assert!(strip(54, GREEN) > 20, "the first line is drawn in green");
-        assert!(strip(54 + CAPTION_LINE, RED) > 20, "the second in red");
-    }
 }
 
 #[cfg(test)]

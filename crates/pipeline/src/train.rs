@@ -316,7 +316,7 @@ impl Run<'_> {
                 // runs finished by an earlier version have no validation curves yet
                 let records: Vec<training::superpoint::StepRecord> =
                     training::log::read_as(&dir.join("log.jsonl"))?;
-                training::superpoint::write_validation_curves(dir, &records)?;
+                training::superpoint::write_curves(dir, &sp.figure_title(), &records)?;
             }
             let text = std::fs::read_to_string(&report_path)?;
             let v: serde_json::Value =

@@ -15,7 +15,6 @@ pub mod data;
 pub mod eval;
 pub mod log;
 pub mod pipeline;
-pub mod plot;
 pub mod run;
 mod skeleton;
 pub mod superpoint;

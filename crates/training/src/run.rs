@@ -157,7 +157,7 @@ fn finish(
     let records = log::read(&run.join("log.jsonl"))?;
     let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
     let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
-    let summary = skeleton::loss_curve(run, &steps, &losses)?;
+    let summary = skeleton::loss_curve(run, "MagicPoint on synthetic shapes", &steps, &losses, &[])?;
     let eval = if cfg.eval.enable { Some(run_eval(cfg, net, baselines)?) } else { None };
     if let Some(e) = &eval {
         atomic_file::write_bytes(&run.join("eval.json"), &serde_json::to_vec_pretty(e)?)?;

@@ -58,9 +58,17 @@ pub struct LossSummary {
     pub final_loss_mean: f64,
 }
 
-/// Draw `loss_curve.png` of the whole log into `run` and summarise the losses.
-pub fn loss_curve(run: &Path, steps: &[u64], losses: &[f64]) -> Result<LossSummary> {
-    crate::plot::save_loss_curve(&run.join("loss_curve.png"), steps, losses)?;
+/// Draw `loss_curve.png` of the whole log into `run` — the loss panel under `title`, and the held-out
+/// `validation` series beside it when there are any — and summarise the losses.
+pub fn loss_curve(
+    run: &Path,
+    title: &str,
+    steps: &[u64],
+    losses: &[f64],
+    validation: &[figures::Series],
+) -> Result<LossSummary> {
+    let figure = figures::training_curves(title, steps, losses, validation)?;
+    atomic_file::write_bytes(&run.join("loss_curve.png"), &figures::png_bytes(&figure)?)?;
     let tail = (losses.len() / 10).max(1).min(losses.len());
     Ok(LossSummary {
         final_loss: losses.last().copied().unwrap_or(f64::NAN),

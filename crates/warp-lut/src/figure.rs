@@ -1,18 +1,35 @@
-//! The paper's Figure 3 for one warp: the original image, the warped one, the warped one unwarped
-//! back, and their |difference| inside the mask of pixels that survive the round trip.
+//! What the paper's Figure 3 shows for one warp: the original image, the warped one, the warped one
+//! unwarped back, and their |difference| inside the mask of pixels that survive the round trip.
+//! [`figure3`] draws them with the `figures` crate: titled panels, the difference in colour with
+//! its colour bar.
 
 use crate::{remap_u8, FisheyeWarp, Mask, PixelMapBuf};
-use image::{GrayImage, Luma};
+use anyhow::Result;
+use image::{GrayImage, Luma, RgbImage};
 
-/// The four panels (original, warped, unwarped, |original − unwarped| inside the mask, 0 outside)
-/// and the mean |difference| inside the mask, grey levels.
-pub fn figure_panels(grey: &GrayImage, warp: &FisheyeWarp) -> ([GrayImage; 4], f64) {
+/// The panels of Figure 3, all of the original's size.
+pub struct Figure3Panels {
+    pub original: GrayImage,
+    /// `I′(x) = I(F(x))` on the warped grid.
+    pub warped: GrayImage,
+    /// `I′` sampled back onto the original grid.
+    pub unwarped: GrayImage,
+    /// `|I − unwarped|` inside the mask, 0 outside, grey levels.
+    pub difference: GrayImage,
+    /// 255 where the pixel survives the round trip ([`Mask::unwarped`]), 0 elsewhere.
+    pub mask: GrayImage,
+    /// Mean `|I − unwarped|` inside the mask, grey levels (NaN for an empty mask).
+    pub mean: f64,
+}
+
+/// Figure 3's panels of `grey` under `warp`.
+pub fn figure_panels(grey: &GrayImage, warp: &FisheyeWarp) -> Figure3Panels {
     let warped = remap_u8(grey, PixelMapBuf::warp_map(warp).view());
     let unwarped = remap_u8(&warped, PixelMapBuf::unwarp_map(warp).view());
-    let mask = Mask::unwarped(warp);
+    let inside = Mask::unwarped(warp);
     let (mut sum, mut n) = (0u64, 0u64);
-    let diff = GrayImage::from_fn(grey.width(), grey.height(), |x, y| {
-        if !mask.get(x, y) {
+    let difference = GrayImage::from_fn(grey.width(), grey.height(), |x, y| {
+        if !inside.get(x, y) {
             return Luma([0]);
         }
         let d = grey.get_pixel(x, y)[0].abs_diff(unwarped.get_pixel(x, y)[0]);
@@ -20,28 +37,25 @@ pub fn figure_panels(grey: &GrayImage, warp: &FisheyeWarp) -> ([GrayImage; 4], f
         n += 1;
         Luma([d])
     });
+    let mask = GrayImage::from_fn(grey.width(), grey.height(), |x, y| {
+        Luma([if inside.get(x, y) { 255 } else { 0 }])
+    });
     let mean = if n == 0 { f64::NAN } else { sum as f64 / n as f64 };
-    ([grey.clone(), warped, unwarped, diff], mean)
+    Figure3Panels { original: grey.clone(), warped, unwarped, difference, mask, mean }
 }
 
-/// Panels side by side with `gap` white columns between them.
-pub fn concat_horizontal(panels: &[GrayImage], gap: u32) -> GrayImage {
-    let h = panels.iter().map(|p| p.height()).max().unwrap_or(0);
-    let w = panels.iter().map(|p| p.width()).sum::<u32>() + gap * panels.len().saturating_sub(1) as u32;
-    let mut out = GrayImage::from_pixel(w, h, Luma([255]));
-    let mut x0 = 0;
-    for p in panels {
-        image::imageops::replace(&mut out, p, x0 as i64, 0);
-        x0 += p.width() + gap;
-    }
-    out
-}
-
-/// Figure 3 as one image (the four panels with 4-px white gaps) and the mean |original − unwarped|
-/// inside the mask, grey levels.
-pub fn figure3(grey: &GrayImage, warp: &FisheyeWarp) -> (GrayImage, f64) {
-    let (panels, mean) = figure_panels(grey, warp);
-    (concat_horizontal(&panels, 4), mean)
+/// Figure 3 of `grey` under `warp`, drawn, and the mean |original − unwarped| inside the mask.
+pub fn figure3(grey: &GrayImage, warp: &FisheyeWarp) -> Result<(RgbImage, f64)> {
+    let p = figure_panels(grey, warp);
+    let view = figures::WarpPanels {
+        original: &p.original,
+        warped: &p.warped,
+        unwarped: &p.unwarped,
+        difference: &p.difference,
+        mask: &p.mask,
+        mean: p.mean,
+    };
+    Ok((figures::warp_figure(&view)?, p.mean))
 }
 
 #[cfg(test)]
@@ -54,12 +68,11 @@ mod tests {
         let cam = FisheyeCamera::new(&[20.0], [15.5, 15.5], 1.0, [32, 32]).unwrap();
         let warp = FisheyeWarp::new(cam, crate::WarpParams::IDENTITY).unwrap();
         let grey = GrayImage::from_fn(32, 32, |x, y| Luma([(x * 5 + y * 3) as u8]));
-        let (panels, mean) = figure_panels(&grey, &warp);
-        assert_eq!(panels[1], grey);
-        assert_eq!(panels[2], grey);
-        assert_eq!(mean, 0.0);
-        let fig = concat_horizontal(&panels, 4);
-        assert_eq!(fig.get_pixel(33, 0)[0], 255, "gap is white");
-        assert_eq!(*fig.get_pixel(36 + 3, 2), *grey.get_pixel(3, 2));
+        let p = figure_panels(&grey, &warp);
+        assert_eq!(p.warped, grey);
+        assert_eq!(p.unwarped, grey);
+        assert_eq!(p.mean, 0.0);
+        assert!(p.difference.pixels().all(|d| d[0] == 0));
+        assert_eq!(p.mask.get_pixel(16, 16)[0], 255, "the centre survives the round trip");
     }
 }

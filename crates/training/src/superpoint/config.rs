@@ -178,6 +178,19 @@ impl SuperPointConfig {
         }
     }
 
+    /// Title of the stage's `loss_curve.png`: what was trained, on which pairs, at what size.
+    pub fn figure_title(&self) -> String {
+        let what = if self.descriptor { "SuperPoint" } else { "detector" };
+        format!(
+            "{what}, {} pairs at {}×{}: {} steps of {} pairs",
+            self.mode.as_str(),
+            self.size,
+            self.size,
+            self.steps,
+            self.batch
+        )
+    }
+
     pub fn validate(&self) -> Result<()> {
         ensure!(
             self.size >= 16 && self.size.is_multiple_of(8),

@@ -20,6 +20,5 @@ pub mod validate;
 
 pub use config::{SuperPointConfig, ValidationConfig, WarpMode};
 pub use run::{
-    train_superpoint, train_superpoint as train, write_validation_curves, StepRecord, SuperPointJob,
-    SuperPointReport,
+    train_superpoint, train_superpoint as train, write_curves, StepRecord, SuperPointJob, SuperPointReport,
 };

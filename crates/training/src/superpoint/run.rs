@@ -157,40 +157,42 @@ fn initial_net(
     Ok(net)
 }
 
-/// `validation.csv` (step, repeatability and M_c of both subsets) and `validation_curve.png` (the
-/// same four series in `plot::SERIES_COLOURS` order) from the validations in the log; nothing when
-/// the run never validated.
-pub fn write_validation_curves(run: &Path, records: &[StepRecord]) -> Result<()> {
+/// `validation.csv` (step, repeatability and M_c of both subsets, when the run validated) and
+/// `loss_curve.png` (the loss, with the same four validation series beside it) from the log of
+/// `run`; `title` heads the figure.
+pub fn write_curves(run: &Path, title: &str, records: &[StepRecord]) -> Result<skeleton::LossSummary> {
     let vals: Vec<(u64, &ValidationScores)> =
         records.iter().filter_map(|r| r.validation.as_ref().map(|v| (r.step + 1, v))).collect();
-    if vals.is_empty() {
-        return Ok(());
+    type Column = (&'static str, fn(&ValidationScores) -> Option<f64>);
+    let columns: [Column; 4] = [
+        ("repeatability_illumination", |v| v.repeatability_illumination),
+        ("repeatability_viewpoint", |v| v.repeatability_viewpoint),
+        ("matching_score_illumination", |v| v.matching_score_illumination),
+        ("matching_score_viewpoint", |v| v.matching_score_viewpoint),
+    ];
+    if !vals.is_empty() {
+        let names: Vec<&str> = columns.iter().map(|c| c.0).collect();
+        let mut csv = format!("step,{}\n", names.join(","));
+        for (s, v) in &vals {
+            let cells: Vec<String> =
+                columns.iter().map(|c| c.1(v).map(|x| format!("{x:.6}")).unwrap_or_default()).collect();
+            csv.push_str(&format!("{s},{}\n", cells.join(",")));
+        }
+        atomic_file::write_bytes(&run.join("validation.csv"), csv.as_bytes())?;
     }
-    let cell = |v: Option<f64>| v.map(|x| format!("{x:.6}")).unwrap_or_default();
-    let mut csv = String::from(
-        "step,repeatability_illumination,repeatability_viewpoint,matching_score_illumination,matching_score_viewpoint\n",
-    );
-    for (s, v) in &vals {
-        csv.push_str(&format!(
-            "{s},{},{},{},{}\n",
-            cell(v.repeatability_illumination),
-            cell(v.repeatability_viewpoint),
-            cell(v.matching_score_illumination),
-            cell(v.matching_score_viewpoint)
-        ));
-    }
-    atomic_file::write_bytes(&run.join("validation.csv"), csv.as_bytes())?;
-    let steps: Vec<u64> = vals.iter().map(|v| v.0).collect();
-    let series: Vec<Vec<Option<f64>>> = [
-        |v: &ValidationScores| v.repeatability_illumination,
-        |v: &ValidationScores| v.repeatability_viewpoint,
-        |v: &ValidationScores| v.matching_score_illumination,
-        |v: &ValidationScores| v.matching_score_viewpoint,
-    ]
-    .iter()
-    .map(|f| vals.iter().map(|(_, v)| f(v)).collect())
-    .collect();
-    crate::plot::save_score_curves(&run.join("validation_curve.png"), &steps, &series)
+    let legend =
+        ["repeatability, illumination", "repeatability, viewpoint", "M_c, illumination", "M_c, viewpoint"];
+    let series: Vec<figures::Series> = columns
+        .iter()
+        .zip(legend)
+        .map(|(c, name)| figures::Series {
+            name: name.to_string(),
+            points: vals.iter().filter_map(|(s, v)| c.1(v).map(|x| (*s, x))).collect(),
+        })
+        .collect();
+    let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
+    let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
+    skeleton::loss_curve(run, title, &steps, &losses, &series)
 }
 
 /// Train (or with `opts.resume` continue) the SuperPoint stage in `run`.
@@ -318,10 +320,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     let weights = run.join(cfg.weights_name());
     trainer.net.save(&weights)?;
     let records: Vec<StepRecord> = log::read_as(&log_path)?;
-    let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
-    let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
-    let summary = skeleton::loss_curve(run, &steps, &losses)?;
-    write_validation_curves(run, &records)?;
+    let summary = write_curves(run, &cfg.figure_title(), &records)?;
     let pairs = (n_steps as usize * cfg.batch) as f64;
     let report = SuperPointReport {
         mode: cfg.mode.as_str().into(),
