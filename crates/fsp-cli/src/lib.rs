@@ -61,6 +61,8 @@ enum Cmd {
     MakeFisheyeSet(fisheye_set_cmd::MakeFisheyeSetArgs),
     /// Train MagicPoint, adapt the training images, train (Fisheye)SuperPoint — or one stage alone.
     Train(train_cmd::TrainArgs),
+    /// Redraw a training stage's loss and validation figure from its log (also while it trains).
+    PlotRun(train_cmd::PlotRunArgs),
     /// The whole project on the sample data: train both modes, evaluate, report (the README's first command).
     Demo(demo_cmd::DemoArgs),
     /// Print a shell completion script, e.g. `fsp completions bash > ~/.local/share/bash-completion/completions/fsp`.
@@ -98,6 +100,7 @@ pub fn main() -> ExitCode {
         Cmd::MakeSamples(a) => samples_cmd::make_samples(a),
         Cmd::MakeFisheyeSet(a) => fisheye_set_cmd::make_fisheye_set(a),
         Cmd::Train(a) => train_cmd::train(a),
+        Cmd::PlotRun(a) => train_cmd::plot_run(a),
         Cmd::Demo(a) => demo_cmd::demo(a),
         Cmd::Completions(a) => completions(a, &mut std::io::stdout()),
     };

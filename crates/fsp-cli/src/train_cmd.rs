@@ -36,6 +36,7 @@ pub enum PresetArg {
 /// Train MagicPoint, adapt, train the detector, adapt, train SuperPoint — see `docs/training.md`.
 #[derive(Args, Clone)]
 pub struct TrainArgs {
+    /// Which part to run: the whole pipeline (`all`), or one stage alone.
     #[arg(long, value_enum, default_value = "all")]
     pub stage: StageArg,
     /// The schedule: `cpu` (default: both rounds of one mode in under 3 h on a 2-core CPU), `paper`
@@ -135,4 +136,20 @@ impl TrainArgs {
 
 pub fn train(args: TrainArgs) -> Result<()> {
     pipeline::train::train(&args.request()?, &Bars::default()).map(|_| ())
+}
+
+/// Redraw a training stage's figure from its run directory.
+#[derive(Args)]
+pub struct PlotRunArgs {
+    /// A stage's run directory (the one holding `config.json` and `log.jsonl`, e.g.
+    /// `OUT/round-2/superpoint`); works while the stage is still training.
+    #[arg(long)]
+    pub run: PathBuf,
+}
+
+/// Redraw `loss_curve.png` (with the validation scores beside it for pair-training stages).
+pub fn plot_run(args: PlotRunArgs) -> Result<()> {
+    let png = training::replot(&args.run)?;
+    println!("wrote {}", png.display());
+    Ok(())
 }

@@ -15,12 +15,14 @@ pub mod data;
 pub mod eval;
 pub mod log;
 pub mod pipeline;
+mod replot;
 pub mod run;
 mod skeleton;
 pub mod superpoint;
 pub mod tensor_file;
 
 pub use config::{EvalConfig, Stage, TrainConfig};
+pub use replot::replot;
 pub use run::{Report, RunOptions};
 
 /// The MagicPoint stage: detector training on synthetic shapes.

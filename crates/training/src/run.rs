@@ -23,6 +23,13 @@ use superpoint_net::loss::detector_loss;
 use superpoint_net::tch;
 use superpoint_net::{InferenceNet, SuperPointDetector, SuperPointNet};
 
+/// `loss_curve.png` of the MagicPoint run in `run` from its log `records`, and the loss summary.
+pub(crate) fn write_curve(run: &Path, records: &[LogRecord]) -> Result<skeleton::LossSummary> {
+    let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
+    let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
+    skeleton::loss_curve(run, "MagicPoint on synthetic shapes", &steps, &losses, &[])
+}
+
 /// What a finished run reports (also written to `report.json`).
 #[derive(Clone, Debug, Serialize)]
 pub struct Report {
@@ -155,9 +162,7 @@ fn finish(
 ) -> Result<Report> {
     net.save(&run.join("magicpoint.safetensors"))?;
     let records = log::read(&run.join("log.jsonl"))?;
-    let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
-    let losses: Vec<f64> = records.iter().map(|r| r.loss).collect();
-    let summary = skeleton::loss_curve(run, "MagicPoint on synthetic shapes", &steps, &losses, &[])?;
+    let summary = write_curve(run, &records)?;
     let eval = if cfg.eval.enable { Some(run_eval(cfg, net, baselines)?) } else { None };
     if let Some(e) = &eval {
         atomic_file::write_bytes(&run.join("eval.json"), &serde_json::to_vec_pretty(e)?)?;
