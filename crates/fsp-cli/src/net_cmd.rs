@@ -50,6 +50,13 @@ pub struct NetOptions {
     /// Crop sizes that are not multiples of 8 instead of zero-padding them.
     #[arg(long)]
     crop: bool,
+    /// Images per network forward pass when several are given (consecutive images of one size
+    /// share a pass; 1 turns batching off).
+    #[arg(long, default_value_t = 8, value_parser = crate::number::count)]
+    batch: usize,
+    /// No progress bar and no summary line; errors still go to standard error.
+    #[arg(long)]
+    quiet: bool,
 }
 
 impl NetOptions {
@@ -93,9 +100,14 @@ fn load_image(path: &Path, size: Option<[u32; 2]>) -> Result<Input> {
     Ok(Input { grey, net_input })
 }
 
-/// Detections in input-image pixels: `docs/conventions.md` §1 resize `x = (x' + 0.5)·(W/W') − 0.5` per axis.
-fn detect_one(d: &SuperPointDetector, input: &Input, o: &NetOptions) -> Result<(Detections, DenseResult)> {
-    let dense = d.dense(&input.net_input)?;
+/// Detections in input-image pixels from the network's output on `input`: `docs/conventions.md` §1
+/// resize `x = (x' + 0.5)·(W/W') − 0.5` per axis.
+fn decode_one(
+    d: &SuperPointDetector,
+    input: &Input,
+    dense: DenseResult,
+    o: &NetOptions,
+) -> Result<(Detections, DenseResult)> {
     let mut det = d.decode(&dense, o.nms, o.k)?;
     let sx = input.grey.width() as f32 / input.net_input.width() as f32;
     let sy = input.grey.height() as f32 / input.net_input.height() as f32;
@@ -105,21 +117,113 @@ fn detect_one(d: &SuperPointDetector, input: &Input, o: &NetOptions) -> Result<(
     Ok((det, dense))
 }
 
+/// One image of a run: where it came from, its pixels, and what the network found.
+struct Detected {
+    path: PathBuf,
+    input: Input,
+    det: Detections,
+    dense: DenseResult,
+}
+
+/// The images named on the command line: files as given, folders expanded to their images (in
+/// `datasets::robotcar::list_images` order).
+fn expand_images(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for a in args {
+        if a.is_dir() {
+            let found = datasets::robotcar::list_images(a)?;
+            ensure!(!found.is_empty(), "{}: no png or jpg images in this folder", a.display());
+            out.extend(found);
+        } else {
+            out.push(a.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// Outputs named by stem need distinct stems: the first two images that share one are refused.
+fn ensure_distinct_stems(paths: &[PathBuf]) -> Result<()> {
+    let mut seen = std::collections::HashMap::new();
+    for p in paths {
+        if let Some(other) = seen.insert(stem(p), p) {
+            bail!(
+                "{} and {} share the name {:?}: their outputs would collide",
+                other.display(),
+                p.display(),
+                stem(p)
+            );
+        }
+    }
+    Ok(())
+}
+
+fn stem(p: &Path) -> String {
+    p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+/// A progress bar over `n` images on standard error (hidden with `--quiet` or for one image).
+fn image_bar(n: usize, quiet: bool, what: &str) -> indicatif::ProgressBar {
+    if quiet || n < 2 {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(n as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed}/{eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Detect on every image in `paths`, `o.batch` at a time (consecutive images whose network input
+/// has one size share a forward pass), and hand each result to `each` in order.
+fn detect_all(
+    d: &SuperPointDetector,
+    paths: &[PathBuf],
+    o: &NetOptions,
+    bar: &indicatif::ProgressBar,
+    mut each: impl FnMut(Detected) -> Result<()>,
+) -> Result<()> {
+    for chunk in paths.chunks(o.batch.max(1)) {
+        let inputs: Vec<(PathBuf, Input)> =
+            chunk.iter().map(|p| Ok((p.clone(), load_image(p, o.size)?))).collect::<Result<_>>()?;
+        let mut dense = Vec::with_capacity(inputs.len());
+        for group in inputs.chunk_by(|x, y| x.1.net_input.dimensions() == y.1.net_input.dimensions()) {
+            let images: Vec<&GrayImage> = group.iter().map(|(_, i)| &i.net_input).collect();
+            dense.extend(
+                d.dense_batch(&images).with_context(|| format!("detecting on {}", group[0].0.display()))?,
+            );
+        }
+        for ((path, input), dense) in inputs.into_iter().zip(dense) {
+            let (det, dense) = decode_one(d, &input, dense, o)?;
+            each(Detected { path, input, det, dense })?;
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    Ok(())
+}
+
 #[derive(Args)]
 pub struct DetectArgs {
     #[command(flatten)]
     net: NetOptions,
-    /// Input image.
-    #[arg(long)]
-    image: PathBuf,
-    /// Output prefix: writes OUT.json and OUT.npz (`keypoints` N×2 x,y, `scores` N, `descriptors` N×256).
+    /// Input image, or a folder of images (all its png/jpg files); give --image several times for
+    /// several images. Several images are detected `--batch` at a time with a progress bar.
+    #[arg(long, required = true)]
+    image: Vec<PathBuf>,
+    /// Output: for one image file a prefix — writes OUT.json and OUT.npz (`keypoints` N×2 x,y,
+    /// `scores` N, `descriptors` N×256); for several images (or a folder) a folder — writes
+    /// OUT/STEM.json and OUT/STEM.npz for each image STEM.EXT.
     #[arg(long)]
     out: PathBuf,
     /// Also store the dense maps in OUT.npz: `prob` H×W (after softmax and depth-to-space, before NMS,
     /// at the network input size) and `desc` 256×H/8×W/8 (of the padded / cropped input).
     #[arg(long)]
     dense: bool,
-    /// Draw the keypoints on the image into this PNG.
+    /// Draw the keypoints on the image, with a caption (image, model, count): into this PNG for
+    /// one image, into this folder as STEM.png for several.
     #[arg(long)]
     viz: Option<PathBuf>,
 }
@@ -155,15 +259,85 @@ fn float_desc(det: &Detections) -> (usize, &[f32]) {
 }
 
 pub fn detect(args: DetectArgs) -> Result<()> {
-    let input = load_image(&args.image, args.net.size)?;
+    let paths = expand_images(&args.image)?;
+    let single = args.image.len() == 1 && !args.image[0].is_dir();
     let d = build_detector(&args.net)?;
-    let (det, dense) = detect_one(&d, &input, &args.net)?;
-    let (dim, desc) = float_desc(&det);
+    let weights = args.net.weights()?;
+    // every destination is checked before the first image is read
+    if !single {
+        ensure_distinct_stems(&paths)?;
+    }
+    let outputs: Vec<DetectOutputs> = if single {
+        vec![DetectOutputs {
+            json: with_ext(&args.out, "json"),
+            npz: with_ext(&args.out, "npz"),
+            viz: args.viz.clone(),
+        }]
+    } else {
+        for dir in std::iter::once(&args.out).chain(args.viz.as_ref()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("creating output folder {}", dir.display()))?;
+        }
+        paths
+            .iter()
+            .map(|p| DetectOutputs {
+                json: args.out.join(format!("{}.json", stem(p))),
+                npz: args.out.join(format!("{}.npz", stem(p))),
+                viz: args.viz.as_ref().map(|v| v.join(format!("{}.png", stem(p)))),
+            })
+            .collect()
+    };
+    for o in &outputs {
+        for p in [Some(&o.npz), Some(&o.json), o.viz.as_ref()].into_iter().flatten() {
+            atomic_file::check_destination(p)?;
+        }
+    }
+    let bar = image_bar(paths.len(), args.net.quiet, "detect");
+    let (mut index, mut total) = (0, 0);
+    detect_all(&d, &paths, &args.net, &bar, |found| {
+        total += found.det.len();
+        write_detection(&d, &args, &weights, &found, &outputs[index])?;
+        index += 1;
+        Ok(())
+    })?;
+    if !args.net.quiet {
+        if single {
+            let o = &outputs[0];
+            eprintln!("{total} keypoints ({}) → {} and {}", d.precision(), o.json.display(), o.npz.display());
+        } else {
+            eprintln!(
+                "{total} keypoints in {} images ({}) → {}",
+                paths.len(),
+                d.precision(),
+                args.out.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Where one image's detections go.
+struct DetectOutputs {
+    json: PathBuf,
+    npz: PathBuf,
+    viz: Option<PathBuf>,
+}
+
+/// Write one image's JSON, npz and (with `--viz`) figure; everything is computed before the first
+/// file is written.
+fn write_detection(
+    d: &SuperPointDetector,
+    args: &DetectArgs,
+    weights: &Path,
+    found: &Detected,
+    out: &DetectOutputs,
+) -> Result<()> {
+    let (det, dense, input) = (&found.det, &found.dense, &found.input);
+    let (dim, desc) = float_desc(det);
     let n = det.len();
-    // everything is computed before the first file is written
     let json = DetectJson {
-        image: args.image.display().to_string(),
-        weights: args.net.weights()?.display().to_string(),
+        image: found.path.display().to_string(),
+        weights: weights.display().to_string(),
         precision: d.precision(),
         size: [input.grey.width(), input.grey.height()],
         net_size: [input.net_input.width(), input.net_input.height()],
@@ -185,19 +359,18 @@ pub fn detect(args: DetectArgs) -> Result<()> {
             arrays.push(("desc", NpyArray::new(shape, NpyData::F32(Vec::try_from(t.view([-1]))?))?));
         }
     }
-    let viz = match &args.viz {
+    let viz = match &out.viz {
         None => None,
         Some(_) => {
             let mut canvas = DynamicImage::ImageLuma8(input.grey.clone()).to_rgb8();
             for p in &det.points {
                 ring(&mut canvas, *p, 2.0, Rgb([0, 255, 0]));
             }
-            let model = args.net.weights()?;
-            let model = model
+            let model = weights
                 .file_name()
-                .map_or_else(|| model.display().to_string(), |n| n.to_string_lossy().into_owned());
+                .map_or_else(|| weights.display().to_string(), |n| n.to_string_lossy().into_owned());
             let caption = [
-                (format!("{} — {model} ({})", args.image.display(), d.precision()), Rgb([230, 230, 230])),
+                (format!("{} — {model} ({})", found.path.display(), d.precision()), Rgb([230, 230, 230])),
                 (
                     format!("green: {n} keypoints (NMS {}, top {})", args.net.nms, args.net.k),
                     Rgb([0, 255, 0]),
@@ -206,18 +379,11 @@ pub fn detect(args: DetectArgs) -> Result<()> {
             Some(figures::with_caption(&canvas, &caption)?)
         }
     };
-    let npz_path = with_ext(&args.out, "npz");
-    let json_path = with_ext(&args.out, "json");
-    for p in [Some(&npz_path), Some(&json_path), args.viz.as_ref()].into_iter().flatten() {
-        atomic_file::check_destination(p)?;
-    }
-    det.write_npz_with(&npz_path, arrays)?;
-    atomic_file::write_bytes(&json_path, &json)
-        .with_context(|| format!("writing {}", json_path.display()))?;
-    if let (Some(path), Some(img)) = (&args.viz, viz) {
+    det.write_npz_with(&out.npz, arrays)?;
+    atomic_file::write_bytes(&out.json, &json).with_context(|| format!("writing {}", out.json.display()))?;
+    if let (Some(path), Some(img)) = (&out.viz, viz) {
         write_png(path, &img)?;
     }
-    eprintln!("{n} keypoints ({}) → {} and {}", d.precision(), json_path.display(), npz_path.display());
     Ok(())
 }
 
@@ -225,12 +391,16 @@ pub fn detect(args: DetectArgs) -> Result<()> {
 pub struct MatchArgs {
     #[command(flatten)]
     net: NetOptions,
-    /// The two images, A then B (give --image twice).
+    /// The two images, A then B (give --image twice); or a sequence — a folder of frames, or more
+    /// than two images — whose consecutive frames are matched (1–2, 2–3, …), `--batch` frames per
+    /// forward pass, each frame detected once.
     #[arg(long, required = true)]
     image: Vec<PathBuf>,
-    /// Output prefix: writes OUT.json (summary and every match), OUT.npz (`keypoints_a` N×2,
-    /// `keypoints_b` M×2, `matches` K×2 indices into them, `distances` K, `inliers` K as 0/1) and
-    /// OUT.png (A and B side by side, inliers green, outliers red, with a legend).
+    /// Output prefix for two images: writes OUT.json (summary and every match), OUT.npz
+    /// (`keypoints_a` N×2, `keypoints_b` M×2, `matches` K×2 indices into them, `distances` K,
+    /// `inliers` K as 0/1) and OUT.png (A and B side by side, inliers green, outliers red, with a
+    /// legend). For a sequence a folder: OUT/A--B.{json,npz,png} per consecutive pair A, B (by
+    /// stem) and OUT/sequence.csv (one line per pair: keypoints, matches, inliers).
     #[arg(long)]
     out: PathBuf,
     /// Keep only cross-checked matches (each the other's nearest neighbour); `--mutual false` keeps
@@ -274,28 +444,116 @@ struct MatchJson {
 }
 
 pub fn match_images(args: MatchArgs) -> Result<()> {
-    let [a, b] = args.image.as_slice() else {
-        bail!("match needs exactly two --image arguments, got {}", args.image.len())
-    };
+    let paths = expand_images(&args.image)?;
+    ensure!(
+        paths.len() >= 2,
+        "match needs two images (give --image twice) or a sequence (a folder of frames); got {} image",
+        paths.len()
+    );
+    let sequence = paths.len() > 2 || args.image.iter().any(|p| p.is_dir());
     let d = build_detector(&args.net)?;
+    let weights = args.net.weights()?;
     ensure!(
         keypoints::Detector::has_descriptors(&d),
         "{} has no descriptor head (MagicPoint): cannot match",
-        args.net.weights()?.display()
+        weights.display()
     );
-    let (ia, ib) = (load_image(a, args.net.size)?, load_image(b, args.net.size)?);
-    let (da, _) = detect_one(&d, &ia, &args.net)?;
-    let (db, _) = detect_one(&d, &ib, &args.net)?;
+    let prefixes: Vec<PathBuf> = if sequence {
+        ensure_distinct_stems(&paths)?;
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("creating output folder {}", args.out.display()))?;
+        paths.windows(2).map(|w| args.out.join(format!("{}--{}", stem(&w[0]), stem(&w[1])))).collect()
+    } else {
+        vec![args.out.clone()]
+    };
+    let csv_path = args.out.join("sequence.csv");
+    for prefix in &prefixes {
+        for ext in ["json", "npz", "png"] {
+            atomic_file::check_destination(&with_ext(prefix, ext))?;
+        }
+    }
+    if sequence {
+        atomic_file::check_destination(&csv_path)?;
+    }
+    let bar = image_bar(paths.len(), args.net.quiet, "match");
+    let (mut prev, mut rows): (Option<Detected>, Vec<PairSummary>) = (None, Vec::new());
+    detect_all(&d, &paths, &args.net, &bar, |cur| {
+        if let Some(p) = prev.take() {
+            rows.push(match_pair(&d, &args, &weights, &p, &cur, &prefixes[rows.len()])?);
+        }
+        prev = Some(cur);
+        Ok(())
+    })?;
+    if sequence {
+        let mut csv = String::from("image_a,image_b,keypoints_a,keypoints_b,matches,inliers,output\n");
+        for (r, prefix) in rows.iter().zip(&prefixes) {
+            csv.push_str(&format!(
+                "{},{},{},{},{},{},{}\n",
+                r.images[0].display(),
+                r.images[1].display(),
+                r.keypoints[0],
+                r.keypoints[1],
+                r.matches,
+                r.inliers,
+                prefix.display()
+            ));
+        }
+        atomic_file::write_bytes(&csv_path, csv.as_bytes())?;
+    }
+    if !args.net.quiet {
+        match rows.as_slice() {
+            [r] => eprintln!(
+                "{} / {} keypoints, {} matches, {} inliers ({}) → {}.{{json,npz,png}}",
+                r.keypoints[0],
+                r.keypoints[1],
+                r.matches,
+                r.inliers,
+                d.precision(),
+                args.out.display()
+            ),
+            _ => eprintln!(
+                "{} frames, {} pairs, {} matches, {} inliers ({}) → {}",
+                paths.len(),
+                rows.len(),
+                rows.iter().map(|r| r.matches).sum::<usize>(),
+                rows.iter().map(|r| r.inliers).sum::<usize>(),
+                d.precision(),
+                args.out.display()
+            ),
+        }
+    }
+    Ok(())
+}
+
+/// What one matched pair amounted to.
+struct PairSummary {
+    images: [PathBuf; 2],
+    keypoints: [usize; 2],
+    matches: usize,
+    inliers: usize,
+}
+
+/// Match `a` to `b` under `args`' rule and verification and write PREFIX.{json,npz,png}; every
+/// output is computed before the first is written.
+fn match_pair(
+    d: &SuperPointDetector,
+    args: &MatchArgs,
+    weights: &Path,
+    a: &Detected,
+    b: &Detected,
+    prefix: &Path,
+) -> Result<PairSummary> {
+    let (ia, ib, da, db) = (&a.input, &b.input, &a.det, &b.det);
     let (Some(qa), Some(qb)) = (&da.descriptors, &db.descriptors) else { bail!("no descriptors") };
     let rule = metrics::matching::MatchRule { mutual: args.mutual, ratio: args.ratio };
     let matches = metrics::matching::match_descriptors(qa, qb, &rule)?;
     let inliers = metrics::verify::inlier_mask(&da.points, &db.points, &matches, args.verify, args.ransac_px);
     let n_in = inliers.iter().filter(|&&x| x).count();
     // everything is computed before the first file is written
-    let name = args.net.weights()?.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = stem(weights);
     let json = MatchJson {
-        images: [a.display().to_string(), b.display().to_string()],
-        weights: args.net.weights()?.display().to_string(),
+        images: [a.path.display().to_string(), b.path.display().to_string()],
+        weights: weights.display().to_string(),
         precision: d.precision(),
         sizes: [ia.grey.dimensions().into(), ib.grey.dimensions().into()],
         keypoints: [da.len(), db.len()],
@@ -370,23 +628,17 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
     ];
     let figure = figures::with_caption(&figure, &caption)?;
     let (json_path, npz_path, png_path) =
-        (with_ext(&args.out, "json"), with_ext(&args.out, "npz"), with_ext(&args.out, "png"));
-    for p in [&json_path, &npz_path, &png_path] {
-        atomic_file::check_destination(p)?;
-    }
+        (with_ext(prefix, "json"), with_ext(prefix, "npz"), with_ext(prefix, "png"));
     keypoints::npz::write_npz(&npz_path, &arrays, true)?;
     atomic_file::write_bytes(&json_path, &json)
         .with_context(|| format!("writing {}", json_path.display()))?;
     write_png(&png_path, &figure)?;
-    eprintln!(
-        "{} / {} keypoints, {} matches, {n_in} inliers ({}) → {}.{{json,npz,png}}",
-        da.len(),
-        db.len(),
-        matches.len(),
-        d.precision(),
-        args.out.display()
-    );
-    Ok(())
+    Ok(PairSummary {
+        images: [a.path.clone(), b.path.clone()],
+        keypoints: [da.len(), db.len()],
+        matches: matches.len(),
+        inliers: n_in,
+    })
 }
 
 fn write_png(path: &Path, img: &RgbImage) -> Result<()> {
@@ -417,6 +669,8 @@ mod tests {
             border: 4,
             maxpool_nms: false,
             crop: false,
+            batch: 2,
+            quiet: true,
         }
     }
 
@@ -437,7 +691,7 @@ mod tests {
         for size in [None, Some([40, 32])] {
             let args = DetectArgs {
                 net: options(weights.clone(), size),
-                image: img_path.clone(),
+                image: vec![img_path.clone()],
                 out: out.clone(),
                 dense: true,
                 viz: Some(dir.path().join("viz.png")),
@@ -501,7 +755,79 @@ mod tests {
         for n in ["keypoints_a", "keypoints_b", "matches", "distances", "inliers"] {
             assert!(names.contains(&n), "{n} missing from m.npz: {names:?}");
         }
-        let bad = args(vec![img_path], "x.png", metrics::verify::Verify::None);
-        assert!(match_images(bad).unwrap_err().to_string().contains("exactly two"));
+        let bad = args(vec![img_path.clone()], "x.png", metrics::verify::Verify::None);
+        let e = match_images(bad).unwrap_err().to_string();
+        assert!(e.contains("two images") && e.contains("got 1"), "{e}");
+
+        // a folder of frames: detected in batches (two sizes: the batch splits), one output per
+        // image; matched as a sequence of consecutive pairs with a summary table
+        let frames = dir.path().join("frames");
+        std::fs::create_dir(&frames).unwrap();
+        for (k, (w, h)) in [(61, 43), (61, 43), (48, 40)].into_iter().enumerate() {
+            let f = GrayImage::from_fn(w, h, |x, y| {
+                image::Luma([((x * (7 + k as u32) + y * 13 + x * y) % 256) as u8])
+            });
+            f.save(frames.join(format!("{k}.png"))).unwrap();
+        }
+        let many = dir.path().join("many");
+        let viz = dir.path().join("many-viz");
+        let args_many = DetectArgs {
+            net: options(weights.clone(), None),
+            image: vec![frames.clone()],
+            out: many.clone(),
+            dense: false,
+            viz: Some(viz.clone()),
+        };
+        detect(args_many).unwrap();
+        for k in 0..3 {
+            let alone = dir.path().join(format!("alone{k}"));
+            let one = DetectArgs {
+                net: options(weights.clone(), None),
+                image: vec![frames.join(format!("{k}.png"))],
+                out: alone.clone(),
+                dense: false,
+                viz: None,
+            };
+            detect(one).unwrap();
+            let read =
+                |p: PathBuf| serde_json::from_slice::<serde_json::Value>(&std::fs::read(p).unwrap()).unwrap();
+            let (batched, single) = (read(many.join(format!("{k}.json"))), read(with_ext(&alone, "json")));
+            // batched convolutions may differ from single ones in the last bits: near-ties can
+            // swap places, the keypoints found are the same
+            let points = |v: &serde_json::Value| -> std::collections::BTreeSet<String> {
+                v["keypoints"].as_array().unwrap().iter().map(|p| p.to_string()).collect()
+            };
+            let (pb, ps) = (points(&batched), points(&single));
+            assert!(
+                pb.intersection(&ps).count() + 2 >= ps.len().max(pb.len()),
+                "frame {k}: batched {pb:?} alone {ps:?}"
+            );
+            assert!(viz.join(format!("{k}.png")).is_file());
+        }
+        let seq = dir.path().join("seq");
+        match_images(args(vec![frames.clone()], "seq", metrics::verify::Verify::None)).unwrap();
+        for pair in ["0--1", "1--2"] {
+            for ext in ["json", "npz", "png"] {
+                assert!(seq.join(format!("{pair}.{ext}")).is_file(), "{pair}.{ext}");
+            }
+        }
+        let csv = std::fs::read_to_string(seq.join("sequence.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 3, "{csv}");
+        assert!(
+            csv.lines().nth(1).unwrap().contains("0.png") && csv.lines().nth(1).unwrap().contains("1.png")
+        );
+
+        // two images of one name would write one output: refused before anything is written
+        let other = dir.path().join("other");
+        std::fs::create_dir(&other).unwrap();
+        std::fs::copy(frames.join("0.png"), other.join("0.png")).unwrap();
+        let clash = dir.path().join("clash");
+        let e = format!(
+            "{:#}",
+            match_images(args(vec![frames.clone(), other.clone()], "clash", metrics::verify::Verify::None))
+                .unwrap_err()
+        );
+        assert!(e.contains("share the name"), "{e}");
+        assert!(!clash.exists());
     }
 }

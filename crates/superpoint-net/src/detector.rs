@@ -81,14 +81,40 @@ impl SuperPointDetector {
 
     /// Run the network on one image.
     pub fn dense(&self, img: &GrayImage) -> Result<DenseResult> {
+        Ok(self.dense_batch(&[img])?.pop().expect("one result per image"))
+    }
+
+    /// Run the network on images of one size in a single forward pass (a batch of `N`), one
+    /// result per image in order; errors when the sizes differ.
+    pub fn dense_batch(&self, images: &[&GrayImage]) -> Result<Vec<DenseResult>> {
+        let Some(first) = images.first() else { return Ok(Vec::new()) };
+        if let Some(other) = images.iter().find(|i| i.dimensions() != first.dimensions()) {
+            bail!(
+                "a batch holds images of one size: {}×{} and {}×{}",
+                first.width(),
+                first.height(),
+                other.width(),
+                other.height()
+            );
+        }
         let net = self.net.lock().map_err(|_| anyhow::anyhow!("detector lock poisoned"))?;
-        let (x, width, height) = image_tensor(img, self.size_mode, net.device())?;
-        let d = net.forward(&x);
-        let prob =
-            d.prob.get(0).narrow(0, 0, height as i64).narrow(1, 0, width as i64).to_device(Device::Cpu);
-        let prob: Vec<f32> = Vec::try_from(prob.contiguous().view([-1]))?;
-        let desc = d.desc.map(|t| t.get(0).to_device(Device::Cpu).contiguous());
-        Ok(DenseResult { prob, width, height, desc })
+        let mut inputs = Vec::with_capacity(images.len());
+        let (mut width, mut height) = (0, 0);
+        for img in images {
+            let (x, w, h) = image_tensor(img, self.size_mode, net.device())?;
+            (width, height) = (w, h);
+            inputs.push(x);
+        }
+        let d = net.forward(&Tensor::cat(&inputs, 0));
+        let prob_all = d.prob.narrow(1, 0, height as i64).narrow(2, 0, width as i64).to_device(Device::Cpu);
+        let desc_all = d.desc.map(|t| t.to_device(Device::Cpu));
+        (0..images.len() as i64)
+            .map(|i| {
+                let prob: Vec<f32> = Vec::try_from(prob_all.get(i).contiguous().view([-1]))?;
+                let desc = desc_all.as_ref().map(|t| t.get(i).contiguous());
+                Ok(DenseResult { prob, width, height, desc })
+            })
+            .collect()
     }
 
     /// Detections from dense results: decoding, then descriptors sampled at the kept points.
@@ -147,6 +173,35 @@ mod tests {
 
     fn noise(w: u32, h: u32) -> GrayImage {
         GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 37 + y * 91 + x * y * 13) % 251) as u8]))
+    }
+
+    #[test]
+    fn a_batch_gives_each_image_what_it_gets_alone() {
+        let det = detector();
+        // 61×43 is padded to 64×48: the batch crops each result back to the real pixels
+        let imgs: Vec<GrayImage> = (0..3u32)
+            .map(|k| {
+                GrayImage::from_fn(61, 43, |x, y| {
+                    image::Luma([((x * (7 + k) + y * 13 + x * y * k) % 251) as u8])
+                })
+            })
+            .collect();
+        let refs: Vec<&GrayImage> = imgs.iter().collect();
+        let batch = det.dense_batch(&refs).unwrap();
+        assert_eq!(batch.len(), 3);
+        for (img, b) in imgs.iter().zip(&batch) {
+            let alone = det.dense(img).unwrap();
+            assert_eq!((b.width, b.height), (61, 43));
+            let d = b.prob.iter().zip(&alone.prob).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max);
+            assert!(d < 1e-5, "probabilities differ by {d}");
+            let dd = (b.desc.as_ref().unwrap() - alone.desc.as_ref().unwrap()).abs().max().double_value(&[]);
+            assert!(dd < 1e-5, "descriptors differ by {dd}");
+        }
+        assert_ne!(batch[0].prob, batch[1].prob, "the images are different");
+        let other = noise(64, 48);
+        let e = det.dense_batch(&[&imgs[0], &other]).unwrap_err().to_string();
+        assert!(e.contains("61×43") && e.contains("64×48"), "{e}");
+        assert!(det.dense_batch(&[]).unwrap().is_empty());
     }
 
     #[test]
