@@ -63,6 +63,7 @@ pub struct AdaptArgs {
     /// Label folder.
     #[arg(long)]
     pub out: PathBuf,
+    /// The adaptation: random camera motions through the fisheye model, or random homographies.
     #[arg(long, value_enum, default_value = "fisheye")]
     pub mode: Mode,
     /// Mappings per image, the identity included.

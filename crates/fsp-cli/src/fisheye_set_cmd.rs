@@ -49,6 +49,9 @@ pub struct MakeFisheyeSetArgs {
     /// Rebuild even when a matching set is already there.
     #[arg(long)]
     pub force: bool,
+    /// No summary lines; errors still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
@@ -68,6 +71,9 @@ pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
     } else {
         fisheye_set::ensure(&root, &cfg)?
     };
+    if args.quiet {
+        return Ok(());
+    }
     let what = if outcome == Outcome::Built { "built" } else { "already up to date" };
     println!("fisheye set {what} in {} ({:.1} s)", paths.root.display(), start.elapsed().as_secs_f64());
     for s in Split::ALL {

@@ -140,6 +140,36 @@ mod tests {
     }
 
     #[test]
+    fn every_command_and_every_flag_is_described_in_one_layout() {
+        let cmd = <Cli as clap::CommandFactory>::command();
+        let mut missing = Vec::new();
+        for sub in cmd.get_subcommands() {
+            if sub.get_about().is_none() {
+                missing.push(format!("{}: no description", sub.get_name()));
+            }
+            for arg in sub.get_arguments() {
+                let id = arg.get_id().as_str();
+                if id == "help" || id == "version" {
+                    continue;
+                }
+                match arg.get_help().map(|h| h.to_string()) {
+                    None => missing.push(format!("{} --{id}: no help", sub.get_name())),
+                    // one layout: a sentence that starts with a capital letter (or a flag, a
+                    // symbol or a number); clap drops the full stop of a one-line help
+                    Some(h) => {
+                        let h = h.trim();
+                        let starts = h.chars().next().is_some_and(|c| !c.is_lowercase());
+                        if !starts || h.len() < 12 {
+                            missing.push(format!("{} --{id}: {h:?}", sub.get_name()));
+                        }
+                    }
+                }
+            }
+        }
+        assert!(missing.is_empty(), "flags without a help sentence:\n{}", missing.join("\n"));
+    }
+
+    #[test]
     fn completions_cover_every_command_and_top_k_replaces_k() {
         let mut out = Vec::new();
         completions(CompletionsArgs { shell: clap_complete::Shell::Bash }, &mut out).unwrap();

@@ -27,6 +27,9 @@ pub struct MakeSamplesArgs {
     /// for smoke tests.
     #[arg(long, conflicts_with = "photos")]
     pub tiny: bool,
+    /// No summary lines; errors still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Build (or reuse) the sample sets and print where they are.
@@ -47,6 +50,9 @@ pub fn make_samples(args: MakeSamplesArgs) -> Result<()> {
         Outcome::Built => "built",
         Outcome::Reused => "already up to date",
     };
+    if args.quiet {
+        return Ok(());
+    }
     let sources = samples::sample_sources(&paths.root).unwrap_or_else(|| "unknown".into());
     println!("sample data {what} in {} (seed {}, pictures: {sources})", paths.root.display(), args.seed);
     println!("  HPatches layout:  --hpatches {}", paths.hpatches.display());

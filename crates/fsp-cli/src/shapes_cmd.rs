@@ -35,6 +35,9 @@ pub struct ShapesArgs {
     /// Number of images in the preview grid.
     #[arg(long, default_value_t = 32)]
     pub preview: usize,
+    /// No summary lines; errors still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 fn parse_types(names: &[String]) -> Result<Vec<ShapeKind>> {
@@ -73,14 +76,16 @@ pub fn shapes(args: ShapesArgs) -> Result<()> {
     }
     let index = write_dataset(&cfg, args.seed, args.count, &args.out, args.preview)?;
     let points: usize = index.images.iter().map(|e| e.keypoints).sum();
-    println!(
-        "wrote {} images ({}x{} HxW, {} keypoints) to {}",
-        index.count,
-        cfg.height,
-        cfg.width,
-        points,
-        args.out.display()
-    );
+    if !args.quiet {
+        println!(
+            "wrote {} images ({}×{}, {} keypoints) to {}",
+            index.count,
+            cfg.width,
+            cfg.height,
+            points,
+            args.out.display()
+        );
+    }
     Ok(())
 }
 

@@ -46,7 +46,8 @@ pub struct TrainArgs {
     /// JSON file overriding any field of the preset (e.g. `{"superpoint": {"steps": 1000}}`).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// fisheye = FisheyeSuperPoint (fisheye adaptation and pairs), homographic = the SuperPoint baseline.
+    /// What to train: FisheyeSuperPoint (`fisheye`: fisheye adaptation and pairs) or the SuperPoint
+    /// baseline (`homographic`).
     #[arg(long, value_enum)]
     pub mode: Option<Mode>,
     /// Folder of training images (default: the train split of the fisheye set in the cache, built on

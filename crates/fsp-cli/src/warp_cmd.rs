@@ -41,6 +41,9 @@ pub struct MakeLutsArgs {
     /// and test_bank.json (docs/formats.md §4) last.
     #[arg(long)]
     pub out: PathBuf,
+    /// No summary lines; errors still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
@@ -55,6 +58,9 @@ pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
         },
     };
     let set = write_lut_set(&args.camera, &spec, &args.out, &mut |path, bank, header, time| {
+        if args.quiet {
+            return;
+        }
         let mib = header.file_len() as f64 / (1 << 20) as f64;
         let n = args.size;
         eprintln!(
@@ -64,13 +70,15 @@ pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
             time.as_secs_f64()
         );
     })?;
-    println!(
-        "wrote {} (train {} warps, test {} warps, seed {})",
-        args.out.display(),
-        set.train.len(),
-        set.test.len(),
-        args.seed
-    );
+    if !args.quiet {
+        println!(
+            "wrote {} (train {} warps, test {} warps, seed {})",
+            args.out.display(),
+            set.train.len(),
+            set.test.len(),
+            args.seed
+        );
+    }
     Ok(())
 }
 
@@ -212,6 +220,7 @@ mod tests {
             max_rotation_deg: 30.0,
             max_translation: 0.3,
             out: out.clone(),
+            quiet: true,
         };
         make_luts(args).unwrap();
         let train = WarpBank::load(&out.join("train_bank.json")).unwrap();
