@@ -108,3 +108,27 @@ fn detect_checks_every_output_before_writing_any() {
     assert!(!o.status.success() && e.contains("x.json") && e.contains("is a folder"), "{e}");
     assert!(!d.path().join("x.npz").exists(), "x.npz written before the failing x.json");
 }
+
+#[test]
+fn a_single_stage_without_its_inputs_is_refused_before_the_run_directory_is_made() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let missing = d.path().join("nowhere.safetensors");
+    let no_labels = d.path().join("no-labels");
+    let cases: [(Vec<&str>, &str); 4] = [
+        (vec!["--stage", "superpoint"], "--labels"),
+        (vec!["--stage", "superpoint", "--labels", no_labels.to_str().unwrap()], "no-labels"),
+        (vec!["--stage", "adapt", "--weights", missing.to_str().unwrap()], "nowhere.safetensors"),
+        (vec!["--magicpoint", missing.to_str().unwrap()], "nowhere.safetensors"),
+    ];
+    for (extra, want) in cases {
+        let mut args =
+            vec!["train", "--mode", "homographic", "--preset", "demo", "--out", out.to_str().unwrap()];
+        args.extend(extra.iter().copied());
+        let o = fsp(&args);
+        let e = stderr(&o);
+        assert!(!o.status.success(), "{extra:?} was accepted: {e}");
+        assert!(e.contains(want) && !e.contains("panicked"), "{extra:?}: {e}");
+        assert!(!out.exists(), "{extra:?}: the run directory was made before the check");
+    }
+}

@@ -12,30 +12,58 @@ fn fsp(args: &[&str]) -> (bool, String, String) {
 fn quiet_commands_print_nothing_and_still_write_their_outputs() {
     let d = tempfile::tempdir().unwrap();
     let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
-    let cam = fisheye_camera::FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966]).unwrap();
+    let cam =
+        fisheye_camera::FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966])
+            .unwrap();
     fisheye_camera::io::write_camera_json(&d.path().join("cam.json"), &cam, &serde_json::Map::new()).unwrap();
     let frames = d.path().join("frames");
     std::fs::create_dir(&frames).unwrap();
     for k in 0..3u32 {
-        let img = image::GrayImage::from_fn(64, 48, |x, y| image::Luma([((x * (5 + k) + y * 11 + x * y) % 251) as u8]));
+        let img = image::GrayImage::from_fn(64, 48, |x, y| {
+            image::Luma([((x * (5 + k) + y * 11 + x * y) % 251) as u8])
+        });
         img.save(frames.join(format!("{k}.png"))).unwrap();
     }
     let weights = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/magicpoint/magicpoint.safetensors");
     let runs: [(Vec<String>, String); 3] = [
         (
-            ["shapes", "--count", "2", "--size", "64x48", "--out", &p("shapes"), "--quiet"].map(String::from).to_vec(),
+            ["shapes", "--count", "2", "--size", "64x48", "--out", &p("shapes"), "--quiet"]
+                .map(String::from)
+                .to_vec(),
             p("shapes"),
         ),
         (
-            ["make-luts", "--camera", &p("cam.json"), "--size", "32", "--train", "2", "--test", "1", "--out", &p("luts"), "--quiet"]
-                .map(String::from)
-                .to_vec(),
+            [
+                "make-luts",
+                "--camera",
+                &p("cam.json"),
+                "--size",
+                "32",
+                "--train",
+                "2",
+                "--test",
+                "1",
+                "--out",
+                &p("luts"),
+                "--quiet",
+            ]
+            .map(String::from)
+            .to_vec(),
             p("luts/train_bank.json"),
         ),
         (
-            ["detect", "--weights", weights, "--image", frames.to_str().unwrap(), "--out", &p("det"), "--quiet"]
-                .map(String::from)
-                .to_vec(),
+            [
+                "detect",
+                "--weights",
+                weights,
+                "--image",
+                frames.to_str().unwrap(),
+                "--out",
+                &p("det"),
+                "--quiet",
+            ]
+            .map(String::from)
+            .to_vec(),
             p("det/2.json"),
         ),
     ];

@@ -377,9 +377,42 @@ impl Run<'_> {
     }
 }
 
+/// The files a stage starts from exist: checked before the run directory or any data is made.
+fn check_stage_inputs(req: &TrainRequest) -> Result<()> {
+    let file = |flag: &str, p: &Path| {
+        ensure!(p.is_file(), "{flag} {}: no such file", p.display());
+        Ok(())
+    };
+    match req.stage {
+        Stage::Magicpoint => {}
+        Stage::Adapt => {
+            let w = req.weights.as_deref().context("--stage adapt needs --weights (the detector)")?;
+            file("--weights", w)?;
+        }
+        Stage::Superpoint => {
+            let labels = req.labels.as_deref().context("--stage superpoint needs --labels (from adapt)")?;
+            ensure!(
+                labels.is_dir(),
+                "--labels {}: no such folder (make it with --stage adapt)",
+                labels.display()
+            );
+            if let Some(w) = &req.weights {
+                file("--weights", w)?;
+            }
+        }
+        Stage::All => {
+            if let Some(w) = &req.magicpoint {
+                file("--magicpoint", w)?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Run the request and return where everything went (also written to `OUT/result.json`).
 pub fn train(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainOutcome> {
     let (cfg, out) = (&req.config, &req.out);
+    check_stage_inputs(req)?;
     let run = Run { req, cfg, progress };
     if req.stage == Stage::Magicpoint {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -424,10 +457,7 @@ pub fn train(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainOutcome
         }
         Stage::All => {
             let mp = match &req.magicpoint {
-                Some(w) => {
-                    ensure!(w.exists(), "--magicpoint {}: no such file", w.display());
-                    w.clone()
-                }
+                Some(w) => w.clone(),
                 None => run.magicpoint_stage(&out.join("magicpoint"))?,
             };
             outcome.magicpoint = Some(mp.clone());
