@@ -12,6 +12,24 @@ pub fn open(path: &Path) -> Result<DynamicImage> {
     decode(&bytes).with_context(|| format!("reading image {}", path.display()))
 }
 
+/// Read a keypoint mask for frames of `size = [W, H]`: any image file of that size, read as grey;
+/// pixels of value 0 never yield keypoints, all others may. Errors name the file.
+pub fn open_mask(path: &Path, size: [u32; 2]) -> Result<image::GrayImage> {
+    let mask =
+        open(path).with_context(|| format!("reading the keypoint mask {}", path.display()))?.to_luma8();
+    if [mask.width(), mask.height()] != size {
+        bail!(
+            "keypoint mask {} is {}×{}, the images are {}×{}: a mask is drawn on the camera's full frame",
+            path.display(),
+            mask.width(),
+            mask.height(),
+            size[0],
+            size[1]
+        );
+    }
+    Ok(mask)
+}
+
 /// Decode an image held in memory (format from its magic bytes), checking that it is complete.
 pub fn decode(bytes: &[u8]) -> Result<DynamicImage> {
     let format = image::guess_format(bytes).context("not an image file of a known format")?;

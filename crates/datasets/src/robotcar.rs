@@ -106,6 +106,18 @@ pub fn square_images(grey: &GrayF32, sides: &[u32]) -> Result<Vec<GrayImage>> {
     sides.iter().map(|&s| Ok(round_to_u8(&resize_area(&sq, [s, s])?))).collect()
 }
 
+/// A keypoint mask (0 = no keypoints) brought to `side × side` exactly as [`square_images`] brings
+/// its frames: a pixel of the result is allowed (255) when more than half of its area was allowed.
+pub fn square_mask(mask: &GrayImage, side: u32) -> Result<GrayImage> {
+    let allowed = GrayF32::from_fn(mask.width(), mask.height(), |x, y| {
+        image::Luma([if mask.get_pixel(x, y)[0] != 0 { 1.0 } else { 0.0 }])
+    });
+    let small = resize_area(&centre_crop_square(&allowed), [side, side])?;
+    Ok(GrayImage::from_fn(side, side, |x, y| {
+        image::Luma([if small.get_pixel(x, y)[0] > 0.5 { 255 } else { 0 }])
+    }))
+}
+
 /// A base image of a fisheye test set at one or more square sizes.
 #[derive(Clone, Debug)]
 pub struct BaseImage {
@@ -202,6 +214,22 @@ impl FisheyeFolder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_mask_follows_the_crop_and_resize_of_its_frames() {
+        // a 12×8 frame: the crop keeps columns 2..10; the bottom two rows (an ego-vehicle) and the
+        // last four columns are masked out
+        let mask = GrayImage::from_fn(12, 8, |x, y| image::Luma([if y >= 6 || x >= 8 { 0 } else { 200 }]));
+        let sq = square_mask(&mask, 4).unwrap();
+        assert_eq!(sq.dimensions(), (4, 4));
+        // output pixel (i, j) covers columns 2+2i..4+2i and rows 2j..2j+2 of the frame
+        for j in 0..4 {
+            for i in 0..4 {
+                let allowed = j < 3 && i < 3;
+                assert_eq!(sq.get_pixel(i, j)[0] == 255, allowed, "pixel ({i}, {j})");
+            }
+        }
+    }
 
     #[test]
     fn even_sample_spreads_and_keeps_all_when_short() {

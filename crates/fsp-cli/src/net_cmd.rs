@@ -10,7 +10,7 @@ use clap::Args;
 use image::{DynamicImage, GrayImage, Rgb, RgbImage};
 use keypoints::draw::ring;
 use keypoints::npz::{NpyArray, NpyData};
-use keypoints::{Descriptors, Detections};
+use keypoints::{Descriptors, Detections, KeypointMask};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use superpoint_net::detector::DenseResult;
@@ -50,6 +50,11 @@ pub struct NetOptions {
     /// Crop sizes that are not multiples of 8 instead of zero-padding them.
     #[arg(long)]
     crop: bool,
+    /// Keypoint mask: an image of the input frames' size whose 0 pixels (ego-vehicle, vignette, the
+    /// black frame around the image circle) never yield keypoints; the top-k are chosen among the
+    /// allowed points.
+    #[arg(long)]
+    mask: Option<PathBuf>,
     /// Images per network forward pass when several are given (consecutive images of one size
     /// share a pass; 1 turns batching off).
     #[arg(long, default_value_t = 8, value_parser = crate::number::count)]
@@ -107,14 +112,36 @@ fn decode_one(
     input: &Input,
     dense: DenseResult,
     o: &NetOptions,
+    mask: Option<&(PathBuf, KeypointMask)>,
 ) -> Result<(Detections, DenseResult)> {
-    let mut det = d.decode(&dense, o.nms, o.k)?;
+    let mut det = d.decode(&dense, o.nms, if mask.is_some() { usize::MAX } else { o.k })?;
     let sx = input.grey.width() as f32 / input.net_input.width() as f32;
     let sy = input.grey.height() as f32 / input.net_input.height() as f32;
     for p in &mut det.points {
         *p = [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5];
     }
+    if let Some((path, m)) = mask {
+        let size = [input.grey.width(), input.grey.height()];
+        ensure!(
+            m.size() == size,
+            "keypoint mask {} is {}×{}, the image is {}×{}",
+            path.display(),
+            m.size()[0],
+            m.size()[1],
+            size[0],
+            size[1]
+        );
+        det = m.keep(&det, o.k);
+    }
     Ok((det, dense))
+}
+
+/// `--mask`, read once.
+fn load_mask(o: &NetOptions) -> Result<Option<(PathBuf, KeypointMask)>> {
+    let Some(path) = &o.mask else { return Ok(None) };
+    let img = datasets::image_file::open(path)
+        .with_context(|| format!("reading the keypoint mask {}", path.display()))?;
+    Ok(Some((path.clone(), KeypointMask::new(img.to_luma8()))))
 }
 
 /// One image of a run: where it came from, its pixels, and what the network found.
@@ -185,6 +212,7 @@ fn detect_all(
     bar: &indicatif::ProgressBar,
     mut each: impl FnMut(Detected) -> Result<()>,
 ) -> Result<()> {
+    let mask = load_mask(o)?;
     for chunk in paths.chunks(o.batch.max(1)) {
         let inputs: Vec<(PathBuf, Input)> =
             chunk.iter().map(|p| Ok((p.clone(), load_image(p, o.size)?))).collect::<Result<_>>()?;
@@ -196,7 +224,7 @@ fn detect_all(
             );
         }
         for ((path, input), dense) in inputs.into_iter().zip(dense) {
-            let (det, dense) = decode_one(d, &input, dense, o)?;
+            let (det, dense) = decode_one(d, &input, dense, o, mask.as_ref())?;
             each(Detected { path, input, det, dense })?;
             bar.inc(1);
         }
@@ -669,6 +697,7 @@ mod tests {
             border: 4,
             maxpool_nms: false,
             crop: false,
+            mask: None,
             batch: 2,
             quiet: true,
         }
@@ -724,6 +753,29 @@ mod tests {
                 "the caption is written"
             );
         }
+        // a mask over the right half: every keypoint in the left half, still the top k of those
+        let mask_path = dir.path().join("mask.png");
+        GrayImage::from_fn(61, 43, |x, _| image::Luma([if x < 30 { 255 } else { 0 }]))
+            .save(&mask_path)
+            .unwrap();
+        let masked = |mask: &Path, out: &str| DetectArgs {
+            net: NetOptions { mask: Some(mask.to_path_buf()), ..options(weights.clone(), None) },
+            image: vec![img_path.clone()],
+            out: dir.path().join(out),
+            dense: false,
+            viz: None,
+        };
+        detect(masked(&mask_path, "masked")).unwrap();
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("masked.json")).unwrap()).unwrap();
+        let pts = json["keypoints"].as_array().unwrap();
+        assert_eq!(pts.len(), 30, "the mask leaves more than k candidates: k are kept");
+        assert!(pts.iter().all(|p| p[0].as_f64().unwrap().round() < 30.0), "{pts:?}");
+        let small = dir.path().join("small.png");
+        GrayImage::new(20, 20).save(&small).unwrap();
+        let e = format!("{:#}", detect(masked(&small, "bad")).unwrap_err());
+        assert!(e.contains("small.png") && e.contains("20×20") && e.contains("61×43"), "{e}");
+        assert!(!dir.path().join("bad.json").exists());
         let args = |image: Vec<PathBuf>, out: &str, verify: metrics::verify::Verify| MatchArgs {
             net: options(weights.clone(), None),
             image,

@@ -18,11 +18,13 @@
 mod detections;
 pub mod draw;
 pub mod feature_file;
+pub mod mask;
 mod nms;
 pub mod npz;
 
 pub use detections::{Descriptors, Detections, Detector};
 pub use feature_file::feature_path;
+pub use mask::KeypointMask;
 pub use nms::{
     box_nms, dense_candidates, gather_descriptors, gather_detections, keep_inside_border, maxpool_nms,
     select_from_score_map, select_points, NMS_IOU,
