@@ -228,7 +228,7 @@ fn robotcar_tables(results: &[ResultRecord], config: &serde_json::Value) -> Stri
     );
     let t2 = markdown_table(
         &format!(
-            "Table 2 by subset — matching correctness M_c and RMSE (px), RobotCar ({size}, NMS = 8, k = 300)"
+            "Table 2 by subset — matching correctness M_c and RMSE (px), {label} ({size}, NMS = 8, k = 300)"
         ),
         results,
         &[

@@ -24,6 +24,10 @@ pub struct FolderOptions {
     /// Camera file of the full-size images (our JSON or WoodScape's); needed for fisheye mode.
     #[arg(long)]
     pub camera: Option<PathBuf>,
+    /// Keypoint mask of the full-size images (same size; 0 = no keypoints: ego-vehicle, vignette,
+    /// the black frame around the image circle): labels are kept only where it allows them.
+    #[arg(long)]
+    pub mask: Option<PathBuf>,
 }
 
 impl FolderOptions {
@@ -118,6 +122,7 @@ pub fn run_adapt(args: AdaptArgs) -> Result<()> {
         images: all.iter().step_by(args.folder.every).cloned().collect(),
         kind: args.folder.kind(),
         camera: args.folder.camera,
+        mask: args.folder.mask,
         out: args.out,
         mode: args.mode.warp_mode(),
         size: args.size,

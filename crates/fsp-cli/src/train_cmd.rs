@@ -121,6 +121,7 @@ impl TrainArgs {
                 bayer: self.folder.bayer,
                 every: self.folder.every,
                 camera: self.folder.camera,
+                mask: self.folder.mask,
             },
             out: self.out,
             resume: self.resume,

@@ -24,6 +24,7 @@ fn main() -> anyhow::Result<()> {
         kind: ImageKind::Plain,
         camera: None,
         out: dir.path().join("labels"),
+        mask: None,
         mode: WarpMode::Homographic,
         size: 64,
         bank: None,

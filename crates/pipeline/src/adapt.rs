@@ -8,6 +8,7 @@ use benchmarks::Progress;
 use datasets::robotcar::{read_grey, square_images, ImageKind};
 use fisheye_camera::FisheyeCamera;
 use keypoints::feature_file::{feature_path, is_complete, write_labels};
+use keypoints::KeypointMask;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
@@ -53,6 +54,9 @@ pub struct AdaptJob {
     pub camera: Option<PathBuf>,
     /// Label folder.
     pub out: PathBuf,
+    /// Keypoint mask of the full-size frames (0 = no keypoints: ego-vehicle, vignette); labels are
+    /// kept only where it allows them, at the label size (`datasets::robotcar::square_mask`).
+    pub mask: Option<PathBuf>,
     pub mode: WarpMode,
     /// Side of the square the images are centre-cropped and resized to (a multiple of 8).
     pub size: u32,
@@ -172,6 +176,21 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         }
         WarpMode::Homographic => None,
     };
+    // the mask as given (for the size check of each frame) and at the label size
+    let mask = match &job.mask {
+        None => None,
+        Some(path) => {
+            let full = datasets::image_file::open(path)
+                .with_context(|| format!("reading the keypoint mask {}", path.display()))?
+                .to_luma8();
+            if let Some(first) = images.first() {
+                let grey = read_grey(first, kind)?;
+                check_mask_size(path, [full.width(), full.height()], first, [grey.width(), grey.height()])?;
+            }
+            let small = KeypointMask::new(datasets::robotcar::square_mask(&full, job.size)?);
+            Some((path, [full.width(), full.height()], small))
+        }
+    };
     std::fs::create_dir_all(&job.out).with_context(|| format!("creating {}", job.out.display()))?;
     atomic_file::remove_stale_temps(&job.out)?;
     let mut todo: Vec<(usize, &PathBuf, PathBuf)> = Vec::new();
@@ -190,6 +209,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         "threshold": p.threshold,
         "nms": p.nms,
         "seed": p.seed,
+        "mask": job.mask,
         "homography": (job.mode == WarpMode::Homographic).then_some(&p.homography),
         "device": format!("{:?}", compute.device).to_lowercase(),
         "precision": compute.precision,
@@ -210,6 +230,9 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
     // the current one is adapted, so only the network's passes remain on the critical path.
     let prepare = |i: usize, path: &PathBuf| -> Result<Prepared> {
         let grey = read_grey(path, kind)?;
+        if let Some((mask_path, size, _)) = &mask {
+            check_mask_size(mask_path, *size, path, [grey.width(), grey.height()])?;
+        }
         let img = &square_images(&grey, &[job.size])?[0];
         let img = GrayF32::from_raw(
             img.width(),
@@ -243,7 +266,11 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
                 (None, Some(source)) => adapt(&img, source, &mut detect, &config, global)?,
                 (None, None) => unreachable!("homographic images come with their homographies"),
             };
-            write_labels(label, &result.keypoints, [img.width(), img.height()])?;
+            let keypoints = match &mask {
+                Some((_, _, m)) => m.keep(&result.keypoints, usize::MAX),
+                None => result.keypoints,
+            };
+            write_labels(label, &keypoints, [img.width(), img.height()])?;
             progress.advance();
         }
         Ok(())
@@ -283,6 +310,21 @@ fn homographies(
     Ok(source)
 }
 
+/// A keypoint mask is drawn on the full frame: it must have the image's size.
+fn check_mask_size(mask: &Path, mask_size: [u32; 2], image: &Path, size: [u32; 2]) -> Result<()> {
+    ensure!(
+        mask_size == size,
+        "keypoint mask {} is {}×{}, the image {} is {}×{}",
+        mask.display(),
+        mask_size[0],
+        mask_size[1],
+        image.display(),
+        size[0],
+        size[1]
+    );
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -294,5 +336,55 @@ mod tests {
         for bad in ["3/3", "1", "a/2", "0/0"] {
             assert!(Shard::parse(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_mask_keeps_labels_out_of_its_zero_pixels_and_must_fit_the_frames() {
+        let dir = tempfile::tempdir().unwrap();
+        let image = dir.path().join("0.png");
+        // a checkerboard over a 96×80 frame: corners everywhere
+        image::GrayImage::from_fn(96, 80, |x, y| image::Luma([(((x / 12 + y / 10) % 2) * 180 + 30) as u8]))
+            .save(&image)
+            .unwrap();
+        let mask = dir.path().join("mask.png");
+        // the lower half is the ego-vehicle
+        image::GrayImage::from_fn(96, 80, |_, y| image::Luma([if y < 40 { 255 } else { 0 }]))
+            .save(&mask)
+            .unwrap();
+        let job = |mask: Option<PathBuf>, out: &str| AdaptJob {
+            weights: concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/magicpoint/magicpoint.safetensors")
+                .into(),
+            images: vec![image.clone()],
+            kind: ImageKind::Plain,
+            camera: None,
+            out: dir.path().join(out),
+            mask,
+            mode: WarpMode::Homographic,
+            size: 64,
+            bank: None,
+            luts: None,
+            shard: Shard::ALL,
+            params: AdaptStageConfig { num: 2, ..Default::default() },
+            device: DeviceChoice::Cpu,
+        };
+        let labels =
+            |out: &str| keypoints::Detections::read_npz(&dir.path().join(out).join("0.npz")).unwrap();
+        adapt_images(&job(None, "plain"), &benchmarks::Quiet).unwrap();
+        adapt_images(&job(Some(mask.clone()), "masked"), &benchmarks::Quiet).unwrap();
+        let (plain, masked) = (labels("plain"), labels("masked"));
+        // the 96×80 frame is cropped to its centred 80×80 square, then scaled to 64²: row 40 of
+        // the frame is row 32 of the labels
+        assert!(plain.points.iter().any(|p| p[1] > 33.0), "the unmasked labels reach the lower half");
+        assert!(
+            !masked.is_empty() && masked.points.iter().all(|p| p[1].round() < 32.0),
+            "{:?}",
+            masked.points
+        );
+        let upper = plain.points.iter().filter(|p| p[1].round() < 32.0).count();
+        assert_eq!(masked.len(), upper, "the upper half keeps every label it had");
+        let small = dir.path().join("small.png");
+        image::GrayImage::new(40, 40).save(&small).unwrap();
+        let e = format!("{:#}", adapt_images(&job(Some(small), "bad"), &benchmarks::Quiet).unwrap_err());
+        assert!(e.contains("small.png") && e.contains("40×40") && e.contains("96×80"), "{e}");
     }
 }

@@ -81,6 +81,8 @@ pub struct ImageFolder {
     pub every: usize,
     /// Camera file of the full-size images (needed for fisheye mode).
     pub camera: Option<PathBuf>,
+    /// Keypoint mask of the full-size images: no training label where it is 0.
+    pub mask: Option<PathBuf>,
 }
 
 /// One `train` run.
@@ -288,6 +290,7 @@ impl Run<'_> {
             kind: data.kind,
             camera: data.camera.as_ref().map(|c| c.0.clone()),
             out: labels.to_path_buf(),
+            mask: self.req.folder.mask.clone(),
             mode: self.cfg.superpoint.mode,
             size: self.cfg.superpoint.size,
             bank: bank.map(Path::to_path_buf),
