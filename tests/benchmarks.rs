@@ -115,6 +115,21 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     let b = std::fs::read(again.join("report.json")).unwrap();
     assert_eq!(a, b, "report.json must not depend on anything but the inputs and the seed");
 
+    // One side for both measures: the same pairs, each counted once.
+    let pairs = |r: &Value, metric: &str| {
+        results(r).iter().find(|x| x["method"] == "sift" && x["metric"] == metric).unwrap()["pairs"]
+            .as_u64()
+            .unwrap()
+    };
+    let same = tmp.path().join("rc-same");
+    let mut one_side = rc_args(&same, &[]);
+    let i = one_side.iter().position(|a| a == "--match-side").unwrap();
+    one_side[i + 1] = "64".into();
+    fsp(&one_side.iter().map(String::as_str).collect::<Vec<_>>());
+    let r_same = report(&same);
+    assert_eq!(pairs(&r_same, "M_c"), pairs(&r, "M_c"), "pairs at one side are not doubled");
+    assert_eq!(pairs(&r_same, "repeatability"), pairs(&r, "repeatability"));
+
     // Imported features: the exported pairs, described by a detector of our own, evaluate like it.
     let feats = tmp.path().join("feats");
     std::fs::create_dir_all(&feats).unwrap();

@@ -173,7 +173,9 @@ pub fn eval_robotcar(
     let match_nms = [p.match_nms];
     let match_task = Task { measure: Measure::Matching, nms: &match_nms, k: p.match_k, ..rep_task };
     let (rep, mc) = pool.install(|| -> Result<(Outcome, Outcome)> {
-        let sides = [p.rep_side, p.match_side];
+        // one size for both measures is one set of pairs, not the same pairs twice
+        let sides: Vec<u32> =
+            if p.rep_side == p.match_side { vec![p.rep_side] } else { vec![p.rep_side, p.match_side] };
         let bases = data.folder.load(&paths, &sides)?;
         let plans = plan(bases.len(), &data.test_bank, p.seed)?;
         let pairs = make_pairs(&bases, &sides, &data.folder.camera, &plans)?;
