@@ -130,6 +130,39 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     assert_eq!(pairs(&r_same, "M_c"), pairs(&r, "M_c"), "pairs at one side are not doubled");
     assert_eq!(pairs(&r_same, "repeatability"), pairs(&r, "repeatability"));
 
+    // A mask that allows the whole frame changes nothing; one of another size is refused by name.
+    let frame = std::fs::read_dir(images)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "png"))
+        .unwrap();
+    let (w, h) = image::image_dimensions(&frame).unwrap();
+    let full = tmp.path().join("full-mask.png");
+    image::GrayImage::from_pixel(w, h, image::Luma([255])).save(&full).unwrap();
+    let masked = tmp.path().join("rc-mask");
+    fsp(&rc_args(&masked, &["--mask", full.to_str().unwrap()])
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert_eq!(
+        report(&masked)["results"],
+        r["results"],
+        "an all-allowing mask leaves every number as it was"
+    );
+    let wrong = tmp.path().join("wrong-mask.png");
+    image::GrayImage::from_pixel(w / 2, h, image::Luma([255])).save(&wrong).unwrap();
+    let bad = tmp.path().join("rc-bad-mask");
+    let o = Command::new(env!("CARGO_BIN_EXE_fsp-e2e"))
+        .args(rc_args(&bad, &["--mask", wrong.to_str().unwrap()]))
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && msg.contains("wrong-mask.png") && msg.contains(&format!("{w}×{h}")),
+        "{msg}"
+    );
+    assert!(!bad.join("report.json").exists());
+
     // Imported features: the exported pairs, described by a detector of our own, evaluate like it.
     let feats = tmp.path().join("feats");
     std::fs::create_dir_all(&feats).unwrap();

@@ -31,6 +31,20 @@ pub struct EvalPair {
     pub key_b: String,
     /// The ground truth from image A to image B.
     pub mapping: Box<dyn ImageMapping>,
+    /// Where keypoints may lie in both images (the camera frame's mask at the pair's size).
+    pub mask: Option<std::sync::Arc<keypoints::KeypointMask>>,
+}
+
+impl EvalPair {
+    /// `method` on image A (`second` false) or B of the pair: the top `k` points at least `border`
+    /// px inside the image, chosen among those the pair's mask allows.
+    fn detect(&self, method: &Method, second: bool, nms: u32, k: usize, border: u32) -> Result<Detections> {
+        let (image, key) = if second { (&self.image_b, &self.key_b) } else { (&self.image_a, &self.key_a) };
+        match &self.mask {
+            None => method.detect(image, key, nms, k, border),
+            Some(m) => Ok(m.keep(&method.detect(image, key, nms, usize::MAX, border)?, k)),
+        }
+    }
 }
 
 /// What to measure on a set of pairs (`docs/conventions.md` §6).
@@ -115,8 +129,8 @@ pub fn evaluate(
                 .par_iter()
                 .map(|p| {
                     let t0 = Instant::now();
-                    let det_a = method.detect(&p.image_a, &p.key_a, nms, task.k, task.border)?;
-                    let det_b = method.detect(&p.image_b, &p.key_b, nms, task.k, task.border)?;
+                    let det_a = p.detect(method, false, nms, task.k, task.border)?;
+                    let det_b = p.detect(method, true, nms, task.k, task.border)?;
                     let t_det = t0.elapsed();
                     let v = measure(task, &det_a, &det_b, p)
                         .with_context(|| format!("pair {} with method {}", p.name, method.name()))?;
@@ -250,8 +264,8 @@ fn aggregate(
 /// Mutual nearest-neighbour matches of one pair, green when the truth puts them within ε, red
 /// otherwise, with a legend naming the method, the pair, the counts and the pair's M_c.
 fn figure(method: &Method, p: &EvalPair, nms: u32, k: usize, border: u32, eps: f64) -> Result<RgbImage> {
-    let a = method.detect(&p.image_a, &p.key_a, nms, k, border)?;
-    let b = method.detect(&p.image_b, &p.key_b, nms, k, border)?;
+    let a = p.detect(method, false, nms, k, border)?;
+    let b = p.detect(method, true, nms, k, border)?;
     let title = (format!("{} on {} (NMS {nms}, top {k})", method.name(), p.name), Rgb([230, 230, 230]));
     let (Some(da), Some(db)) = (&a.descriptors, &b.descriptors) else {
         let none = (
@@ -442,4 +456,56 @@ pub(crate) fn sample_paths(seed: u64, progress: &dyn Progress) -> Result<dataset
     let root = datasets::samples::default_root();
     progress.note(&format!("no dataset given: using the embedded sample data in {}", root.display()));
     Ok(datasets::samples::ensure(&root, &datasets::samples::SampleConfig::new(seed))?.0)
+}
+
+#[cfg(test)]
+mod mask_tests {
+    use super::*;
+    use keypoints::{Detector, KeypointMask};
+
+    /// Points on a diagonal, best first: `(i, i)` with score `1 − i/100`.
+    struct Diagonal;
+    impl Detector for Diagonal {
+        fn name(&self) -> &str {
+            "diagonal"
+        }
+        fn has_descriptors(&self) -> bool {
+            false
+        }
+        fn detect(&self, _: &GrayImage, _: u32, k: usize) -> Result<Detections> {
+            let points: Vec<[f32; 2]> = (0..40).map(|i| [i as f32, i as f32]).take(k).collect();
+            let scores = (0..points.len()).map(|i| 1.0 - i as f32 / 100.0).collect();
+            Ok(Detections { points, scores, descriptors: None })
+        }
+    }
+
+    #[test]
+    fn a_pairs_mask_picks_the_top_k_among_the_points_it_allows() {
+        let method =
+            Method::Detector { name: "diagonal".into(), detector: Box::new(Diagonal), network: None };
+        // the mask forbids the top-left quarter: the best (small-i) points are masked out
+        let mask = GrayImage::from_fn(40, 40, |x, y| image::Luma([if x < 20 && y < 20 { 0 } else { 255 }]));
+        let pair = |mask: Option<GrayImage>| EvalPair {
+            name: "p".into(),
+            subset: Subset::Viewpoint,
+            image_a: GrayImage::new(40, 40),
+            image_b: GrayImage::new(40, 40),
+            key_a: "a".into(),
+            key_b: "b".into(),
+            mapping: Box::new(
+                warp_lut::Homography::new(
+                    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                    [40, 40],
+                    [40, 40],
+                )
+                .unwrap(),
+            ),
+            mask: mask.map(|m| std::sync::Arc::new(KeypointMask::new(m))),
+        };
+        let plain = pair(None).detect(&method, false, 4, 5, 4).unwrap();
+        assert_eq!(plain.points.first(), Some(&[4.0, 4.0]), "the border rule alone");
+        let masked = pair(Some(mask)).detect(&method, true, 4, 5, 4).unwrap();
+        let xs: Vec<f32> = masked.points.iter().map(|p| p[0]).collect();
+        assert_eq!(xs, vec![20.0, 21.0, 22.0, 23.0, 24.0], "k points, all allowed, best first");
+    }
 }

@@ -119,6 +119,7 @@ fn hpatches_pairs(seqs: &[Sequence], size: [u32; 2], resize: ResizeMode) -> Resu
                 image_a: p.image_a,
                 image_b: p.image_b,
                 mapping: Box::new(mapping),
+                mask: None,
             })
         })
         .collect()

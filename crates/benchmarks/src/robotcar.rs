@@ -80,6 +80,9 @@ pub struct RobotcarInputs {
     pub train_bank: Option<PathBuf>,
     /// Also write the generated test set (PNGs + pairs.json) to this folder, for external methods.
     pub export_pairs: Option<PathBuf>,
+    /// Keypoint mask of the folder's full-size frames (0 = no keypoints: ego-vehicle, vignette):
+    /// every method keeps its top k among the points the mask allows, in both images of a pair.
+    pub mask: Option<PathBuf>,
 }
 
 /// The opened inputs: the image folder with its camera and the test bank.
@@ -90,6 +93,8 @@ pub struct RobotcarData {
     pub images: PathBuf,
     pub sample: bool,
     pub test_bank: WarpBank,
+    /// `inputs.mask`, read and checked against the camera's frame size.
+    pub mask: Option<image::GrayImage>,
 }
 
 impl RobotcarData {
@@ -125,11 +130,21 @@ impl RobotcarData {
                 .ensure_disjoint(&train)
                 .with_context(|| format!("the test bank overlaps the training bank {}", path.display()))?;
         }
-        Ok(RobotcarData { inputs: inputs.clone(), folder, images, sample, test_bank })
+        let mask = match &inputs.mask {
+            Some(path) => {
+                use fisheye_camera::Camera;
+                Some(datasets::image_file::open_mask(path, folder.camera.size())?)
+            }
+            None => None,
+        };
+        Ok(RobotcarData { inputs: inputs.clone(), folder, images, sample, test_bank, mask })
     }
 }
 
-fn robotcar_pairs(pairs: Vec<TestPair>, side: u32) -> Result<Vec<EvalPair>> {
+fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, mask: Option<&image::GrayImage>) -> Result<Vec<EvalPair>> {
+    // the mask of the frame, cropped and scaled like the pairs' images
+    let mask = mask.map(|m| datasets::robotcar::square_mask(m, side)).transpose()?;
+    let mask = mask.map(|m| std::sync::Arc::new(keypoints::KeypointMask::new(m)));
     pairs
         .into_iter()
         .filter(|p| p.size() == [side, side])
@@ -144,6 +159,7 @@ fn robotcar_pairs(pairs: Vec<TestPair>, side: u32) -> Result<Vec<EvalPair>> {
                 key_b: stem(&fb),
                 image_a: p.image_a,
                 image_b: p.image_b,
+                mask: mask.clone(),
             })
         })
         .collect()
@@ -192,8 +208,8 @@ pub fn eval_robotcar(
             ));
             anyhow::Ok(("figure3_warp.png".to_string(), fig))
         });
-        let rep_pairs = robotcar_pairs(pairs.clone(), p.rep_side)?;
-        let match_pairs = robotcar_pairs(pairs, p.match_side)?;
+        let rep_pairs = robotcar_pairs(pairs.clone(), p.rep_side, data.mask.as_ref())?;
+        let match_pairs = robotcar_pairs(pairs, p.match_side, data.mask.as_ref())?;
         let rep = evaluate(methods, &rep_pairs, &rep_task, &session.clock, exec.progress)?;
         let mut mc = evaluate(methods, &match_pairs, &match_task, &session.clock, exec.progress)?;
         if let Some(fig) = warp_figure {
@@ -213,6 +229,7 @@ pub fn eval_robotcar(
         "networks": methods.networks(),
         "eps": p.eps,
         "border": p.border,
+        "mask": data.inputs.mask,
         "seed": p.seed,
         "repeatability": {"size": [p.rep_side, p.rep_side], "nms": p.rep_nms, "k": p.rep_k},
         "M_c": {"size": [p.match_side, p.match_side], "nms": p.match_nms, "k": p.match_k},

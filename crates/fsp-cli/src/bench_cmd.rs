@@ -148,6 +148,10 @@ pub struct EvalRobotcarArgs {
     /// Also write the generated test set (PNGs + pairs.json) to this folder, for external methods.
     #[arg(long)]
     pub export_pairs: Option<PathBuf>,
+    /// Keypoint mask of the full-size frames (same size; 0 = no keypoints: ego-vehicle, vignette):
+    /// every method keeps its top k among the points it allows, in both images of each pair.
+    #[arg(long)]
+    pub mask: Option<PathBuf>,
     /// Square side for repeatability (the paper: 256).
     #[arg(long, default_value_t = 256, value_parser = crate::size::parse_square)]
     pub rep_side: u32,
@@ -195,6 +199,7 @@ impl EvalRobotcarArgs {
             test_bank: self.test_bank.clone(),
             train_bank: self.train_bank.clone(),
             export_pairs: self.export_pairs.clone(),
+            mask: self.mask.clone(),
         })
     }
 }

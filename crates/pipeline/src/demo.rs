@@ -134,6 +134,7 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
         test_bank: None,
         train_bank: Some(out.join("fisheye").join("train_bank.json")),
         export_pairs: None,
+        mask: None,
     };
     let data = RobotcarData::open(&inputs, &protocol)?;
     let methods = Methods::parse(&specs, cfg.compute)?;
