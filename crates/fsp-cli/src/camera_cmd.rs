@@ -86,41 +86,48 @@ pub struct FitCameraArgs {
     /// Image size WIDTHxHEIGHT; default from the camera name (mono_*: 1024x1024, stereo_*: 1280x960).
     #[arg(long, value_parser = crate::size::parse_camera_size)]
     size: Option<[u32; 2]>,
+    /// No summary lines; errors still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Fit the radial polynomial to a RobotCar LUT, print the report and write the camera file.
 pub fn fit_camera(args: FitCameraArgs) -> Result<()> {
     let model = robotcar::read_models(&args.models, &args.camera, args.size)?;
     let (cam, report) = fit_lut(&model)?;
-    println!("fit of `{}` ({} LUT entries):", report.camera, report.entries_used);
-    println!("  residual:        RMS {:.3e} px, max {:.3e} px", report.rms_px, report.max_px);
-    println!(
-        "  theta covered:   [{:.4}, {:.4}] rad ([{:.2}, {:.2}] deg)",
-        report.theta_range_rad[0],
-        report.theta_range_rad[1],
-        report.theta_range_deg[0],
-        report.theta_range_deg[1]
-    );
-    let pt = |p: [f64; 2]| format!("({:.4}, {:.4})", p[0], p[1]);
-    println!(
-        "  distorted pp:    {} -> {} (moved {:.4} px)",
-        pt(report.distorted_principal_point_initial),
-        pt(report.distorted_principal_point),
-        report.distorted_principal_point_shift_px
-    );
-    println!(
-        "  undistorted pp:  {} -> {} (moved {:.4} px)",
-        pt(report.undistorted_principal_point_initial),
-        pt(report.undistorted_principal_point),
-        report.undistorted_principal_point_shift_px
-    );
-    println!("  iterations:      {}", report.iterations);
-    print_camera(&cam);
+    if !args.quiet {
+        println!("fit of `{}` ({} LUT entries):", report.camera, report.entries_used);
+        println!("  residual:        RMS {:.3e} px, max {:.3e} px", report.rms_px, report.max_px);
+        println!(
+            "  theta covered:   [{:.4}, {:.4}] rad ([{:.2}, {:.2}] deg)",
+            report.theta_range_rad[0],
+            report.theta_range_rad[1],
+            report.theta_range_deg[0],
+            report.theta_range_deg[1]
+        );
+        let pt = |p: [f64; 2]| format!("({:.4}, {:.4})", p[0], p[1]);
+        println!(
+            "  distorted pp:    {} -> {} (moved {:.4} px)",
+            pt(report.distorted_principal_point_initial),
+            pt(report.distorted_principal_point),
+            report.distorted_principal_point_shift_px
+        );
+        println!(
+            "  undistorted pp:  {} -> {} (moved {:.4} px)",
+            pt(report.undistorted_principal_point_initial),
+            pt(report.undistorted_principal_point),
+            report.undistorted_principal_point_shift_px
+        );
+        println!("  iterations:      {}", report.iterations);
+        print_camera(&cam);
+    }
     let mut extra = Map::new();
     extra.insert("source".into(), json!(format!("RobotCar SDK LUT fit of {}", args.camera)));
     extra.insert("fit_report".into(), serde_json::to_value(&report)?);
     write_camera_json(&args.out, &cam, &extra).with_context(|| format!("writing {}", args.out.display()))?;
-    println!("wrote {}", args.out.display());
+    if !args.quiet {
+        println!("wrote {}", args.out.display());
+    }
     Ok(())
 }
 
@@ -136,6 +143,7 @@ mod tests {
             camera: "mono_left".into(),
             out: out.to_path_buf(),
             size: Some([256, 256]),
+            quiet: true,
         }
     }
 

@@ -170,6 +170,19 @@ mod tests {
     }
 
     #[test]
+    fn every_command_that_reports_progress_or_writes_files_has_quiet() {
+        let cmd = <Cli as clap::CommandFactory>::command();
+        // camera-info's and completions' output is their result
+        let without: Vec<&str> = cmd
+            .get_subcommands()
+            .filter(|s| !["camera-info", "completions"].contains(&s.get_name()))
+            .filter(|s| !s.get_arguments().any(|a| a.get_id() == "quiet"))
+            .map(|s| s.get_name())
+            .collect();
+        assert!(without.is_empty(), "commands without --quiet: {without:?}");
+    }
+
+    #[test]
     fn completions_cover_every_command_and_top_k_replaces_k() {
         let mut out = Vec::new();
         completions(CompletionsArgs { shell: clap_complete::Shell::Bash }, &mut out).unwrap();

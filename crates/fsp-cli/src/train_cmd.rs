@@ -147,11 +147,16 @@ pub struct PlotRunArgs {
     /// `OUT/round-2/superpoint`); works while the stage is still training.
     #[arg(long)]
     pub run: PathBuf,
+    /// No summary lines; errors still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Redraw `loss_curve.png` (with the validation scores beside it for pair-training stages).
 pub fn plot_run(args: PlotRunArgs) -> Result<()> {
     let png = training::replot(&args.run)?;
-    println!("wrote {}", png.display());
+    if !args.quiet {
+        println!("wrote {}", png.display());
+    }
     Ok(())
 }

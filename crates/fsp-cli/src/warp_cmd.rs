@@ -102,6 +102,9 @@ pub struct WarpInputArgs {
     /// scaled with it. Without --size the image is used at its own size, which must be the camera's.
     #[arg(long, value_parser = crate::size::parse_square)]
     pub size: Option<u32>,
+    /// No summary lines; errors still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// The grey image, the camera that goes with it, and the warp.
@@ -158,7 +161,9 @@ pub fn warp_image(args: WarpImageArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
     let warped = remap_u8(&grey, PixelMapBuf::warp_map(&warp).view());
     write_png(&args.out, &warped)?;
-    println!("wrote {} ({}×{})", args.out.display(), warped.width(), warped.height());
+    if !args.input.quiet {
+        println!("wrote {} ({}×{})", args.out.display(), warped.width(), warped.height());
+    }
     Ok(())
 }
 
@@ -177,10 +182,12 @@ pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
     let (figure, mean) = warp_lut::figure::figure3(&grey, &warp)?;
     atomic_file::write_bytes(&args.out, &figures::png_bytes(&figure)?)?;
-    println!(
-        "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
-        args.out.display()
-    );
+    if !args.input.quiet {
+        println!(
+            "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
+            args.out.display()
+        );
+    }
     Ok(())
 }
 
@@ -204,7 +211,7 @@ mod tests {
         });
         let image = dir.join("in.png");
         img.save(&image).unwrap();
-        WarpInputArgs { camera: camera_file(dir), bank: bank.to_path_buf(), index, image, size }
+        WarpInputArgs { camera: camera_file(dir), bank: bank.to_path_buf(), index, image, size, quiet: true }
     }
 
     #[test]

@@ -253,7 +253,8 @@ pub fn match_descriptors(a: &Descriptors, b: &Descriptors, rule: &MatchRule) -> 
             let best = distance(ra, i, rb, j);
             if let Some(r) = rule.ratio {
                 // the runner-up is ranked on the matrix row, its distance computed exactly
-                let runner_up = argmin(row.iter().enumerate().map(|(k, &v)| if k == j { f32::NAN } else { v }));
+                let runner_up =
+                    argmin(row.iter().enumerate().map(|(k, &v)| if k == j { f32::NAN } else { v }));
                 let second = runner_up.map_or(f32::INFINITY, |(k, _)| distance(ra, i, rb, k));
                 if second.is_finite() && best >= r * second {
                     return None;
