@@ -132,3 +132,46 @@ fn a_single_stage_without_its_inputs_is_refused_before_the_run_directory_is_made
         assert!(!out.exists(), "{extra:?}: the run directory was made before the check");
     }
 }
+
+/// `fsp args` must fail with an error line holding `want`: exit code 1 (an error) or 2 (a refused
+/// command line), never an abort or a panic.
+fn refused(args: &[&str], want: &str) {
+    let o = fsp(args);
+    let e = stderr(&o);
+    assert!(matches!(o.status.code(), Some(1 | 2)), "{args:?} exited {:?}: {e}", o.status.code());
+    assert!(e.contains(want) && !e.contains("panicked") && !e.contains("memory allocation"), "{args:?}: {e}");
+}
+
+#[test]
+fn limits_degenerate_models_bad_numbers_and_empty_work_are_refused_through_the_binary() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    let cam =
+        fisheye_camera::FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966])
+            .unwrap();
+    fisheye_camera::io::write_camera_json(&d.path().join("cam.json"), &cam, &serde_json::Map::new()).unwrap();
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("cam.json")).unwrap()).unwrap();
+    // class 3: sizes and counts beyond the documented limits, before anything is allocated
+    refused(&["make-luts", "--camera", &p("cam.json"), "--size", "100000", "--out", &p("l")], "16 to");
+    refused(&["make-luts", "--camera", &p("cam.json"), "--train", "100000000", "--out", &p("l")], "limit");
+    let mut huge = good.clone();
+    let text = huge.to_string().replace("1280", "4294967295").replace("966", "4294967295");
+    huge = serde_json::from_str(&text).unwrap();
+    std::fs::write(p("huge.json"), huge.to_string()).unwrap();
+    refused(&["camera-info", "--camera", &p("huge.json")], "huge.json");
+    // class 4: a degenerate model is refused at load, naming the file
+    let text = good.to_string().replacen("330", "1e300", 1);
+    std::fs::write(p("degenerate.json"), text).unwrap();
+    refused(&["camera-info", "--camera", &p("degenerate.json")], "degenerate.json");
+    // class 5: NaN, infinite and negative numbers
+    refused(&["eval-robotcar", "--eps", "NaN", "--out", &p("e")], "--eps");
+    refused(&["eval-robotcar", "--eps=-1", "--out", &p("e")], "--eps");
+    refused(&["detect", "--image", "a.png", "--out", &p("o"), "--threshold", "inf"], "--threshold");
+    // class 6: empty work
+    refused(&["shapes", "--count", "0", "--out", &p("s")], "at least 1");
+    refused(&["bench-hpatches", "--max-sequences", "0", "--out", &p("h")], "nothing to do");
+    for out in ["l", "e", "o", "s", "h"] {
+        assert!(!d.path().join(out).exists(), "{out} was written by a refused command");
+    }
+}

@@ -188,4 +188,18 @@ fn every_loader_survives_truncations_and_byte_flips() {
     total += fuzz("training config", &cfg, load_config, 60, 120).0;
 
     assert!(total > 1000, "{total} mutants in all");
+    // no mutant made a loader allocate for a huge declared size: the process's peak resident memory
+    // stays far below what the documented limits would allow one load to take
+    if let Some(peak) = peak_resident_mib() {
+        println!("peak resident memory of the fuzz run: {peak} MiB");
+        assert!(peak < 3072, "a mutant drove the peak resident memory to {peak} MiB");
+    }
+}
+
+/// The process's peak resident set size (`VmHWM`), MiB; `None` where `/proc` does not say.
+fn peak_resident_mib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024)
 }
