@@ -175,3 +175,38 @@ fn limits_degenerate_models_bad_numbers_and_empty_work_are_refused_through_the_b
         assert!(!d.path().join(out).exists(), "{out} was written by a refused command");
     }
 }
+
+#[test]
+fn labels_made_at_another_size_are_refused_by_train_with_both_sizes_named() {
+    let d = tempfile::tempdir().unwrap();
+    let (images, labels) = (d.path().join("images"), d.path().join("labels"));
+    std::fs::create_dir(&images).unwrap();
+    std::fs::create_dir(&labels).unwrap();
+    for k in 0..4u32 {
+        let img =
+            image::GrayImage::from_fn(300, 300, |x, y| image::Luma([((x * (3 + k) + y * 7) % 251) as u8]));
+        img.save(images.join(format!("{k}.png"))).unwrap();
+        let det = keypoints::Detections { points: vec![[10.0, 12.0]], scores: vec![0.9], descriptors: None };
+        keypoints::feature_file::write_labels(&labels.join(format!("{k}.npz")), &det, [128, 128]).unwrap();
+    }
+    let out = d.path().join("run");
+    let o = fsp(&[
+        "train",
+        "--stage",
+        "superpoint",
+        "--mode",
+        "homographic",
+        "--preset",
+        "demo",
+        "--images",
+        images.to_str().unwrap(),
+        "--labels",
+        labels.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("128") && e.contains("256") && e.contains(".npz") && !e.contains("panicked"), "{e}");
+    assert!(!out.join("superpoint").join("superpoint.safetensors").exists());
+}
