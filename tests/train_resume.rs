@@ -35,16 +35,27 @@ fn data(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
 }
 
 fn config(dir: &Path) -> PathBuf {
-    let p = dir.join("tiny.json");
+    config_with(dir, "tiny.json", 14, "[]")
+}
+
+/// The tiny run's configuration with `steps` and the learning-rate schedule `schedule` (JSON).
+fn config_with(dir: &Path, name: &str, steps: u64, schedule: &str) -> PathBuf {
+    let p = dir.join(name);
     let cfg = format!(
-        r#"{{"superpoint": {{"size": {SIDE}, "steps": 14, "batch": 2, "checkpoint_every": 3, "bank_warps": 10,
-            "threads": 1, "init_from_detector": false, "validation": {{"every": 5, "images": 2}}}}}}"#
+        r#"{{"superpoint": {{"size": {SIDE}, "steps": {steps}, "batch": 2, "checkpoint_every": 3, "bank_warps": 10,
+            "threads": 1, "init_from_detector": false, "validation": {{"every": 5, "images": 2}},
+            "lr_schedule": {schedule}}}}}"#
     );
     std::fs::write(&p, cfg).unwrap();
     p
 }
 
 fn train_cmd(dir: &Path, out: &Path, extra: &[&str]) -> Command {
+    train_cmd_with(dir, out, &config(dir), extra)
+}
+
+/// `fsp train` of the tiny run with the configuration file `config`.
+fn train_cmd_with(dir: &Path, out: &Path, config: &Path, extra: &[&str]) -> Command {
     let (images, labels, camera) = (dir.join("images"), dir.join("labels"), dir.join("camera.json"));
     let mut c = Command::new(env!("CARGO_BIN_EXE_fsp-e2e"));
     c.args([
@@ -60,7 +71,7 @@ fn train_cmd(dir: &Path, out: &Path, extra: &[&str]) -> Command {
         "cpu",
     ])
     .arg("--config")
-    .arg(config(dir))
+    .arg(config)
     .arg("--images")
     .arg(images)
     .arg("--labels")
@@ -149,6 +160,32 @@ fn killed_training_resumes_to_the_same_loss_curve() {
     let wb =
         superpoint_net::weights::read_safetensors(&part.join("superpoint/superpoint.safetensors")).unwrap();
     assert!(wa.iter().all(|(k, v)| v.equal(&wb[k])), "final weights differ");
+}
+
+#[test]
+fn a_finished_run_continues_to_a_larger_budget_with_a_decayed_learning_rate() {
+    let d = tempfile::tempdir().unwrap();
+    data(d.path());
+    let run = d.path().join("run");
+    run_ok(train_cmd(d.path(), &run, &[]));
+    let (first, _) = log(&run);
+    // the same budget again: finished, nothing retrained
+    run_ok(train_cmd(d.path(), &run, &["--resume"]));
+    assert_eq!(log(&run).0, first);
+    // a decay that would change steps already taken is refused, naming the learning rate
+    let early = config_with(d.path(), "early.json", 18, r#"[{"from_step": 10, "lr": 1e-5}]"#);
+    let o = train_cmd_with(d.path(), &run, &early, &["--resume"]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("learning rate"), "{err}");
+    // 4 more steps at a tenth of the rate: the first 14 are those of the finished run
+    let more = config_with(d.path(), "more.json", 18, r#"[{"from_step": 14, "lr": 1e-5}]"#);
+    run_ok(train_cmd_with(d.path(), &run, &more, &["--resume"]));
+    let (got, _) = log(&run);
+    assert_eq!(got.len(), 18);
+    assert_eq!(got[..14], first[..]);
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(run.join("superpoint").join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["steps"], 18);
 }
 
 #[test]

@@ -199,10 +199,12 @@ impl Run<'_> {
             if let Ok(text) = std::fs::read_to_string(&cfg_path) {
                 let mut old: PipelineConfig =
                     serde_json::from_str(&text).with_context(|| format!("parsing {}", cfg_path.display()))?;
-                // only the step budgets may grow on resume; every stage checks its own identity too
+                // only the step budgets (and the SuperPoint learning rate of steps not yet taken)
+                // may change on resume; every stage checks its own identity, and the schedule, too
                 old.magicpoint.steps = cfg.magicpoint.steps;
                 old.detector.steps = cfg.detector.steps;
                 old.superpoint.steps = cfg.superpoint.steps;
+                old.superpoint.lr_schedule = cfg.superpoint.lr_schedule.clone();
                 ensure!(
                     &old == cfg,
                     "{}: the configuration differs from the run's; use a new --out",
@@ -313,7 +315,16 @@ impl Run<'_> {
     ) -> Result<training::superpoint::SuperPointReport> {
         let what = if sp.descriptor { "SuperPoint" } else { "detector" };
         let report_path = dir.join("report.json");
-        if report_path.exists() && dir.join(sp.weights_name()).exists() {
+        // finished: a report of this step budget and the weights (a larger budget continues the run)
+        let finished = match std::fs::read_to_string(&report_path) {
+            Ok(text) if dir.join(sp.weights_name()).exists() => {
+                let report: training::superpoint::SuperPointReport =
+                    serde_json::from_str(&text).with_context(|| report_path.display().to_string())?;
+                Some(report).filter(|r| r.steps == sp.steps)
+            }
+            _ => None,
+        };
+        if let Some(report) = finished {
             self.progress.note(&format!("{what}: finished earlier ({})", dir.display()));
             if !dir.join("validation.csv").exists() {
                 // runs finished by an earlier version have no validation curves yet
@@ -321,10 +332,7 @@ impl Run<'_> {
                     training::log::read_as(&dir.join("log.jsonl"))?;
                 training::superpoint::write_curves(dir, &sp.figure_title(), &records)?;
             }
-            let text = std::fs::read_to_string(&report_path)?;
-            let v: serde_json::Value =
-                serde_json::from_str(&text).with_context(|| report_path.display().to_string())?;
-            return serde_json::from_value(v).with_context(|| report_path.display().to_string());
+            return Ok(report);
         }
         let resume = training::checkpoint::read_state_as::<serde_json::Value>(dir)?.is_some();
         if resume && !self.req.resume {

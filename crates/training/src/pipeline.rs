@@ -189,6 +189,7 @@ impl PipelineConfig {
             steps: d.steps,
             batch: d.batch,
             lr: d.lr,
+            lr_schedule: Vec::new(),
             homography: d.homography.clone(),
             zoom: d.zoom,
             ..self.superpoint.clone()

@@ -20,7 +20,7 @@ pub fn check_resume<S>(
 ) -> Result<()> {
     match (state, opts.resume) {
         (Some(s), true) if !same(s) => {
-            bail!("{}: {what} from the checkpoint's (only `steps` may change on resume)", run.display())
+            bail!("{}: {what} from the checkpoint's (on resume only `steps` may change, and a learning-rate schedule from the checkpoint's step on)", run.display())
         }
         (Some(_), true) | (None, false) => Ok(()),
         (None, true) => bail!("{}: no checkpoint to resume from (run without --resume)", run.display()),

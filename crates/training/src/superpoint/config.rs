@@ -51,6 +51,15 @@ impl Default for ValidationConfig {
     }
 }
 
+/// One step of a learning-rate schedule: steps `from_step, from_step + 1, …` (0-based, the count of
+/// steps taken before) use `lr`, up to the next milestone.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LrMilestone {
+    pub from_step: u64,
+    pub lr: f64,
+}
+
 /// Everything the SuperPoint stage depends on. Saved with each checkpoint; `--resume` refuses a
 /// different one.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -63,8 +72,12 @@ pub struct SuperPointConfig {
     pub steps: u64,
     /// Image pairs per step.
     pub batch: usize,
-    /// Adam learning rate (rpautrat SuperPoint: 1e-4).
+    /// Adam learning rate (rpautrat SuperPoint: 1e-4), until the first milestone of `lr_schedule`.
     pub lr: f64,
+    /// Step decay: from each milestone's step on, its learning rate (milestones in increasing
+    /// step order; empty = `lr` throughout, rpautrat's recipe). A resumed run may change the
+    /// schedule only from its checkpoint's step on.
+    pub lr_schedule: Vec<LrMilestone>,
     /// Seed of the network initialisation and of every batch (step `s` draws only from `(seed, s)`).
     pub seed: u64,
     /// Write a checkpoint every this many steps (and at the end).
@@ -145,6 +158,7 @@ impl Default for SuperPointConfig {
             steps: 600_000,
             batch: 2,
             lr: 1e-4,
+            lr_schedule: Vec::new(),
             seed: 0,
             checkpoint_every: 5000,
             prefetch: 4,
@@ -191,6 +205,20 @@ impl SuperPointConfig {
         )
     }
 
+    /// Learning rate of step `step` (0-based): `lr`, or that of the last milestone at or before it.
+    pub fn lr_at(&self, step: u64) -> f64 {
+        self.lr_schedule.iter().rev().find(|m| m.from_step <= step).map_or(self.lr, |m| m.lr)
+    }
+
+    /// Whether a run made with `old` and checkpointed after `done` steps may continue under `self`:
+    /// everything equal but the step budget and the learning rate of the steps not yet taken.
+    pub fn continues(&self, old: &SuperPointConfig, done: u64) -> bool {
+        let same_rest =
+            SuperPointConfig { steps: old.steps, lr_schedule: old.lr_schedule.clone(), ..self.clone() }
+                == *old;
+        same_rest && (0..done).all(|s| self.lr_at(s) == old.lr_at(s))
+    }
+
     pub fn validate(&self) -> Result<()> {
         ensure!(
             self.size >= 16 && self.size.is_multiple_of(8),
@@ -200,6 +228,17 @@ impl SuperPointConfig {
         ensure!(self.steps >= 1, "steps must be at least 1");
         ensure!(self.batch >= 1, "batch must be at least 1");
         ensure!(self.lr.is_finite() && self.lr > 0.0, "lr = {} must be positive", self.lr);
+        for (i, m) in self.lr_schedule.iter().enumerate() {
+            ensure!(m.lr.is_finite() && m.lr > 0.0, "lr_schedule[{i}].lr = {} must be positive", m.lr);
+            if i > 0 {
+                let prev = self.lr_schedule[i - 1].from_step;
+                ensure!(
+                    m.from_step > prev,
+                    "lr_schedule[{i}].from_step = {} must come after the previous milestone's {prev}",
+                    m.from_step
+                );
+            }
+        }
         ensure!(self.checkpoint_every >= 1, "checkpoint_every must be at least 1");
         ensure!(self.prefetch >= 1, "prefetch must be at least 1");
         ensure!(self.bank_warps >= 1, "bank_warps must be at least 1");
@@ -246,5 +285,58 @@ mod tests {
         assert!(err.to_string().contains("evry"), "{err}");
         assert!(SuperPointConfig { size: 100, ..Default::default() }.validate().is_err());
         SuperPointConfig::default().validate().unwrap();
+    }
+
+    fn milestones(m: &[(u64, f64)]) -> Vec<LrMilestone> {
+        m.iter().map(|&(from_step, lr)| LrMilestone { from_step, lr }).collect()
+    }
+
+    #[test]
+    fn step_decay_schedule() {
+        let c = SuperPointConfig {
+            lr: 1e-3,
+            lr_schedule: milestones(&[(8, 1e-4), (10, 1e-5)]),
+            ..Default::default()
+        };
+        c.validate().unwrap();
+        let lrs: Vec<f64> = [0, 7, 8, 9, 10, 1000].iter().map(|&s| c.lr_at(s)).collect();
+        assert_eq!(lrs, [1e-3, 1e-3, 1e-4, 1e-4, 1e-5, 1e-5]);
+        assert_eq!(SuperPointConfig { lr: 3e-4, ..Default::default() }.lr_at(12345), 3e-4);
+        // the JSON form, and bad schedules refused by name
+        let text = r#"{"lr": 0.001, "lr_schedule": [{"from_step": 8, "lr": 0.0001}]}"#;
+        let parsed: SuperPointConfig = serde_json::from_str(text).unwrap();
+        assert_eq!(parsed.lr_at(8), 1e-4);
+        for bad in [
+            milestones(&[(8, 1e-4), (8, 1e-5)]),
+            milestones(&[(8, 1e-4), (4, 1e-5)]),
+            milestones(&[(8, 0.0)]),
+        ] {
+            let err = SuperPointConfig { lr_schedule: bad, ..Default::default() }.validate().unwrap_err();
+            assert!(
+                err.to_string().contains("lr_schedule[1]") || err.to_string().contains("lr_schedule[0]"),
+                "{err}"
+            );
+        }
+        let err = serde_json::from_str::<SuperPointConfig>(r#"{"lr_schedule": [{"step": 8, "lr": 0.1}]}"#);
+        assert!(err.is_err());
+    }
+
+    #[test]
+    fn a_resumed_run_may_change_only_the_future_learning_rate() {
+        let old = SuperPointConfig { lr: 1e-3, steps: 8000, ..Default::default() };
+        // 8000 steps taken at 1e-3: decaying from step 8000 on continues the run
+        let decayed =
+            SuperPointConfig { steps: 10_000, lr_schedule: milestones(&[(8000, 1e-4)]), ..old.clone() };
+        assert!(decayed.continues(&old, 8000));
+        // … but not if some of the steps taken would have had another rate
+        assert!(!decayed.continues(&old, 8001));
+        let early = SuperPointConfig { lr_schedule: milestones(&[(6000, 1e-4)]), ..decayed.clone() };
+        assert!(!early.continues(&old, 8000));
+        // a milestone equal to the rate in force changes nothing taken
+        let same = SuperPointConfig { lr_schedule: milestones(&[(10, 1e-3)]), ..old.clone() };
+        assert!(same.continues(&old, 8000));
+        // anything else that differs is refused
+        assert!(!SuperPointConfig { batch: 3, ..decayed.clone() }.continues(&old, 8000));
+        assert!(!SuperPointConfig { lr: 2e-3, ..old.clone() }.continues(&old, 1));
     }
 }

@@ -18,7 +18,7 @@ pub mod pairs;
 pub mod run;
 pub mod validate;
 
-pub use config::{SuperPointConfig, ValidationConfig, WarpMode};
+pub use config::{LrMilestone, SuperPointConfig, ValidationConfig, WarpMode};
 pub use run::{
     train_superpoint, train_superpoint as train, write_curves, StepRecord, SuperPointJob, SuperPointReport,
 };

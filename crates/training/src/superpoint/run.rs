@@ -213,10 +213,24 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     };
     let same = |s: &checkpoint::State<RunIdentity>| {
         let mut same = identity.clone();
-        same.config.steps = s.config.config.steps;
-        same == s.config
+        same.config = s.config.config.clone();
+        same == s.config && cfg.continues(&s.config.config, s.step)
     };
-    skeleton::check_resume(run, state.as_ref(), opts, same, "the configuration or training data differ")?;
+    skeleton::check_resume(
+        run,
+        state.as_ref(),
+        opts,
+        same,
+        "the configuration or training data differ (or the learning rate of steps already taken)",
+    )?;
+    if let Some(s) = state.as_ref().filter(|s| opts.resume && s.step > cfg.steps) {
+        bail!(
+            "{}: the checkpoint is at step {}, past the budget of {} steps",
+            run.display(),
+            s.step,
+            cfg.steps
+        );
+    }
     skeleton::start_run(run, &identity, cfg.threads)?;
     let device = job.device;
     let log_path = run.join("log.jsonl");
@@ -260,6 +274,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
             let ts = Instant::now();
             let batch: TrainBatch = producer.next()?;
             let wait = ts.elapsed().as_secs_f64();
+            adam.lr = cfg.lr_at(step);
             let (total, v) = trainer.losses(&batch)?;
             if !v.total.is_finite() {
                 bail!("step {step}: non-finite loss {v:?}");
@@ -344,7 +359,7 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::superpoint::config::{ValidationConfig, WarpMode};
+    use crate::superpoint::config::{LrMilestone, ValidationConfig, WarpMode};
     use image::GrayImage;
 
     fn images(side: u32, n: usize) -> Vec<TrainImage> {
@@ -424,6 +439,41 @@ mod tests {
                 train_superpoint(other, &part, RunOptions { resume: true, progress: false }).unwrap_err();
             assert!(err.to_string().contains("differ"), "{err}");
         }
+    }
+
+    #[test]
+    fn a_learning_rate_decay_added_on_resume_changes_only_the_steps_after_the_checkpoint() {
+        let _rng = TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner());
+        let d = tempfile::tempdir().unwrap();
+        let (fresh, resume) =
+            (RunOptions { resume: false, progress: false }, RunOptions { resume: true, progress: false });
+        let mode = WarpMode::Homographic;
+        let constant = d.path().join("constant");
+        train_superpoint(job(mode, 6), &constant, fresh).unwrap();
+        let decay = |j: SuperPointJob| {
+            let mut j = j;
+            j.config.lr_schedule = vec![LrMilestone { from_step: 4, lr: j.config.lr / 100.0 }];
+            j
+        };
+        let part = d.path().join("part");
+        train_superpoint(job(mode, 4), &part, fresh).unwrap();
+        // a checkpoint after 4 steps: a decay from step 3 would rewrite a step taken, and is refused
+        let mut early = decay(job(mode, 6));
+        early.config.lr_schedule[0].from_step = 3;
+        let err = train_superpoint(early, &part, resume).unwrap_err().to_string();
+        assert!(err.contains("learning rate"), "{err}");
+        // a budget below the steps taken is refused
+        let err = train_superpoint(job(mode, 3), &part, resume).unwrap_err().to_string();
+        assert!(err.contains("past the budget"), "{err}");
+        train_superpoint(decay(job(mode, 6)), &part, resume).unwrap();
+        let (a, b) = (losses(&constant), losses(&part));
+        assert_eq!(a[..5], b[..5], "the steps before the decay are those of the constant run");
+        // step 4's update used the decayed rate: the loss of step 5 differs
+        assert_ne!(a[5], b[5]);
+        // the decayed run in one go is the same run
+        let whole = d.path().join("whole");
+        train_superpoint(decay(job(mode, 6)), &whole, fresh).unwrap();
+        assert_eq!(losses(&whole), b);
     }
 
     #[test]
