@@ -184,3 +184,64 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     assert!(msg.contains(".npz"), "the error names the missing file: {msg}");
     assert!(!tmp.path().join("rc3").join("report.json").exists(), "no partial report");
 }
+
+/// `eval-robotcar --crop none` on a folder of 96×64 frames: the whole frame, padded to a square;
+/// pairs under the identity warp still repeat perfectly, the report records the framing, and the
+/// exported images carry the black padding that `--crop square` never shows.
+#[test]
+fn whole_frames_are_padded_not_cropped() {
+    let tmp = tempfile::tempdir().unwrap();
+    let images = tmp.path().join("frames");
+    std::fs::create_dir_all(&images).unwrap();
+    for k in 0..3u32 {
+        image::GrayImage::from_fn(96, 64, |x, y| image::Luma([(((x / 7 + y / 6 + k) % 2) * 170 + 40) as u8]))
+            .save(images.join(format!("{k}.png")))
+            .unwrap();
+    }
+    let camera = tmp.path().join("camera.json");
+    std::fs::write(
+        &camera,
+        r#"{"model": "radial_poly", "coefficients": [40.0, 0.0, -2.0, 0.0], "principal_point": [47.5, 31.5],
+            "aspect_ratio": 1.0, "size": [96, 64]}"#,
+    )
+    .unwrap();
+    let bank = tmp.path().join("identity_bank.json");
+    std::fs::write(&bank, r#"{"seed": 0, "warps": [{"rotation_deg": [0, 0, 0], "translation": [0, 0, 0]}]}"#)
+        .unwrap();
+    let run = |crop: &str| {
+        let (out, pairs) = (tmp.path().join(format!("rc-{crop}")), tmp.path().join(format!("pairs-{crop}")));
+        fsp(&[
+            "eval-robotcar",
+            "--images",
+            images.to_str().unwrap(),
+            "--camera",
+            camera.to_str().unwrap(),
+            "--test-bank",
+            bank.to_str().unwrap(),
+            "--methods",
+            "harris",
+            "--rep-side",
+            "64",
+            "--match-side",
+            "64",
+            "--crop",
+            crop,
+            "--export-pairs",
+            pairs.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let index: Value = serde_json::from_slice(&std::fs::read(pairs.join("pairs.json")).unwrap()).unwrap();
+        let first = index["pairs"][0]["image_a"].as_str().unwrap().to_string();
+        (report(&out), image::open(pairs.join(first)).unwrap().to_luma8())
+    };
+    let (padded, img) = run("none");
+    let (cropped, crop_img) = run("square");
+    assert_eq!(padded["config"]["framing"], "pad", "{}", padded["config"]);
+    assert_eq!(cropped["config"]["framing"], "crop");
+    assert_eq!(value(&padded, "harris", "viewpoint", "repeatability", 4), 1.0);
+    // 96×64 in a 96² square at 64²: rows 0..10 and 53..64 are padding
+    let blank = |img: &image::GrayImage, y: u32| (0..64).all(|x| img.get_pixel(x, y)[0] == 0);
+    assert!(blank(&img, 0) && blank(&img, 63) && !blank(&img, 32), "padding above and below the frame");
+    assert!(!blank(&crop_img, 0) && !blank(&crop_img, 63), "the crop has no padding");
+}

@@ -172,6 +172,16 @@ fn a_finished_run_continues_to_a_larger_budget_with_a_decayed_learning_rate() {
     // the same budget again: finished, nothing retrained
     run_ok(train_cmd(d.path(), &run, &["--resume"]));
     assert_eq!(log(&run).0, first);
+    // the framing of the images may not change either
+    let o = train_cmd(d.path(), &run, &["--resume", "--crop", "none"]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--crop square"), "{err}");
+    // … and a run on padded frames trains and records it
+    let padded = d.path().join("padded");
+    run_ok(train_cmd(d.path(), &padded, &["--crop", "none"]));
+    let run_json: Value = serde_json::from_slice(&std::fs::read(padded.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run_json["data"]["framing"], "pad");
+    assert_eq!(log(&padded).0.len(), 14);
     // a decay that would change steps already taken is refused, naming the learning rate
     let early = config_with(d.path(), "early.json", 18, r#"[{"from_step": 10, "lr": 1e-5}]"#);
     let o = train_cmd_with(d.path(), &run, &early, &["--resume"]).output().unwrap();

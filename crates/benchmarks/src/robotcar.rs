@@ -11,6 +11,7 @@ use crate::report::{markdown_table, BenchReport, ResultRecord};
 use anyhow::{Context, Result};
 use datasets::pairs::{make_pairs, plan, TestPair};
 use datasets::robotcar::{even_sample, FisheyeFolder};
+use fisheye_camera::SquareFraming;
 use std::path::PathBuf;
 use warp_lut::{WarpBank, WarpSampling};
 
@@ -81,8 +82,12 @@ pub struct RobotcarInputs {
     /// Also write the generated test set (PNGs + pairs.json) to this folder, for external methods.
     pub export_pairs: Option<PathBuf>,
     /// Keypoint mask of the folder's full-size frames (0 = no keypoints: ego-vehicle, vignette):
-    /// every method keeps its top k among the points the mask allows, in both images of a pair.
+    /// every method keeps its top k among the points the mask allows, in both images of a pair,
+    /// and a point whose counterpart the mask forbids is not in the pair's shared view.
     pub mask: Option<PathBuf>,
+    /// How the frames become the pairs' squares: the paper's centre crop, or padding (the whole
+    /// frame; the padding is masked like `mask`).
+    pub framing: SquareFraming,
 }
 
 /// The opened inputs: the image folder with its camera and the test bank.
@@ -100,7 +105,7 @@ pub struct RobotcarData {
 impl RobotcarData {
     /// Open the folder and the banks, checking that the test bank is disjoint from the training bank.
     pub fn open(inputs: &RobotcarInputs, protocol: &RobotcarProtocol) -> Result<Self> {
-        let (folder, images, sample) = match &inputs.source {
+        let (folder, images, sample): (FisheyeFolder, _, _) = match &inputs.source {
             FisheyeSource::Robotcar { images, models, camera } => (
                 FisheyeFolder::robotcar(images, models, camera)?,
                 images.clone(),
@@ -130,6 +135,7 @@ impl RobotcarData {
                 .ensure_disjoint(&train)
                 .with_context(|| format!("the test bank overlaps the training bank {}", path.display()))?;
         }
+        let folder = folder.with_framing(inputs.framing);
         let mask = match &inputs.mask {
             Some(path) => {
                 use fisheye_camera::Camera;
@@ -141,9 +147,10 @@ impl RobotcarData {
     }
 }
 
-fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, mask: Option<&image::GrayImage>) -> Result<Vec<EvalPair>> {
-    // the mask of the frame, cropped and scaled like the pairs' images
-    let mask = mask.map(|m| datasets::robotcar::square_mask(m, side)).transpose()?;
+fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, data: &RobotcarData) -> Result<Vec<EvalPair>> {
+    // the mask of the frame (and the padding), framed and scaled like the pairs' images
+    let frame = fisheye_camera::Camera::size(&data.folder.camera);
+    let mask = datasets::robotcar::square_mask(data.mask.as_ref(), frame, data.folder.framing, side)?;
     let mask = mask.map(|m| std::sync::Arc::new(keypoints::KeypointMask::new(m)));
     pairs
         .into_iter()
@@ -151,8 +158,12 @@ fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, mask: Option<&image::GrayImag
         .map(|p| {
             let (fa, fb) = p.file_names();
             let stem = |f: &str| f.trim_end_matches(".png").to_string();
+            let mapping = match &mask {
+                None => p.mapping()?,
+                Some(m) => Box::new(metrics::WithinMask { mapping: p.mapping()?, mask: m.clone() }),
+            };
             Ok(EvalPair {
-                mapping: p.mapping()?,
+                mapping,
                 name: p.name.clone(),
                 subset: p.kind,
                 key_a: stem(&fa),
@@ -194,7 +205,7 @@ pub fn eval_robotcar(
             if p.rep_side == p.match_side { vec![p.rep_side] } else { vec![p.rep_side, p.match_side] };
         let bases = data.folder.load(&paths, &sides)?;
         let plans = plan(bases.len(), &data.test_bank, p.seed)?;
-        let pairs = make_pairs(&bases, &sides, &data.folder.camera, &plans)?;
+        let pairs = make_pairs(&bases, &sides, &data.folder.camera, data.folder.framing, &plans)?;
         if let Some(dir) = &data.inputs.export_pairs {
             datasets::pairs::export(dir, &pairs)?;
             exec.progress.note(&format!("exported {} pairs to {}", pairs.len(), dir.display()));
@@ -208,8 +219,8 @@ pub fn eval_robotcar(
             ));
             anyhow::Ok(("figure3_warp.png".to_string(), fig))
         });
-        let rep_pairs = robotcar_pairs(pairs.clone(), p.rep_side, data.mask.as_ref())?;
-        let match_pairs = robotcar_pairs(pairs, p.match_side, data.mask.as_ref())?;
+        let rep_pairs = robotcar_pairs(pairs.clone(), p.rep_side, data)?;
+        let match_pairs = robotcar_pairs(pairs, p.match_side, data)?;
         let rep = evaluate(methods, &rep_pairs, &rep_task, &session.clock, exec.progress)?;
         let mut mc = evaluate(methods, &match_pairs, &match_task, &session.clock, exec.progress)?;
         if let Some(fig) = warp_figure {
@@ -230,6 +241,7 @@ pub fn eval_robotcar(
         "eps": p.eps,
         "border": p.border,
         "mask": data.inputs.mask,
+        "framing": data.folder.framing,
         "seed": p.seed,
         "repeatability": {"size": [p.rep_side, p.rep_side], "nms": p.rep_nms, "k": p.rep_k},
         "M_c": {"size": [p.match_side, p.match_side], "nms": p.match_nms, "k": p.match_k},

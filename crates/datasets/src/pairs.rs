@@ -7,7 +7,7 @@
 use crate::robotcar::BaseImage;
 use crate::Subset;
 use anyhow::{bail, ensure, Context, Result};
-use fisheye_camera::FisheyeCamera;
+use fisheye_camera::{FisheyeCamera, SquareFraming};
 use image::GrayImage;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -101,18 +101,20 @@ pub fn warp_image(img: &GrayImage, warp: &FisheyeWarp) -> GrayImage {
 
 /// Build the pairs: for every base image, one illumination and one viewpoint pair per side
 /// (`base.images[j]` must be the image at `sides[j]`). `camera` is the camera of the original,
-/// uncropped images; each side gets `camera.square_resized(side)`. Ordered by side, then kind
-/// (illumination first), then base image.
+/// uncropped images, `framing` how the base images were made square; each side gets
+/// `camera.square_framed(side, framing)`. Ordered by side, then kind (illumination first), then
+/// base image.
 pub fn make_pairs(
     bases: &[BaseImage],
     sides: &[u32],
     camera: &FisheyeCamera,
+    framing: SquareFraming,
     plans: &[PairPlan],
 ) -> Result<Vec<TestPair>> {
     use rayon::prelude::*;
     let mut jobs = Vec::new();
     for (j, &side) in sides.iter().enumerate() {
-        let cam = camera.square_resized(side).with_context(|| format!("camera at {side}×{side}"))?;
+        let cam = camera.square_framed(side, framing).with_context(|| format!("camera at {side}×{side}"))?;
         for kind in [Subset::Illumination, Subset::Viewpoint] {
             for p in plans {
                 jobs.push((j, side, cam.clone(), kind, *p));

@@ -4,15 +4,17 @@
 //! Every image goes through the `docs/conventions.md` §8 test-image pipeline: (demosaic,) grey
 //! `0.299R + 0.587G + 0.114B` in float, centre crop to a square with offset `floor((W − H)/2)`,
 //! area-averaging resize to `side × side`, rounding with `floor(v + 0.5)`. The camera model follows
-//! with `FisheyeCamera::square_resized(side)`.
+//! with `FisheyeCamera::square_resized(side)`. A folder may instead pad its frames to a square
+//! (`SquareFraming::Pad`: nothing cropped away), the camera following with
+//! `FisheyeCamera::square_framed`; keypoints are then never kept on the padding ([`square_mask`]).
 
 use crate::bayer;
 use anyhow::{bail, Context, Result};
 use fisheye_camera::fit::FitReport;
-use fisheye_camera::FisheyeCamera;
+use fisheye_camera::{FisheyeCamera, SquareFraming};
 use image::{DynamicImage, GrayImage};
 use std::path::{Path, PathBuf};
-use warp_lut::preprocess::{centre_crop_square, grey_f32, resize_area, round_to_u8};
+use warp_lut::preprocess::{grey_f32, resize_area, round_to_u8, square_frame};
 use warp_lut::GrayF32;
 
 /// How the files of a folder store their pixels.
@@ -99,23 +101,63 @@ pub fn read_grey(path: &Path, kind: ImageKind) -> Result<GrayF32> {
     }
 }
 
-/// Centre-crop, resize to each of `sides` and round to 8 bits (`docs/conventions.md` §8). Errors when a side is
-/// larger than the crop (test images are only ever shrunk).
-pub fn square_images(grey: &GrayF32, sides: &[u32]) -> Result<Vec<GrayImage>> {
-    let sq = centre_crop_square(grey);
+/// Frame as a square (`framing`: centre crop or padding), resize to each of `sides` and round to 8
+/// bits (`docs/conventions.md` §8). Errors when a side is larger than the square (test images are
+/// only ever shrunk).
+pub fn square_images(grey: &GrayF32, sides: &[u32], framing: SquareFraming) -> Result<Vec<GrayImage>> {
+    let sq = square_frame(grey, framing);
     sides.iter().map(|&s| Ok(round_to_u8(&resize_area(&sq, [s, s])?))).collect()
 }
 
-/// A keypoint mask (0 = no keypoints) brought to `side × side` exactly as [`square_images`] brings
-/// its frames: a pixel of the result is allowed (255) when more than half of its area was allowed.
-pub fn square_mask(mask: &GrayImage, side: u32) -> Result<GrayImage> {
-    let allowed = GrayF32::from_fn(mask.width(), mask.height(), |x, y| {
-        image::Luma([if mask.get_pixel(x, y)[0] != 0 { 1.0 } else { 0.0 }])
+/// Pixels next to the padding of a padded frame where keypoints are not kept either: the frame's
+/// edge is an image edge, and the protocols drop points within 4 px of one (`remove_borders`).
+pub const PADDING_BORDER: f64 = 4.0;
+
+/// The keypoint mask (0 = no keypoints, 255 = allowed) of a `frame`-sized image brought to
+/// `side × side` exactly as [`square_images`] brings it: a pixel is allowed when more than half of
+/// its area was allowed by `mask` (all of the frame when `None`), and never on the padding of
+/// [`SquareFraming::Pad`] nor within [`PADDING_BORDER`] px of it. `None` when nothing is masked
+/// (no `mask`, cropped frames).
+pub fn square_mask(
+    mask: Option<&GrayImage>,
+    frame: [u32; 2],
+    framing: SquareFraming,
+    side: u32,
+) -> Result<Option<GrayImage>> {
+    if mask.is_none() && framing == SquareFraming::Crop {
+        return Ok(None);
+    }
+    if let Some(m) = mask {
+        anyhow::ensure!(
+            m.dimensions() == (frame[0], frame[1]),
+            "the mask is {}×{}, the frames {}×{}",
+            m.width(),
+            m.height(),
+            frame[0],
+            frame[1]
+        );
+    }
+    let allowed = GrayF32::from_fn(frame[0], frame[1], |x, y| {
+        image::Luma([if mask.is_none_or(|m| m.get_pixel(x, y)[0] != 0) { 1.0 } else { 0.0 }])
     });
-    let small = resize_area(&centre_crop_square(&allowed), [side, side])?;
-    Ok(GrayImage::from_fn(side, side, |x, y| {
-        image::Luma([if small.get_pixel(x, y)[0] > 0.5 { 255 } else { 0 }])
-    }))
+    let small = resize_area(&square_frame(&allowed, framing), [side, side])?;
+    // the frame's rectangle in output pixels (pixel u covers [u, u + 1)), shrunk where it meets padding
+    let ([x0, y0], sq) = framing.square(frame);
+    let s = side as f64 / sq as f64;
+    let span = |o: i64, len: u32| {
+        let (lo, hi) = (-o as f64 * s, (-o + len as i64) as f64 * s);
+        if o < 0 {
+            (lo + PADDING_BORDER, hi - PADDING_BORDER)
+        } else {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        }
+    };
+    let ((xl, xh), (yl, yh)) = (span(x0, frame[0]), span(y0, frame[1]));
+    let inside = |u: u32, (lo, hi): (f64, f64)| u as f64 >= lo && u as f64 + 1.0 <= hi;
+    Ok(Some(GrayImage::from_fn(side, side, |x, y| {
+        let ok = small.get_pixel(x, y)[0] > 0.5 && inside(x, (xl, xh)) && inside(y, (yl, yh));
+        image::Luma([if ok { 255 } else { 0 }])
+    })))
 }
 
 /// A base image of a fisheye test set at one or more square sizes.
@@ -136,6 +178,7 @@ pub fn load_base_images(
     kind: ImageKind,
     sides: &[u32],
     expected_size: Option<[u32; 2]>,
+    framing: SquareFraming,
 ) -> Result<Vec<BaseImage>> {
     use rayon::prelude::*;
     let results: Vec<Result<BaseImage>> = paths
@@ -154,7 +197,7 @@ pub fn load_base_images(
                 );
             }
             let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-            let images = square_images(&grey, sides).with_context(|| format!("{}", p.display()))?;
+            let images = square_images(&grey, sides, framing).with_context(|| format!("{}", p.display()))?;
             Ok(BaseImage { name, original_size: size, images })
         })
         .collect();
@@ -182,6 +225,8 @@ pub struct FisheyeFolder {
     pub camera: FisheyeCamera,
     /// For RobotCar: the fit of the camera to the SDK LUT.
     pub fit: Option<FitReport>,
+    /// How the frames become squares (default: the paper's centre crop).
+    pub framing: SquareFraming,
 }
 
 impl FisheyeFolder {
@@ -194,20 +239,37 @@ impl FisheyeFolder {
         let model = fisheye_camera::io::robotcar::read_models(models_dir, camera, Some([w, h]))?;
         let (cam, fit) = fisheye_camera::fit::fit_lut(&model)
             .with_context(|| format!("fitting camera `{camera}` of {}", models_dir.display()))?;
-        Ok(FisheyeFolder { images, kind: ImageKind::BayerRggb, camera: cam, fit: Some(fit) })
+        Ok(FisheyeFolder {
+            images,
+            kind: ImageKind::BayerRggb,
+            camera: cam,
+            fit: Some(fit),
+            framing: SquareFraming::Crop,
+        })
     }
 
     /// Any folder of fisheye images (jpg/png) with a camera file (ours or WoodScape's).
     pub fn plain(images_dir: &Path, camera_file: &Path) -> Result<Self> {
         let images = list_keyed_images(images_dir)?;
         let camera = fisheye_camera::io::load_camera(camera_file)?;
-        Ok(FisheyeFolder { images, kind: ImageKind::Plain, camera, fit: None })
+        Ok(FisheyeFolder { images, kind: ImageKind::Plain, camera, fit: None, framing: SquareFraming::Crop })
     }
 
     /// Load `paths` (a selection of [`Self::images`]) at the given square sides; every image must
     /// have the camera's size.
     pub fn load(&self, paths: &[PathBuf], sides: &[u32]) -> Result<Vec<BaseImage>> {
-        load_base_images(paths, self.kind, sides, Some(fisheye_camera::Camera::size(&self.camera)))
+        load_base_images(
+            paths,
+            self.kind,
+            sides,
+            Some(fisheye_camera::Camera::size(&self.camera)),
+            self.framing,
+        )
+    }
+
+    /// The same folder, its frames made square by `framing`.
+    pub fn with_framing(self, framing: SquareFraming) -> Self {
+        FisheyeFolder { framing, ..self }
     }
 }
 
@@ -220,7 +282,7 @@ mod tests {
         // a 12×8 frame: the crop keeps columns 2..10; the bottom two rows (an ego-vehicle) and the
         // last four columns are masked out
         let mask = GrayImage::from_fn(12, 8, |x, y| image::Luma([if y >= 6 || x >= 8 { 0 } else { 200 }]));
-        let sq = square_mask(&mask, 4).unwrap();
+        let sq = square_mask(Some(&mask), [12, 8], SquareFraming::Crop, 4).unwrap().unwrap();
         assert_eq!(sq.dimensions(), (4, 4));
         // output pixel (i, j) covers columns 2+2i..4+2i and rows 2j..2j+2 of the frame
         for j in 0..4 {
@@ -229,6 +291,30 @@ mod tests {
                 assert_eq!(sq.get_pixel(i, j)[0] == 255, allowed, "pixel ({i}, {j})");
             }
         }
+        assert!(square_mask(None, [12, 8], SquareFraming::Crop, 4).unwrap().is_none(), "nothing masked");
+        let err = square_mask(Some(&mask), [12, 9], SquareFraming::Crop, 4).unwrap_err().to_string();
+        assert!(err.contains("12×8") && err.contains("12×9"), "{err}");
+    }
+
+    #[test]
+    fn a_padded_frame_allows_keypoints_only_inside_the_frame_away_from_the_padding() {
+        // a 128×96 frame padded to 128² (16 rows above and below), at 64²: rows 8..56 are the frame,
+        // keypoints allowed in rows 12..52 (4 px from the padding), every column (no padding there)
+        let sq = square_mask(None, [128, 96], SquareFraming::Pad, 64).unwrap().unwrap();
+        for y in 0..64 {
+            for x in [0, 31, 63] {
+                assert_eq!(sq.get_pixel(x, y)[0] == 255, (12..52).contains(&y), "pixel ({x}, {y})");
+            }
+        }
+        // the user's mask follows the same padding: its masked left half stays masked
+        let left = GrayImage::from_fn(128, 96, |x, _| image::Luma([if x < 64 { 0 } else { 1 }]));
+        let both = square_mask(Some(&left), [128, 96], SquareFraming::Pad, 64).unwrap().unwrap();
+        assert!((0..64).all(|y| (0..32).all(|x| both.get_pixel(x, y)[0] == 0)));
+        assert!(both.get_pixel(40, 30)[0] == 255 && both.get_pixel(40, 10)[0] == 0);
+        // the padded image itself: black padding, the frame in the middle
+        let grey = GrayF32::from_pixel(128, 96, image::Luma([200.0]));
+        let img = &square_images(&grey, &[64], SquareFraming::Pad).unwrap()[0];
+        assert_eq!((img.get_pixel(5, 7)[0], img.get_pixel(5, 8)[0], img.get_pixel(5, 56)[0]), (0, 200, 0));
     }
 
     #[test]
@@ -263,11 +349,18 @@ mod tests {
         std::fs::write(&bad, b"not a png").unwrap();
         let colour = d.path().join("3.png");
         image::RgbImage::new(8, 6).save(&colour).unwrap();
-        let err = load_base_images(&[good.clone(), bad, colour], ImageKind::BayerRggb, &[4], None)
-            .unwrap_err()
-            .to_string();
+        let err = load_base_images(
+            &[good.clone(), bad, colour],
+            ImageKind::BayerRggb,
+            &[4],
+            None,
+            SquareFraming::Crop,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("2 of 3") && err.contains("2.png") && err.contains("3.png"), "{err}");
-        let ok = load_base_images(&[good], ImageKind::BayerRggb, &[4, 2], Some([8, 6])).unwrap();
+        let ok = load_base_images(&[good], ImageKind::BayerRggb, &[4, 2], Some([8, 6]), SquareFraming::Crop)
+            .unwrap();
         assert_eq!(ok[0].images[0].dimensions(), (4, 4));
         assert_eq!(ok[0].images[1].dimensions(), (2, 2));
         assert_eq!(ok[0].images[1][(0, 0)][0], 100);

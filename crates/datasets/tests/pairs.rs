@@ -25,7 +25,7 @@ fn test_pairs() -> &'static Vec<TestPair> {
         let mut bank = WarpBank::sample(5, 3, &Default::default()).unwrap();
         bank.warps[0] = WarpParams::IDENTITY;
         let plans = pairs::plan(bases.len(), &bank, 21).unwrap();
-        pairs::make_pairs(&bases, &SIDES, &folder.camera, &plans).unwrap()
+        pairs::make_pairs(&bases, &SIDES, &folder.camera, folder.framing, &plans).unwrap()
     })
 }
 

@@ -100,10 +100,45 @@ impl FisheyeCamera {
     /// Centre-crop to a square (offset `floor((W − H)/2)` along the longer side, `docs/conventions.md` §8), then resize
     /// to `side × side`.
     pub fn square_resized(&self, side: u32) -> Result<Self> {
-        let [w, h] = self.size;
-        let s = w.min(h);
-        let off = [(w - s) / 2, (h - s) / 2];
-        self.cropped(off, [s, s])?.resized([side, side])
+        self.square_framed(side, SquareFraming::Crop)
+    }
+
+    /// The camera of the square `framing` makes of this camera's frame, resized to `side × side`.
+    pub fn square_framed(&self, side: u32, framing: SquareFraming) -> Result<Self> {
+        let ([x0, y0], s) = framing.square(self.size);
+        let pp = [self.principal_point[0] - x0 as f64, self.principal_point[1] - y0 as f64];
+        FisheyeCamera::new(self.coeffs(), pp, self.aspect_ratio, [s, s])?.resized([side, side])
+    }
+}
+
+/// How a `W × H` frame becomes the square image every detector, warp and metric works on
+/// (`docs/conventions.md` §8).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SquareFraming {
+    /// The centred `min(W, H)` square (offset `floor((W − H)/2)` along the longer side): the
+    /// paper's protocol; the ends of the longer side are lost.
+    #[default]
+    Crop,
+    /// The whole frame, centred in a `max(W, H)` square whose padding is black (and where
+    /// keypoints are never kept): nothing is lost.
+    Pad,
+}
+
+impl SquareFraming {
+    /// The square's top-left corner in frame pixels (negative where it is padding) and its side.
+    pub fn square(self, size: [u32; 2]) -> ([i64; 2], u32) {
+        let [w, h] = size;
+        match self {
+            SquareFraming::Crop => {
+                let s = w.min(h);
+                ([((w - s) / 2) as i64, ((h - s) / 2) as i64], s)
+            }
+            SquareFraming::Pad => {
+                let s = w.max(h);
+                ([-(((s - w) / 2) as i64), -(((s - h) / 2) as i64)], s)
+            }
+        }
     }
 }
 

@@ -169,3 +169,33 @@ fn bulk_operations_match_single_point_ones() {
     assert!(frac > 0.9 && frac < 1.0, "{frac}");
     assert_eq!(common::woodscape_like().valid_pixel_fraction(), 1.0);
 }
+
+/// `SquareFraming`: a point projects to the same frame pixel, moved by the square's corner and
+/// scaled (`docs/conventions.md` §1 and §8), whether the square crops the frame or pads it.
+#[test]
+fn square_framing_moves_and_scales_projections() {
+    use fisheye_camera::SquareFraming;
+    let cam = common::woodscape_like();
+    let [w, h] = cam.size();
+    assert_eq!(SquareFraming::Crop.square([1280, 966]), ([157, 0], 966));
+    assert_eq!(SquareFraming::Pad.square([1280, 966]), ([0, -157], 1280));
+    assert_eq!(SquareFraming::Pad.square([5, 8]), ([-1, 0], 8));
+    assert_eq!(cam.square_framed(256, SquareFraming::Crop).unwrap(), cam.square_resized(256).unwrap());
+    for framing in [SquareFraming::Crop, SquareFraming::Pad] {
+        let ([x0, y0], side) = framing.square([w, h]);
+        let sq = cam.square_framed(512, framing).unwrap();
+        assert_eq!(sq.size(), [512, 512]);
+        let s = 512.0 / side as f64;
+        for p in random_points(2000, 5) {
+            let (Some(a), Some(b)) = (cam.project(p), sq.project(p)) else { continue };
+            let want = [(a[0] - x0 as f64 + 0.5) * s - 0.5, (a[1] - y0 as f64 + 0.5) * s - 0.5];
+            assert!((want[0] - b[0]).abs() < 1e-9 && (want[1] - b[1]).abs() < 1e-9, "{framing:?} {p:?}");
+        }
+    }
+    // padding keeps the whole frame: its corners stay inside the square
+    let pad = cam.square_framed(1280, SquareFraming::Pad).unwrap();
+    let corner =
+        cam.unproject([0.0, 0.0]).or_else(|| cam.unproject([w as f64 / 4.0, h as f64 / 4.0])).unwrap();
+    let q = pad.project(corner).unwrap();
+    assert!(q[1] >= 157.0 - 1e-9, "{q:?}");
+}

@@ -6,6 +6,7 @@ use crate::progress::Bars;
 use anyhow::{ensure, Result};
 use clap::{Args, ValueEnum};
 use datasets::robotcar::{list_keyed_images, ImageKind};
+use fisheye_camera::SquareFraming;
 use pipeline::adapt::{adapt_images, AdaptJob, Shard};
 use std::path::PathBuf;
 use training::pipeline::AdaptStageConfig;
@@ -28,6 +29,30 @@ pub struct FolderOptions {
     /// the black frame around the image circle): labels are kept only where it allows them.
     #[arg(long)]
     pub mask: Option<PathBuf>,
+    /// How frames become the square images the networks see: `square` centre-crops (the paper: the
+    /// ends of the longer side are lost), `none` keeps the whole frame, padded to a square with
+    /// black where no keypoint is ever kept.
+    #[arg(long, value_enum, default_value_t = Crop::Square)]
+    pub crop: Crop,
+}
+
+/// `--crop`: how a frame becomes a square.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum Crop {
+    /// The centred square (offset ⌊(W − H)/2⌋ along the longer side).
+    #[default]
+    Square,
+    /// No crop: the whole frame in a padded square.
+    None,
+}
+
+impl Crop {
+    pub fn framing(self) -> SquareFraming {
+        match self {
+            Crop::Square => SquareFraming::Crop,
+            Crop::None => SquareFraming::Pad,
+        }
+    }
 }
 
 impl FolderOptions {
@@ -123,6 +148,7 @@ pub fn run_adapt(args: AdaptArgs) -> Result<()> {
         kind: args.folder.kind(),
         camera: args.folder.camera,
         mask: args.folder.mask,
+        framing: args.folder.crop.framing(),
         out: args.out,
         mode: args.mode.warp_mode(),
         size: args.size,

@@ -1,6 +1,7 @@
 //! `bench-hpatches` and `eval-robotcar`: flags → the `benchmarks` library's protocol, methods and
 //! data; the report is written and printed here.
 
+use crate::adapt_cmd::Crop;
 use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use crate::size::parse_wxh_16;
@@ -132,8 +133,8 @@ pub struct EvalRobotcarArgs {
     /// (our JSON or a WoodScape calibration JSON).
     #[arg(long)]
     pub camera: Option<String>,
-    /// Any folder of fisheye images (jpg/png) taken with --camera FILE; images are centre-cropped to a
-    /// square and resized, the camera with them.
+    /// Any folder of fisheye images (jpg/png) taken with --camera FILE; images are made square
+    /// (--crop) and resized, the camera with them.
     #[arg(long, conflicts_with = "robotcar")]
     pub images: Option<PathBuf>,
     /// Number of base test images, sampled evenly (all images when fewer).
@@ -152,6 +153,10 @@ pub struct EvalRobotcarArgs {
     /// every method keeps its top k among the points it allows, in both images of each pair.
     #[arg(long)]
     pub mask: Option<PathBuf>,
+    /// How frames become the pairs' squares: `square` centre-crops (the paper), `none` keeps the
+    /// whole frame, padded to a square; the padding is masked like --mask.
+    #[arg(long, value_enum, default_value_t = Crop::Square)]
+    pub crop: Crop,
     /// Square side for repeatability (the paper: 256).
     #[arg(long, default_value_t = 256, value_parser = crate::size::parse_square)]
     pub rep_side: u32,
@@ -200,6 +205,7 @@ impl EvalRobotcarArgs {
             train_bank: self.train_bank.clone(),
             export_pairs: self.export_pairs.clone(),
             mask: self.mask.clone(),
+            framing: self.crop.framing(),
         })
     }
 }

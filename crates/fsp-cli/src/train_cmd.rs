@@ -122,6 +122,7 @@ impl TrainArgs {
                 every: self.folder.every,
                 camera: self.folder.camera,
                 mask: self.folder.mask,
+                framing: self.folder.crop.framing(),
             },
             out: self.out,
             resume: self.resume,

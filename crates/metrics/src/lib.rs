@@ -31,6 +31,7 @@ pub use bootstrap::{paired_difference, DifferenceInterval};
 pub use homography_accuracy::{corners, homography_accuracy, homography_accuracy_rate, HomographyPair};
 pub use matching_score::{inlier_rmse, matching_score, mean_matching_score, rmse, MatchingPair};
 pub use ransac::{find_homography, HomographyEstimate, RansacParams};
+pub use region::WithinMask;
 pub use repeatability::{mean_repeatability, repeatability, RepeatabilityPair};
 
 /// Default correctness / repeatability distance ε, pixels (`docs/conventions.md` §6).

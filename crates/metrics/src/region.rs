@@ -1,7 +1,39 @@
 //! Which detections two images share under a known mapping, and top-k by score (`docs/conventions.md` §6).
 
-use keypoints::Detections;
+use keypoints::{Detections, KeypointMask};
+use std::sync::Arc;
 use warp_lut::ImageMapping;
+
+/// A mapping between two images of one camera frame restricted to where a keypoint mask allows
+/// points in both: undefined from a masked pixel and onto one. With it, a point whose counterpart
+/// would lie on the ego-vehicle, the vignette or a padded frame's padding is not in the shared view —
+/// no detector could have found that counterpart.
+pub struct WithinMask {
+    pub mapping: Box<dyn ImageMapping>,
+    /// The mask of both images (their size).
+    pub mask: Arc<KeypointMask>,
+}
+
+impl WithinMask {
+    fn allows(&self, p: [f64; 2]) -> bool {
+        self.mask.allows([p[0] as f32, p[1] as f32])
+    }
+}
+
+impl ImageMapping for WithinMask {
+    fn forward(&self, a: [f64; 2]) -> Option<[f64; 2]> {
+        self.mapping.forward(a).filter(|&b| self.allows(a) && self.allows(b))
+    }
+    fn inverse(&self, b: [f64; 2]) -> Option<[f64; 2]> {
+        self.mapping.inverse(b).filter(|&a| self.allows(a) && self.allows(b))
+    }
+    fn size_a(&self) -> [u32; 2] {
+        self.mapping.size_a()
+    }
+    fn size_b(&self) -> [u32; 2] {
+        self.mapping.size_b()
+    }
+}
 
 /// Whether pixel `p` lies inside a `[width, height]` image: `[−0.5, W−0.5) × [−0.5, H−0.5)` (`docs/conventions.md` §1).
 pub fn inside(p: [f64; 2], size: [u32; 2]) -> bool {
@@ -32,6 +64,36 @@ fn shared(det: &Detections, k: usize, map: impl Fn([f64; 2]) -> Option<[f64; 2]>
     let mapped: Vec<Option<[f64; 2]>> = det.points.iter().map(|p| map([p[0] as f64, p[1] as f64])).collect();
     let valid = (0..det.len()).filter(|&i| mapped[i].is_some() && !det.scores[i].is_nan()).collect();
     top_k(valid, &det.scores, k).into_iter().map(|i| (i, mapped[i].unwrap())).collect()
+}
+
+#[cfg(test)]
+mod mask_tests {
+    use super::*;
+
+    #[test]
+    fn a_masked_mapping_leaves_the_masked_pixels_out_of_the_shared_view() {
+        // a shift by 10 px to the right between 40×40 images whose right quarter is masked out
+        let shift = warp_lut::Homography::new(
+            [[1.0, 0.0, 10.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            [40, 40],
+            [40, 40],
+        )
+        .unwrap();
+        let mask = image::GrayImage::from_fn(40, 40, |x, _| image::Luma([if x >= 30 { 0 } else { 255 }]));
+        let m = WithinMask { mapping: Box::new(shift), mask: Arc::new(KeypointMask::new(mask)) };
+        assert_eq!(m.forward([5.0, 5.0]), Some([15.0, 5.0]));
+        assert_eq!(m.forward([25.0, 5.0]), None, "lands on the masked quarter of B");
+        let back = m.inverse([15.0, 5.0]).unwrap();
+        assert!((back[0] - 5.0).abs() < 1e-9 && (back[1] - 5.0).abs() < 1e-9, "{back:?}");
+        assert_eq!(m.inverse([35.0, 5.0]), None, "starts on the masked quarter");
+        let det = Detections {
+            points: vec![[5.0, 5.0], [25.0, 5.0], [12.0, 9.0]],
+            scores: vec![1.0, 0.9, 0.8],
+            descriptors: None,
+        };
+        let shared: Vec<usize> = shared_in_a(&det, &m, 10).into_iter().map(|s| s.0).collect();
+        assert_eq!(shared, [0, 2]);
+    }
 }
 
 /// `p` as `f64` pixels.

@@ -25,6 +25,7 @@ fn main() -> anyhow::Result<()> {
         camera: None,
         out: dir.path().join("labels"),
         mask: None,
+        framing: Default::default(),
         mode: WarpMode::Homographic,
         size: 64,
         bank: None,

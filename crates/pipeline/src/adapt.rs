@@ -6,7 +6,7 @@ use adaptation::{adapt, AdaptationConfig, LutMapSource, MapSource, OwnedMapSourc
 use anyhow::{ensure, Context, Result};
 use benchmarks::Progress;
 use datasets::robotcar::{read_grey, square_images, ImageKind};
-use fisheye_camera::FisheyeCamera;
+use fisheye_camera::{FisheyeCamera, SquareFraming};
 use keypoints::feature_file::{feature_path, is_complete, write_labels};
 use keypoints::KeypointMask;
 use rand::SeedableRng;
@@ -57,8 +57,11 @@ pub struct AdaptJob {
     /// Keypoint mask of the full-size frames (0 = no keypoints: ego-vehicle, vignette); labels are
     /// kept only where it allows them, at the label size (`datasets::robotcar::square_mask`).
     pub mask: Option<PathBuf>,
+    /// How the frames become squares: centre-cropped (the paper), or padded (nothing lost; no
+    /// labels on the padding).
+    pub framing: SquareFraming,
     pub mode: WarpMode,
-    /// Side of the square the images are centre-cropped and resized to (a multiple of 8).
+    /// Side of the square the images are framed and resized to (a multiple of 8).
     pub size: u32,
     /// Fisheye mode: the training warp bank (JSON); `None`: 2000 warps drawn from the seed.
     pub bank: Option<PathBuf>,
@@ -83,10 +86,11 @@ pub struct AdaptTiming {
     pub forward_s: f64,
 }
 
-/// The training bank and its LUT file at `size` for `camera` (built once into the cache, or taken
-/// from `luts`).
+/// The training bank and its LUT file at `size` for `camera` framed by `framing` (built once into
+/// the cache, or taken from `luts`).
 pub fn fisheye_luts(
     camera: &FisheyeCamera,
+    framing: SquareFraming,
     bank: Option<&Path>,
     luts: Option<&Path>,
     size: u32,
@@ -97,7 +101,7 @@ pub fn fisheye_luts(
         Some(p) => WarpBank::load(p)?,
         None => WarpBank::sample(seed, 2000, &WarpSampling::default())?,
     };
-    let cam = camera.square_resized(size)?;
+    let cam = camera.square_framed(size, framing)?;
     let path = match luts {
         Some(dir) => lut::lut_path(dir, "train", [size, size]),
         None => {
@@ -172,23 +176,50 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         WarpMode::Fisheye => {
             let cam_path = job.camera.as_ref().context("--mode fisheye needs --camera")?;
             let camera = fisheye_camera::io::load_camera(cam_path)?;
-            Some(fisheye_luts(&camera, job.bank.as_deref(), job.luts.as_deref(), job.size, p.seed, progress)?)
+            Some(fisheye_luts(
+                &camera,
+                job.framing,
+                job.bank.as_deref(),
+                job.luts.as_deref(),
+                job.size,
+                p.seed,
+                progress,
+            )?)
         }
         WarpMode::Homographic => None,
     };
-    // the mask as given (for the size check of each frame) and at the label size
-    let mask = match &job.mask {
-        None => None,
-        Some(path) => {
-            let full = datasets::image_file::open(path)
-                .with_context(|| format!("reading the keypoint mask {}", path.display()))?
-                .to_luma8();
+    // the frame size every image must have (the mask's, or the first image's when padding), and
+    // the mask at the label size (the user's, and the padding)
+    let mask = match (&job.mask, job.framing) {
+        (None, SquareFraming::Crop) => None,
+        (user, framing) => {
+            let full = match user {
+                Some(path) => Some(
+                    datasets::image_file::open(path)
+                        .with_context(|| format!("reading the keypoint mask {}", path.display()))?
+                        .to_luma8(),
+                ),
+                None => None,
+            };
+            let frame = match (&full, images.first()) {
+                (Some(m), _) => [m.width(), m.height()],
+                (None, Some(first)) => {
+                    let g = read_grey(first, kind)?;
+                    [g.width(), g.height()]
+                }
+                (None, None) => [job.size, job.size],
+            };
+            let what = match user {
+                Some(path) => format!("keypoint mask {}", path.display()),
+                None => "padded frames: the first image".to_string(),
+            };
             if let Some(first) = images.first() {
                 let grey = read_grey(first, kind)?;
-                check_mask_size(path, [full.width(), full.height()], first, [grey.width(), grey.height()])?;
+                check_frame_size(&what, frame, first, [grey.width(), grey.height()])?;
             }
-            let small = KeypointMask::new(datasets::robotcar::square_mask(&full, job.size)?);
-            Some((path, [full.width(), full.height()], small))
+            let small = datasets::robotcar::square_mask(full.as_ref(), frame, framing, job.size)?
+                .expect("a mask or padding");
+            Some((what, frame, KeypointMask::new(small)))
         }
     };
     std::fs::create_dir_all(&job.out).with_context(|| format!("creating {}", job.out.display()))?;
@@ -210,6 +241,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         "nms": p.nms,
         "seed": p.seed,
         "mask": job.mask,
+        "framing": job.framing,
         "homography": (job.mode == WarpMode::Homographic).then_some(&p.homography),
         "device": format!("{:?}", compute.device).to_lowercase(),
         "precision": compute.precision,
@@ -230,10 +262,10 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
     // the current one is adapted, so only the network's passes remain on the critical path.
     let prepare = |i: usize, path: &PathBuf| -> Result<Prepared> {
         let grey = read_grey(path, kind)?;
-        if let Some((mask_path, size, _)) = &mask {
-            check_mask_size(mask_path, *size, path, [grey.width(), grey.height()])?;
+        if let Some((what, size, _)) = &mask {
+            check_frame_size(what, *size, path, [grey.width(), grey.height()])?;
         }
-        let img = &square_images(&grey, &[job.size])?[0];
+        let img = &square_images(&grey, &[job.size], job.framing)?[0];
         let img = GrayF32::from_raw(
             img.width(),
             img.height(),
@@ -310,12 +342,12 @@ fn homographies(
     Ok(source)
 }
 
-/// A keypoint mask is drawn on the full frame: it must have the image's size.
-fn check_mask_size(mask: &Path, mask_size: [u32; 2], image: &Path, size: [u32; 2]) -> Result<()> {
+/// A keypoint mask is drawn on the full frame, and padding is the same for every frame: each image
+/// must have the frame size of `what` (the mask, or the first image).
+fn check_frame_size(what: &str, mask_size: [u32; 2], image: &Path, size: [u32; 2]) -> Result<()> {
     ensure!(
         mask_size == size,
-        "keypoint mask {} is {}×{}, the image {} is {}×{}",
-        mask.display(),
+        "{what} is {}×{}, the image {} is {}×{}",
         mask_size[0],
         mask_size[1],
         image.display(),
@@ -352,6 +384,7 @@ mod tests {
             .save(&mask)
             .unwrap();
         let job = |mask: Option<PathBuf>, out: &str| AdaptJob {
+            framing: if out.starts_with("pad") { SquareFraming::Pad } else { SquareFraming::Crop },
             weights: concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/magicpoint/magicpoint.safetensors")
                 .into(),
             images: vec![image.clone()],
@@ -382,6 +415,27 @@ mod tests {
         );
         let upper = plain.points.iter().filter(|p| p[1].round() < 32.0).count();
         assert_eq!(masked.len(), upper, "the upper half keeps every label it had");
+        // --crop none: the 96×80 frame padded to 96² (8 black rows above and below), at 64²: the frame
+        // covers rows 5.33..58.67, labels lie 4 px inside it, and the mask still applies (row 40 of
+        // the frame is row 32 of the labels again)
+        adapt_images(&job(None, "pad"), &benchmarks::Quiet).unwrap();
+        adapt_images(&job(Some(mask.clone()), "pad-masked"), &benchmarks::Quiet).unwrap();
+        let (pad, pad_masked) = (labels("pad"), labels("pad-masked"));
+        assert!(
+            !pad.is_empty() && pad.points.iter().all(|p| (9.0..55.0).contains(&p[1].round())),
+            "{:?}",
+            pad.points
+        );
+        assert!(pad.points.iter().any(|p| p[1] > 45.0), "labels reach the lower part of the frame");
+        assert!(
+            !pad_masked.is_empty() && pad_masked.points.iter().all(|p| p[1].round() < 32.0),
+            "{:?}",
+            pad_masked.points
+        );
+        let record: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("pad").join(ADAPTATION_RECORD)).unwrap())
+                .unwrap();
+        assert_eq!(record["framing"], "pad");
         let small = dir.path().join("small.png");
         image::GrayImage::new(40, 40).save(&small).unwrap();
         let e = format!("{:#}", adapt_images(&job(Some(small), "bad"), &benchmarks::Quiet).unwrap_err());

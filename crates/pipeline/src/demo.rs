@@ -135,6 +135,7 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
         train_bank: Some(out.join("fisheye").join("train_bank.json")),
         export_pairs: None,
         mask: None,
+        framing: Default::default(),
     };
     let data = RobotcarData::open(&inputs, &protocol)?;
     let methods = Methods::parse(&specs, cfg.compute)?;

@@ -15,7 +15,7 @@ use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
 use datasets::robotcar::{even_sample, list_keyed_images, load_base_images, ImageKind};
 use datasets::{fisheye_set, samples};
-use fisheye_camera::FisheyeCamera;
+use fisheye_camera::{FisheyeCamera, SquareFraming};
 use serde::Serialize;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -83,6 +83,8 @@ pub struct ImageFolder {
     pub camera: Option<PathBuf>,
     /// Keypoint mask of the full-size images: no training label where it is 0.
     pub mask: Option<PathBuf>,
+    /// How the frames become the training squares (centre crop, or padding without labels).
+    pub framing: SquareFraming,
 }
 
 /// One `train` run.
@@ -185,8 +187,16 @@ fn data(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainData> {
     let held_out: Vec<PathBuf> =
         validation.unwrap_or_else(|| all.iter().filter(|p| !selected.contains(p)).cloned().collect());
     // every training image is checked before anything trains
-    let train = screen_images(&selected, kind, cfg.superpoint.size, req.skip_bad)?;
+    let train = screen_images(&selected, kind, f.framing, cfg.superpoint.size, req.skip_bad)?;
     Ok(TrainData { train, held_out, folder, kind, camera, sample })
+}
+
+/// The `--crop` value of a recorded framing (`crop` → `square`, `pad` → `none`).
+fn crop_flag(framing: &str) -> &str {
+    match framing {
+        "pad" => "none",
+        _ => "square",
+    }
 }
 
 impl Run<'_> {
@@ -209,6 +219,18 @@ impl Run<'_> {
                     &old == cfg,
                     "{}: the configuration differs from the run's; use a new --out",
                     out.display()
+                );
+            }
+            // the labels and the trained squares depend on the framing: it may not change either
+            if let Ok(text) = std::fs::read_to_string(out.join("run.json")) {
+                let old: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+                let was = old["data"]["framing"].as_str().unwrap_or("crop").to_string();
+                let now = serde_json::to_value(req.folder.framing)?;
+                ensure!(
+                    now.as_str() == Some(was.as_str()),
+                    "{}: the run framed its images with --crop {}; resume it with the same",
+                    out.display(),
+                    crop_flag(&was)
                 );
             }
         } else if cfg_path.exists() {
@@ -239,6 +261,7 @@ impl Run<'_> {
                 "images": data.folder,
                 "sample_data": data.sample,
                 "bayer": data.kind == ImageKind::BayerRggb,
+                "framing": req.folder.framing,
                 "every": req.folder.every,
                 "training_images": data.train.len(),
                 "held_out_images": data.held_out.len(),
@@ -293,6 +316,7 @@ impl Run<'_> {
             camera: data.camera.as_ref().map(|c| c.0.clone()),
             out: labels.to_path_buf(),
             mask: self.req.folder.mask.clone(),
+            framing: self.req.folder.framing,
             mode: self.cfg.superpoint.mode,
             size: self.cfg.superpoint.size,
             bank: bank.map(Path::to_path_buf),
@@ -338,9 +362,10 @@ impl Run<'_> {
         if resume && !self.req.resume {
             bail!("{} holds an interrupted SuperPoint run; pass --resume to continue it", dir.display());
         }
-        let images = load_training_set(&data.train, data.kind, sp.size, labels)?;
+        let framing = self.req.folder.framing;
+        let images = load_training_set(&data.train, data.kind, framing, sp.size, labels)?;
         let camera = match &data.camera {
-            Some((_, c)) => Some(c.square_resized(sp.size)?),
+            Some((_, c)) => Some(c.square_framed(sp.size, framing)?),
             None => None,
         };
         // validation pairs are fisheye pairs: they need the camera (any mode)
@@ -352,13 +377,27 @@ impl Run<'_> {
                         .note("validation: no held-out images (--every 1); validating on training images");
                 }
                 let paths = even_sample(pool, sp.validation.images);
-                let bases =
-                    load_base_images(&paths, data.kind, &[sp.size], Some(fisheye_camera::Camera::size(cam)))?;
+                let frame = fisheye_camera::Camera::size(cam);
+                let bases = load_base_images(&paths, data.kind, &[sp.size], Some(frame), framing)?;
+                let user_mask = match &self.req.folder.mask {
+                    Some(path) => Some(datasets::image_file::open_mask(path, frame)?),
+                    None => None,
+                };
+                let mask = datasets::robotcar::square_mask(user_mask.as_ref(), frame, framing, sp.size)?;
                 let bank = match sp.mode {
                     WarpMode::Fisheye => Some(training_bank(sp.bank_seed, sp.bank_warps, &sp.sampling)?),
                     WarpMode::Homographic => None,
                 };
-                Some(Validator::new(&bases, cam, sp.size, &sp.sampling, bank.as_ref(), &sp.validation)?)
+                Some(Validator::new(
+                    &bases,
+                    cam,
+                    framing,
+                    mask,
+                    sp.size,
+                    &sp.sampling,
+                    bank.as_ref(),
+                    &sp.validation,
+                )?)
             }
             _ => None,
         };

@@ -4,9 +4,12 @@
 //! semantics (non-integer factors included), rounding to 8 bits with `floor(v + 0.5)`.
 //!
 //! The camera follows the image with `FisheyeCamera::square_resized(side)` (same crop offset).
+//! [`square_frame`] also pads a frame to a square instead (`SquareFraming::Pad`), with
+//! `FisheyeCamera::square_framed` for its camera.
 
 use crate::GrayF32;
 use anyhow::{ensure, Result};
+use fisheye_camera::SquareFraming;
 use image::{DynamicImage, GrayImage, ImageBuffer, Luma, Pixel};
 
 /// Grey levels in `0..=255` as `f32`: 8-bit grey is taken as is, colour is
@@ -37,16 +40,32 @@ pub fn grey_f32(img: &DynamicImage) -> GrayF32 {
 /// Offset `[x0, y0]` and side of the centred square crop of a `[W, H]` image:
 /// `floor((W − H)/2)` along the longer side, 0 along the shorter.
 pub fn centre_crop_square_offset(size: [u32; 2]) -> ([u32; 2], u32) {
-    let side = size[0].min(size[1]);
-    ([(size[0] - side) / 2, (size[1] - side) / 2], side)
+    let ([x0, y0], side) = SquareFraming::Crop.square(size);
+    ([x0 as u32, y0 as u32], side)
 }
 
 /// The centred square crop of any image ([`centre_crop_square_offset`]).
 pub fn centre_crop_square<P: Pixel + 'static>(
     img: &ImageBuffer<P, Vec<P::Subpixel>>,
 ) -> ImageBuffer<P, Vec<P::Subpixel>> {
-    let ([x0, y0], side) = centre_crop_square_offset([img.width(), img.height()]);
-    image::imageops::crop_imm(img, x0, y0, side, side).to_image()
+    square_frame(img, SquareFraming::Crop)
+}
+
+/// The square `framing` makes of `img` ([`SquareFraming::square`]): its centred crop, or the whole
+/// image centred on a square of zero (black) padding.
+pub fn square_frame<P: Pixel + 'static>(
+    img: &ImageBuffer<P, Vec<P::Subpixel>>,
+    framing: SquareFraming,
+) -> ImageBuffer<P, Vec<P::Subpixel>> {
+    let ([x0, y0], side) = framing.square([img.width(), img.height()]);
+    match framing {
+        SquareFraming::Crop => image::imageops::crop_imm(img, x0 as u32, y0 as u32, side, side).to_image(),
+        SquareFraming::Pad => {
+            let mut out = ImageBuffer::new(side, side);
+            image::imageops::replace(&mut out, img, -x0, -y0);
+            out
+        }
+    }
 }
 
 /// One axis of OpenCV's `INTER_AREA` decimation table: for each destination index, the source
@@ -137,6 +156,14 @@ mod tests {
         assert_eq!(centre_crop_square_offset([5, 8]), ([0, 1], 5));
         let img = GrayImage::from_fn(5, 2, |x, _| Luma([x as u8]));
         assert_eq!(centre_crop_square(&img).as_raw(), &[1, 2, 1, 2]);
+        // padding: the whole image in the middle of a black square, floor((H − W)/2) to its left
+        let tall = GrayImage::from_raw(2, 5, (1..=10).collect()).unwrap();
+        let sq = square_frame(&tall, SquareFraming::Pad);
+        assert_eq!(sq.dimensions(), (5, 5));
+        assert_eq!(sq.get_pixel(1, 0)[0], 1);
+        assert_eq!(sq.get_pixel(2, 4)[0], 10);
+        assert!((0..5)
+            .all(|y| sq.get_pixel(0, y)[0] == 0 && sq.get_pixel(3, y)[0] == 0 && sq.get_pixel(4, y)[0] == 0));
     }
 
     /// 3×3 → 2×2 by hand: per axis, out0 = (2·v0 + v1)/3, out1 = (v1 + 2·v2)/3.

@@ -1,10 +1,11 @@
 //! The training images of the SuperPoint stage with their pseudo ground truth: every image is read,
-//! demosaiced when raw Bayer, centre-cropped and resized to the training side exactly as `adapt`
-//! labelled it (`docs/conventions.md` §8 preprocessing), and paired with its label file `<stem>.npz` (keypoints in
+//! demosaiced when raw Bayer, made square (centre-cropped, or padded) and resized to the training side
+//! exactly as `adapt` labelled it (`docs/conventions.md` §8 preprocessing), and paired with its label file `<stem>.npz` (keypoints in
 //! pixels of that square image). Every image is checked before any training starts.
 
 use anyhow::{bail, Context, Result};
 use datasets::robotcar::{read_grey, square_images, ImageKind};
+use fisheye_camera::SquareFraming;
 use image::GrayImage;
 use keypoints::feature_file::feature_path;
 use std::path::{Path, PathBuf};
@@ -28,26 +29,35 @@ pub struct BadImage {
 }
 
 /// Read and preprocess one image to `side × side` 8-bit grey (the label files' pixel grid).
-pub fn load_square(path: &Path, kind: ImageKind, side: u32) -> Result<GrayImage> {
+pub fn load_square(path: &Path, kind: ImageKind, framing: SquareFraming, side: u32) -> Result<GrayImage> {
     let grey = read_grey(path, kind)?;
-    let img = square_images(&grey, &[side]).with_context(|| format!("resizing {}", path.display()))?;
+    let img =
+        square_images(&grey, &[side], framing).with_context(|| format!("resizing {}", path.display()))?;
     Ok(img.into_iter().next().expect("one side requested"))
 }
 
 /// Check every image (readable, decodable, large enough for `side`). Returns the bad ones.
-pub fn check_images(paths: &[PathBuf], kind: ImageKind, side: u32) -> Vec<BadImage> {
+pub fn check_images(paths: &[PathBuf], kind: ImageKind, framing: SquareFraming, side: u32) -> Vec<BadImage> {
     use rayon::prelude::*;
     paths
         .par_iter()
         .filter_map(|p| {
-            load_square(p, kind, side).err().map(|e| BadImage { path: p.clone(), reason: format!("{e:#}") })
+            load_square(p, kind, framing, side)
+                .err()
+                .map(|e| BadImage { path: p.clone(), reason: format!("{e:#}") })
         })
         .collect()
 }
 
 /// Drop the bad images when `skip_bad`, else fail with one error naming every bad image.
-pub fn screen_images(paths: &[PathBuf], kind: ImageKind, side: u32, skip_bad: bool) -> Result<Vec<PathBuf>> {
-    let bad = check_images(paths, kind, side);
+pub fn screen_images(
+    paths: &[PathBuf],
+    kind: ImageKind,
+    framing: SquareFraming,
+    side: u32,
+    skip_bad: bool,
+) -> Result<Vec<PathBuf>> {
+    let bad = check_images(paths, kind, framing, side);
     if bad.is_empty() {
         return Ok(paths.to_vec());
     }
@@ -73,6 +83,7 @@ pub fn screen_images(paths: &[PathBuf], kind: ImageKind, side: u32, skip_bad: bo
 pub fn load_training_set(
     paths: &[PathBuf],
     kind: ImageKind,
+    framing: SquareFraming,
     side: u32,
     labels: &Path,
 ) -> Result<Vec<TrainImage>> {
@@ -81,7 +92,7 @@ pub fn load_training_set(
         .par_iter()
         .map(|p| {
             let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-            let image = load_square(p, kind, side)?;
+            let image = load_square(p, kind, framing, side)?;
             let label = feature_path(labels, p)?;
             // reading refuses non-finite keypoints, keypoints outside the image and labels of another size
             let det = keypoints::feature_file::read_labels(&label, [side, side])
@@ -106,11 +117,20 @@ mod tests {
         let tiny = d.path().join("3.png");
         GrayImage::new(8, 8).save(&tiny).unwrap();
         let all = vec![good.clone(), truncated.clone(), tiny.clone()];
-        let err = format!("{:#}", screen_images(&all, ImageKind::Plain, 32, false).unwrap_err());
+        let err = format!(
+            "{:#}",
+            screen_images(&all, ImageKind::Plain, SquareFraming::Crop, 32, false).unwrap_err()
+        );
         assert!(err.contains("2.png") && err.contains("3.png") && !err.contains("1.png:"), "{err}");
-        assert_eq!(screen_images(&all, ImageKind::Plain, 32, true).unwrap(), vec![good.clone()]);
+        assert_eq!(
+            screen_images(&all, ImageKind::Plain, SquareFraming::Crop, 32, true).unwrap(),
+            vec![good.clone()]
+        );
         // labels: missing label file is an error naming it
-        let err = format!("{:#}", load_training_set(&[good], ImageKind::Plain, 32, d.path()).unwrap_err());
+        let err = format!(
+            "{:#}",
+            load_training_set(&[good], ImageKind::Plain, SquareFraming::Crop, 32, d.path()).unwrap_err()
+        );
         assert!(err.contains("1.npz"), "{err}");
     }
 }

@@ -7,9 +7,11 @@ use anyhow::{Context, Result};
 use datasets::pairs::{make_pairs, plan, TestPair};
 use datasets::robotcar::BaseImage;
 use datasets::Subset;
-use fisheye_camera::FisheyeCamera;
-use keypoints::Detector;
+use fisheye_camera::{FisheyeCamera, SquareFraming};
+use image::GrayImage;
+use keypoints::{Detector, KeypointMask};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use superpoint_net::{InferenceNet, SuperPointDetector, SuperPointNet};
 use warp_lut::{derive_seed, WarpBank, WarpSampling};
 
@@ -26,15 +28,21 @@ pub struct ValidationScores {
 /// The held-out pairs and the protocol.
 pub struct Validator {
     pairs: Vec<TestPair>,
+    mask: Option<Arc<KeypointMask>>,
     cfg: ValidationConfig,
 }
 
 impl Validator {
-    /// Pairs of the `side`-square `bases` (camera of the full-size images), warps from a bank of
-    /// `bases.len()` warps drawn from `cfg.seed`, checked disjoint from `train_bank`.
+    /// Pairs of the `side`-square `bases` (camera of the full-size images, made square by
+    /// `framing`), warps from a bank of `bases.len()` warps drawn from `cfg.seed`, checked disjoint
+    /// from `train_bank`. Keypoints are kept, and counted as shared, only where `mask` (the frame's
+    /// mask at `side`, `datasets::robotcar::square_mask`) allows them.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         bases: &[BaseImage],
         camera: &FisheyeCamera,
+        framing: SquareFraming,
+        mask: Option<GrayImage>,
         side: u32,
         sampling: &WarpSampling,
         train_bank: Option<&WarpBank>,
@@ -45,8 +53,9 @@ impl Validator {
             bank.ensure_disjoint(train).context("validation warps overlap the training bank")?;
         }
         let plans = plan(bases.len(), &bank, cfg.seed)?;
-        let pairs = make_pairs(bases, &[side], camera, &plans)?;
-        Ok(Validator { pairs, cfg: cfg.clone() })
+        let pairs = make_pairs(bases, &[side], camera, framing, &plans)?;
+        let mask = mask.map(|m| Arc::new(KeypointMask::new(m)));
+        Ok(Validator { pairs, mask, cfg: cfg.clone() })
     }
 
     pub fn len(&self) -> usize {
@@ -62,10 +71,16 @@ impl Validator {
         let (nms, k, eps) = (self.cfg.nms, self.cfg.k, self.cfg.eps);
         let mut rep = [Vec::new(), Vec::new()];
         let mut mc = [Vec::new(), Vec::new()];
+        let detect = |img: &GrayImage| match &self.mask {
+            None => det.detect(img, nms, k),
+            Some(mask) => Ok(mask.keep(&det.detect(img, nms, usize::MAX)?, k)),
+        };
         for p in &self.pairs {
-            let a = det.detect(&p.image_a, nms, k)?;
-            let b = det.detect(&p.image_b, nms, k)?;
-            let m = p.mapping()?;
+            let (a, b) = (detect(&p.image_a)?, detect(&p.image_b)?);
+            let m = match &self.mask {
+                None => p.mapping()?,
+                Some(mask) => Box::new(metrics::WithinMask { mapping: p.mapping()?, mask: mask.clone() }),
+            };
             let s = (p.kind == Subset::Viewpoint) as usize;
             rep[s].push(metrics::repeatability(&a, &b, m.as_ref(), k, eps));
             // a detector without descriptor head (detector-only rounds) has no M_c
