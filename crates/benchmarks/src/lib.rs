@@ -15,7 +15,7 @@
 //! # fn main() -> anyhow::Result<()> {
 //! let protocol = RobotcarProtocol { count: 20, ..Default::default() };
 //! let methods = Methods::parse(&["fast".into(), "sift".into()], Default::default())?;
-//! let inputs = RobotcarInputs { source: FisheyeSource::FisheyeSet, test_bank: None, train_bank: None, export_pairs: None, mask: None };
+//! let inputs = RobotcarInputs { source: FisheyeSource::FisheyeSet, test_bank: None, train_bank: None, export_pairs: None, mask: None, framing: Default::default() };
 //! let data = RobotcarData::open(&inputs, &protocol)?;
 //! let report = eval_robotcar(&protocol, &methods, &data, &Execution::default())?;
 //! report.write(std::path::Path::new("report"))?;
