@@ -248,11 +248,15 @@ pub fn resized_homography(
     size_b: [u32; 2],
     target_b: [u32; 2],
 ) -> Matrix3<f64> {
-    let sa = resize_matrix(size_a, target_a);
-    let sb = resize_matrix(size_b, target_b);
-    // S_a is diagonal-plus-translation with positive scales: always invertible.
-    let sa_inv = sa.try_inverse().expect("resize matrix is invertible");
-    sb * h * sa_inv
+    transformed_homography(h, &resize_matrix(size_a, target_a), &resize_matrix(size_b, target_b))
+}
+
+/// `H' = T_b · H · T_a⁻¹`: the homography between the images `h` relates (A → B) after each was
+/// transformed by its resize (and crop) matrix `t_a`, `t_b`.
+pub fn transformed_homography(h: &Matrix3<f64>, t_a: &Matrix3<f64>, t_b: &Matrix3<f64>) -> Matrix3<f64> {
+    // resize-and-crop matrices are diagonal-plus-translation with positive scales: always invertible
+    let t_a_inv = t_a.try_inverse().expect("resize matrices are invertible");
+    t_b * h * t_a_inv
 }
 
 /// Apply a homography to a pixel; `None` where the point maps to infinity.
@@ -270,8 +274,7 @@ pub fn load_pair(seq: &Sequence, n: usize, target: [u32; 2], mode: ResizeMode) -
     let h = seq.homography(n)?;
     let (image_a, t_a) = load_resized(&seq.image_path(1), target, mode)?;
     let (image_b, t_b) = load_resized(&seq.image_path(n), target, mode)?;
-    let t_a_inv = t_a.try_inverse().expect("resize matrices are invertible");
-    let h = t_b * h * t_a_inv;
+    let h = transformed_homography(&h, &t_a, &t_b);
     Ok(Pair { sequence: seq.name.clone(), subset: seq.subset, index: n, image_a, image_b, h })
 }
 
