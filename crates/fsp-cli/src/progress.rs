@@ -3,17 +3,34 @@
 use indicatif::{ProgressBar, ProgressStyle};
 use std::sync::Mutex;
 
+/// The bar of a phase: its label padded to 40 columns.
+const PHASE_TEMPLATE: &str = "{msg:40} [{bar:30}] {pos}/{len} {elapsed}/{eta}";
+/// The bar of a one-phase command over images (`detect`, `match`): its label unpadded.
+const IMAGES_TEMPLATE: &str = "{msg} [{bar:30}] {pos}/{len} {elapsed}/{eta}";
+
 /// One bar per phase, `label [====>   ] pos/len elapsed/eta`; with `quiet` (`--quiet`) no bars and
 /// no notes — errors still reach standard error.
-#[derive(Default)]
 pub struct Bars {
     bar: Mutex<Option<ProgressBar>>,
     quiet: bool,
+    template: &'static str,
+}
+
+impl Default for Bars {
+    fn default() -> Bars {
+        Bars::new(false)
+    }
 }
 
 impl Bars {
     pub fn new(quiet: bool) -> Bars {
-        Bars { bar: Mutex::new(None), quiet }
+        Bars { bar: Mutex::new(None), quiet, template: PHASE_TEMPLATE }
+    }
+
+    /// The bars of a command with one phase over images (`detect`, `match`): the label is not
+    /// padded, `detect [====>   ] 3/10 …`.
+    pub fn images(quiet: bool) -> Bars {
+        Bars { template: IMAGES_TEMPLATE, ..Bars::new(quiet) }
     }
 }
 
@@ -30,9 +47,7 @@ impl benchmarks::Progress for Bars {
         }
         let bar = ProgressBar::new(len);
         bar.set_style(
-            ProgressStyle::with_template("{msg:40} [{bar:30}] {pos}/{len} {elapsed}/{eta}")
-                .expect("valid template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(self.template).expect("valid template").progress_chars("=> "),
         );
         bar.set_message(label.to_string());
         *self.bar.lock().expect("progress lock") = Some(bar);

@@ -4,6 +4,10 @@
 //! - [`adapt`]: the adaptation driver — one label file per image, finished images skipped, shards,
 //!   the training bank's LUT file built once into the cache.
 //! - [`train`]: the training pipeline MagicPoint → (adaptation → SuperPoint) × R, or one stage.
+//! - [`detect`]: detection on image files — files and folders, batched forward passes, one JSON
+//!   and npz (and a figure) per image, keypoints in input-image pixels.
+//! - [`matching`]: matching two images or the consecutive frames of a sequence — descriptor
+//!   matches, RANSAC verification, one JSON, npz and figure per pair, `sequence.csv`.
 //! - [`demo`]: the demo sequence — both training modes on the sample data, then both benchmarks
 //!   with the shipped models beside them.
 //! - [`shipped`]: where the networks the project ships are (`data/`).
@@ -39,5 +43,7 @@
 
 pub mod adapt;
 pub mod demo;
+pub mod detect;
+pub mod matching;
 pub mod shipped;
 pub mod train;

@@ -1,0 +1,419 @@
+//! Detection on image files (`fsp detect`): files and folders of images, detected `batch` at a time,
+//! one JSON and one npz (and optionally a figure) per image. Shared with [`crate::matching`]: the
+//! detector built from [`DetectorOptions`], the expansion of folders, the batched detection and the
+//! output naming.
+//!
+//! Keypoints are always reported in the pixels of the input image (`docs/conventions.md` §1), whatever
+//! [`DetectorOptions::size`] resized it to and however it was padded to a multiple of 8.
+
+use anyhow::{bail, ensure, Context, Result};
+use benchmarks::Progress;
+use image::{DynamicImage, GrayImage, Rgb, RgbImage};
+use keypoints::draw::ring;
+use keypoints::npz::{NpyArray, NpyData};
+use keypoints::{Descriptors, Detections, KeypointMask};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use superpoint_net::detector::DenseResult;
+use superpoint_net::{ComputeChoice, InferenceNet, LayoutChoice, Precision, SizeMode, SuperPointDetector};
+
+/// The network and how its output is decoded: the options shared by [`detect_images`] and
+/// [`crate::matching::match_images`].
+#[derive(Clone, Debug)]
+pub struct DetectorOptions {
+    /// Weights file: safetensors with PyTorch state_dict names (MagicLeap or rpautrat layout).
+    /// `None`: the shipped FisheyeSuperPoint (`data/fisheye-superpoint/`).
+    pub weights: Option<PathBuf>,
+    /// Resize every image to `[W, H]` pixels (area averaging) before detection; keypoints are still
+    /// reported in input-image pixels. `None`: the network sees the input size.
+    pub size: Option<[u32; 2]>,
+    /// Box NMS side in pixels (`docs/conventions.md` §5); with `maxpool_nms` the window radius is nms/2.
+    pub nms: u32,
+    /// Keep at most this many keypoints, best first.
+    pub k: usize,
+    /// Weight layout: auto (from the tensor names), magicleap or rpautrat.
+    pub layout: LayoutChoice,
+    /// Device and numeric precision of the network (`docs/precision.md`).
+    pub compute: ComputeChoice,
+    /// Discard probabilities below this before NMS.
+    pub threshold: f32,
+    /// Drop keypoints closer than this many pixels to the (network input) image border.
+    pub border: u32,
+    /// Use the fast max-pool NMS instead of box NMS.
+    pub maxpool_nms: bool,
+    /// Crop sizes that are not multiples of 8 instead of zero-padding them.
+    pub crop: bool,
+    /// Keypoint mask: an image of the input frames' size whose 0 pixels (ego-vehicle, vignette, the
+    /// black frame around the image circle) never yield keypoints; the top-k are chosen among the
+    /// allowed points.
+    pub mask: Option<PathBuf>,
+    /// Images per network forward pass when several are given (consecutive images of one size
+    /// share a pass; 1 turns batching off).
+    pub batch: usize,
+}
+
+impl DetectorOptions {
+    /// `weights`, else the shipped FisheyeSuperPoint.
+    pub fn weights(&self) -> Result<PathBuf> {
+        match &self.weights {
+            Some(w) => Ok(w.clone()),
+            None => crate::shipped::ShippedModel::FisheyeSuperPoint.require(),
+        }
+    }
+
+    /// The network loaded on its device, with these decoding options.
+    pub fn build_detector(&self) -> Result<SuperPointDetector> {
+        let net = InferenceNet::load_for(&self.weights()?, self.layout, self.compute.resolve()?)?;
+        let mut d = SuperPointDetector::new("superpoint", net);
+        d.decode.threshold = self.threshold;
+        d.decode.border = self.border;
+        d.decode.maxpool_nms = self.maxpool_nms;
+        d.size_mode = if self.crop { SizeMode::Crop } else { SizeMode::Pad };
+        Ok(d)
+    }
+}
+
+/// An input image: its 8-bit grey version, and the one the network sees (resized by `size`).
+pub(crate) struct Input {
+    pub(crate) grey: GrayImage,
+    pub(crate) net_input: GrayImage,
+}
+
+fn load_image(path: &Path, size: Option<[u32; 2]>) -> Result<Input> {
+    let img: DynamicImage = datasets::image_file::open(path)?;
+    let grey_f = warp_lut::preprocess::grey_f32(&img);
+    let grey = warp_lut::preprocess::round_to_u8(&grey_f);
+    let net_input = match size {
+        Some(s) if s != [grey.width(), grey.height()] => {
+            let r = warp_lut::preprocess::resize_area(&grey_f, s)
+                .with_context(|| format!("resizing {} to {}x{}", path.display(), s[0], s[1]))?;
+            warp_lut::preprocess::round_to_u8(&r)
+        }
+        _ => grey.clone(),
+    };
+    Ok(Input { grey, net_input })
+}
+
+/// Detections in input-image pixels from the network's output on `input`: `docs/conventions.md` §1
+/// resize `x = (x' + 0.5)·(W/W') − 0.5` per axis.
+fn decode_one(
+    d: &SuperPointDetector,
+    input: &Input,
+    dense: DenseResult,
+    o: &DetectorOptions,
+    mask: Option<&(PathBuf, KeypointMask)>,
+) -> Result<(Detections, DenseResult)> {
+    let mut det = d.decode(&dense, o.nms, if mask.is_some() { usize::MAX } else { o.k })?;
+    let sx = input.grey.width() as f32 / input.net_input.width() as f32;
+    let sy = input.grey.height() as f32 / input.net_input.height() as f32;
+    for p in &mut det.points {
+        *p = [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5];
+    }
+    if let Some((path, m)) = mask {
+        let size = [input.grey.width(), input.grey.height()];
+        ensure!(
+            m.size() == size,
+            "keypoint mask {} is {}×{}, the image is {}×{}",
+            path.display(),
+            m.size()[0],
+            m.size()[1],
+            size[0],
+            size[1]
+        );
+        det = m.keep(&det, o.k);
+    }
+    Ok((det, dense))
+}
+
+/// `mask`, read once.
+fn load_mask(o: &DetectorOptions) -> Result<Option<(PathBuf, KeypointMask)>> {
+    let Some(path) = &o.mask else { return Ok(None) };
+    let img = datasets::image_file::open(path)
+        .with_context(|| format!("reading the keypoint mask {}", path.display()))?;
+    Ok(Some((path.clone(), KeypointMask::new(img.to_luma8()))))
+}
+
+/// One image of a run: where it came from, its pixels, and what the network found.
+pub(crate) struct Detected {
+    pub(crate) path: PathBuf,
+    pub(crate) input: Input,
+    pub(crate) det: Detections,
+    pub(crate) dense: DenseResult,
+}
+
+/// The images named: files as given, folders expanded to their images (in
+/// `datasets::robotcar::list_images` order).
+pub fn expand_images(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for a in args {
+        if a.is_dir() {
+            let found = datasets::robotcar::list_images(a)?;
+            ensure!(!found.is_empty(), "{}: no png or jpg images in this folder", a.display());
+            out.extend(found);
+        } else {
+            out.push(a.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// Outputs named by stem need distinct stems: the first two images that share one are refused.
+pub fn ensure_distinct_stems(paths: &[PathBuf]) -> Result<()> {
+    let mut seen = std::collections::HashMap::new();
+    for p in paths {
+        if let Some(other) = seen.insert(stem(p), p) {
+            bail!(
+                "{} and {} share the name {:?}: their outputs would collide",
+                other.display(),
+                p.display(),
+                stem(p)
+            );
+        }
+    }
+    Ok(())
+}
+
+pub(crate) fn stem(p: &Path) -> String {
+    p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+/// Detect on every image in `paths`, `o.batch` at a time (consecutive images whose network input
+/// has one size share a forward pass), and hand each result to `each` in order. Progress is one
+/// phase `label` of one step per image, reported only for two images or more.
+pub(crate) fn detect_all(
+    d: &SuperPointDetector,
+    paths: &[PathBuf],
+    o: &DetectorOptions,
+    progress: &dyn Progress,
+    label: &str,
+    mut each: impl FnMut(Detected) -> Result<()>,
+) -> Result<()> {
+    let shown = paths.len() >= 2;
+    if shown {
+        progress.start(label, paths.len() as u64);
+    }
+    let mask = load_mask(o)?;
+    for chunk in paths.chunks(o.batch.max(1)) {
+        let inputs: Vec<(PathBuf, Input)> =
+            chunk.iter().map(|p| Ok((p.clone(), load_image(p, o.size)?))).collect::<Result<_>>()?;
+        let mut dense = Vec::with_capacity(inputs.len());
+        for group in inputs.chunk_by(|x, y| x.1.net_input.dimensions() == y.1.net_input.dimensions()) {
+            let images: Vec<&GrayImage> = group.iter().map(|(_, i)| &i.net_input).collect();
+            dense.extend(
+                d.dense_batch(&images).with_context(|| format!("detecting on {}", group[0].0.display()))?,
+            );
+        }
+        for ((path, input), dense) in inputs.into_iter().zip(dense) {
+            let (det, dense) = decode_one(d, &input, dense, o, mask.as_ref())?;
+            each(Detected { path, input, det, dense })?;
+            if shown {
+                progress.advance();
+            }
+        }
+    }
+    if shown {
+        progress.finish();
+    }
+    Ok(())
+}
+
+/// One detection run (`fsp detect`).
+#[derive(Clone, Debug)]
+pub struct DetectJob {
+    /// Input images: files, or folders of images (all their png/jpg files). Several images are
+    /// detected `detector.batch` at a time.
+    pub images: Vec<PathBuf>,
+    /// The network and its decoding.
+    pub detector: DetectorOptions,
+    /// Output: for one image file a prefix — writes OUT.json and OUT.npz (`keypoints` N×2 x,y,
+    /// `scores` N, `descriptors` N×256); for several images (or a folder) a folder — writes
+    /// OUT/STEM.json and OUT/STEM.npz for each image STEM.EXT.
+    pub out: PathBuf,
+    /// Also store the dense maps in OUT.npz: `prob` H×W (after softmax and depth-to-space, before NMS,
+    /// at the network input size) and `desc` 256×H/8×W/8 (of the padded / cropped input).
+    pub dense: bool,
+    /// Draw the keypoints on the image, with a caption (image, model, count): into this PNG for
+    /// one image, into this folder as STEM.png for several.
+    pub viz: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct DetectJson<'a> {
+    image: String,
+    weights: String,
+    /// The precision the network computed in (`docs/precision.md`).
+    precision: Precision,
+    /// `[width, height]` of the input image, the frame of `keypoints`.
+    size: [u32; 2],
+    /// `[width, height]` the network saw (after [`DetectorOptions::size`]).
+    net_size: [u32; 2],
+    nms: u32,
+    k: usize,
+    keypoints: &'a [[f32; 2]],
+    scores: &'a [f32],
+    descriptors: Vec<&'a [f32]>,
+}
+
+/// `prefix` with the extension `ext`, replacing a `.json`, `.npz` or `.png` it already ends with
+/// (`d/out` and `d/out.json` both give `d/out.npz`).
+pub fn with_ext(prefix: &Path, ext: &str) -> PathBuf {
+    let name = prefix.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = [".json", ".npz", ".png"].iter().find_map(|e| name.strip_suffix(e)).unwrap_or(&name);
+    prefix.with_file_name(format!("{stem}.{ext}"))
+}
+
+fn float_desc(det: &Detections) -> (usize, &[f32]) {
+    match &det.descriptors {
+        Some(Descriptors::Float { dim, data }) => (*dim, data.as_slice()),
+        _ => (0, &[]),
+    }
+}
+
+/// Where one image's detections go.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DetectOutputs {
+    pub json: PathBuf,
+    pub npz: PathBuf,
+    pub viz: Option<PathBuf>,
+}
+
+/// What a detection run wrote.
+#[derive(Clone, Debug)]
+pub struct DetectSummary {
+    /// One image file was given: its outputs are named by the `out` prefix (else `out` is a folder).
+    pub single: bool,
+    /// Each image's outputs, in image order.
+    pub outputs: Vec<DetectOutputs>,
+    /// Keypoints over all images.
+    pub keypoints: usize,
+    /// The precision the network computed in (`docs/precision.md`).
+    pub precision: Precision,
+}
+
+/// Detect on `job.images` and write each image's JSON, npz and (with `viz`) figure. Every
+/// destination is checked before the first image is read; `progress` gets one phase `detect` over
+/// the images (none for a single image).
+pub fn detect_images(job: &DetectJob, progress: &dyn Progress) -> Result<DetectSummary> {
+    let paths = expand_images(&job.images)?;
+    let single = job.images.len() == 1 && !job.images[0].is_dir();
+    let d = job.detector.build_detector()?;
+    let weights = job.detector.weights()?;
+    // every destination is checked before the first image is read
+    if !single {
+        ensure_distinct_stems(&paths)?;
+    }
+    let outputs: Vec<DetectOutputs> = if single {
+        vec![DetectOutputs {
+            json: with_ext(&job.out, "json"),
+            npz: with_ext(&job.out, "npz"),
+            viz: job.viz.clone(),
+        }]
+    } else {
+        for dir in std::iter::once(&job.out).chain(job.viz.as_ref()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("creating output folder {}", dir.display()))?;
+        }
+        paths
+            .iter()
+            .map(|p| DetectOutputs {
+                json: job.out.join(format!("{}.json", stem(p))),
+                npz: job.out.join(format!("{}.npz", stem(p))),
+                viz: job.viz.as_ref().map(|v| v.join(format!("{}.png", stem(p)))),
+            })
+            .collect()
+    };
+    for o in &outputs {
+        for p in [Some(&o.npz), Some(&o.json), o.viz.as_ref()].into_iter().flatten() {
+            atomic_file::check_destination(p)?;
+        }
+    }
+    let (mut index, mut total) = (0, 0);
+    detect_all(&d, &paths, &job.detector, progress, "detect", |found| {
+        total += found.det.len();
+        write_detection(&d, job, &weights, &found, &outputs[index])?;
+        index += 1;
+        Ok(())
+    })?;
+    Ok(DetectSummary { single, outputs, keypoints: total, precision: d.precision() })
+}
+
+/// Write one image's JSON, npz and (with `viz`) figure; everything is computed before the first
+/// file is written.
+fn write_detection(
+    d: &SuperPointDetector,
+    job: &DetectJob,
+    weights: &Path,
+    found: &Detected,
+    out: &DetectOutputs,
+) -> Result<()> {
+    let (det, dense, input) = (&found.det, &found.dense, &found.input);
+    let (dim, desc) = float_desc(det);
+    let n = det.len();
+    let json = DetectJson {
+        image: found.path.display().to_string(),
+        weights: weights.display().to_string(),
+        precision: d.precision(),
+        size: [input.grey.width(), input.grey.height()],
+        net_size: [input.net_input.width(), input.net_input.height()],
+        nms: job.detector.nms,
+        k: job.detector.k,
+        keypoints: &det.points,
+        scores: &det.scores,
+        descriptors: if dim > 0 { desc.chunks(dim).collect() } else { vec![] },
+    };
+    let json = serde_json::to_vec(&json)?;
+    let mut arrays = Vec::new();
+    if job.dense {
+        arrays.push((
+            "prob",
+            NpyArray::new(vec![dense.height, dense.width], NpyData::F32(dense.prob.clone()))?,
+        ));
+        if let Some(t) = &dense.desc {
+            let shape: Vec<usize> = t.size().iter().map(|&s| s as usize).collect();
+            arrays.push(("desc", NpyArray::new(shape, NpyData::F32(Vec::try_from(t.view([-1]))?))?));
+        }
+    }
+    let viz = match &out.viz {
+        None => None,
+        Some(_) => {
+            let mut canvas = DynamicImage::ImageLuma8(input.grey.clone()).to_rgb8();
+            for p in &det.points {
+                ring(&mut canvas, *p, 2.0, Rgb([0, 255, 0]));
+            }
+            let model = weights
+                .file_name()
+                .map_or_else(|| weights.display().to_string(), |n| n.to_string_lossy().into_owned());
+            let caption = [
+                (format!("{} — {model} ({})", found.path.display(), d.precision()), Rgb([230, 230, 230])),
+                (
+                    format!("green: {n} keypoints (NMS {}, top {})", job.detector.nms, job.detector.k),
+                    Rgb([0, 255, 0]),
+                ),
+            ];
+            Some(figures::with_caption(&canvas, &caption)?)
+        }
+    };
+    det.write_npz_with(&out.npz, arrays)?;
+    atomic_file::write_bytes(&out.json, &json).with_context(|| format!("writing {}", out.json.display()))?;
+    if let (Some(path), Some(img)) = (&out.viz, viz) {
+        write_png(path, &img)?;
+    }
+    Ok(())
+}
+
+pub(crate) fn write_png(path: &Path, img: &RgbImage) -> Result<()> {
+    atomic_file::write_with(path, |w| {
+        img.write_to(w, image::ImageFormat::Png).with_context(|| format!("encoding {}", path.display()))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_names() {
+        assert_eq!(with_ext(Path::new("d/out"), "npz"), PathBuf::from("d/out.npz"));
+        assert_eq!(with_ext(Path::new("d/out.json"), "npz"), PathBuf::from("d/out.npz"));
+    }
+}
