@@ -5,7 +5,7 @@
 //! of a preset (objects merge key by key, everything else replaces), and unknown fields are errors.
 
 use crate::config::{apply_overrides, load_overrides, TrainConfig};
-use crate::superpoint::config::{SuperPointConfig, ValidationConfig};
+use crate::superpoint::config::{LrMilestone, SuperPointConfig, ValidationConfig};
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -123,6 +123,8 @@ const CPU_ADAPTATION_NUM: usize = 50;
 const CPU_DETECTOR_STEPS: u64 = 3000;
 const CPU_DETECTOR_BATCH: usize = 2;
 const CPU_SUPERPOINT_STEPS: u64 = 12_000;
+/// The last SuperPoint steps of the `cpu` preset, at a tenth of its learning rate.
+const CPU_DECAYED_STEPS: u64 = 2000;
 
 /// Every hyperparameter of `train --stage all`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -243,6 +245,12 @@ impl PipelineConfig {
                 steps: CPU_SUPERPOINT_STEPS,
                 batch: 2,
                 lr: 1e-3,
+                // measured on the shipped models: 2000 steps at 1e-4 after 8000 at 1e-3 raised the
+                // held-out scores of both modes (docs/training.md)
+                lr_schedule: vec![LrMilestone {
+                    from_step: CPU_SUPERPOINT_STEPS - CPU_DECAYED_STEPS,
+                    lr: 1e-4,
+                }],
                 loss: superpoint_net::LossConfig { lambda_d: 0.25, ..sp.loss },
                 init_from_detector: true,
                 checkpoint_every: 250,
@@ -332,6 +340,13 @@ mod tests {
         let cpu = PipelineConfig::cpu();
         assert_eq!(cpu.magicpoint, mp);
         assert!(cpu.round_stage(2).init_from_detector && !cpu.round_stage(1).descriptor);
+        // its SuperPoint round ends at a tenth of the learning rate; the detector round does not decay
+        let sp = cpu.round_stage(2);
+        assert_eq!(
+            (sp.lr_at(0), sp.lr_at(9999), sp.lr_at(10_000), sp.lr_at(11_999)),
+            (1e-3, 1e-3, 1e-4, 1e-4)
+        );
+        assert!(cpu.round_stage(1).lr_schedule.is_empty());
         assert_eq!(
             (paper.superpoint.size, paper.superpoint.steps, paper.superpoint.lr),
             (256, 600_000, 1e-4)
