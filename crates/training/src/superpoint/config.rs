@@ -195,13 +195,16 @@ impl SuperPointConfig {
     /// Title of the stage's `loss_curve.png`: what was trained, on which pairs, at what size.
     pub fn figure_title(&self) -> String {
         let what = if self.descriptor { "SuperPoint" } else { "detector" };
+        let decay: String =
+            self.lr_schedule.iter().map(|m| format!(", lr {:e} from step {}", m.lr, m.from_step)).collect();
         format!(
-            "{what}, {} pairs at {}×{}: {} steps of {} pairs",
+            "{what}, {} pairs at {}×{}: {} steps of {} pairs{}",
             self.mode.as_str(),
             self.size,
             self.size,
             self.steps,
-            self.batch
+            self.batch,
+            if decay.is_empty() { String::new() } else { format!(" (lr {:e}{decay})", self.lr) }
         )
     }
 
@@ -300,6 +303,12 @@ mod tests {
         };
         c.validate().unwrap();
         let lrs: Vec<f64> = [0, 7, 8, 9, 10, 1000].iter().map(|&s| c.lr_at(s)).collect();
+        assert!(
+            c.figure_title().ends_with("(lr 1e-3, lr 1e-4 from step 8, lr 1e-5 from step 10)"),
+            "{}",
+            c.figure_title()
+        );
+        assert!(!SuperPointConfig::default().figure_title().contains("lr"));
         assert_eq!(lrs, [1e-3, 1e-3, 1e-4, 1e-4, 1e-5, 1e-5]);
         assert_eq!(SuperPointConfig { lr: 3e-4, ..Default::default() }.lr_at(12345), 3e-4);
         // the JSON form, and bad schedules refused by name
