@@ -39,35 +39,27 @@ impl ImageMapping for Identity {
     }
 }
 
-impl<T: ImageMapping + ?Sized> ImageMapping for &T {
-    fn forward(&self, a: [f64; 2]) -> Option<[f64; 2]> {
-        (**self).forward(a)
-    }
-    fn inverse(&self, b: [f64; 2]) -> Option<[f64; 2]> {
-        (**self).inverse(b)
-    }
-    fn size_a(&self) -> [u32; 2] {
-        (**self).size_a()
-    }
-    fn size_b(&self) -> [u32; 2] {
-        (**self).size_b()
-    }
+/// A reference to a mapping, or a box holding one, is that mapping.
+macro_rules! delegate_mapping {
+    ($($pointer:ty),*) => {$(
+        impl<T: ImageMapping + ?Sized> ImageMapping for $pointer {
+            fn forward(&self, a: [f64; 2]) -> Option<[f64; 2]> {
+                (**self).forward(a)
+            }
+            fn inverse(&self, b: [f64; 2]) -> Option<[f64; 2]> {
+                (**self).inverse(b)
+            }
+            fn size_a(&self) -> [u32; 2] {
+                (**self).size_a()
+            }
+            fn size_b(&self) -> [u32; 2] {
+                (**self).size_b()
+            }
+        }
+    )*};
 }
 
-impl<T: ImageMapping + ?Sized> ImageMapping for Box<T> {
-    fn forward(&self, a: [f64; 2]) -> Option<[f64; 2]> {
-        (**self).forward(a)
-    }
-    fn inverse(&self, b: [f64; 2]) -> Option<[f64; 2]> {
-        (**self).inverse(b)
-    }
-    fn size_a(&self) -> [u32; 2] {
-        (**self).size_a()
-    }
-    fn size_b(&self) -> [u32; 2] {
-        (**self).size_b()
-    }
-}
+delegate_mapping!(&T, Box<T>);
 
 /// `second ∘ first`: A → B through `first`, then B → C through `second` (C is this mapping's image
 /// B). Undefined wherever either step is.
