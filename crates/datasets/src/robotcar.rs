@@ -140,7 +140,7 @@ pub fn square_mask(
     let allowed = GrayF32::from_fn(frame[0], frame[1], |x, y| {
         image::Luma([if mask.is_none_or(|m| m.get_pixel(x, y)[0] != 0) { 1.0 } else { 0.0 }])
     });
-    let small = resize_area(&square_frame(&allowed, framing), [side, side])?;
+    let small = square_fraction(&allowed, framing, side)?;
     // the frame's rectangle in output pixels (pixel u covers [u, u + 1)), shrunk where it meets padding
     let ([x0, y0], sq) = framing.square(frame);
     let s = side as f64 / sq as f64;
@@ -157,6 +157,26 @@ pub fn square_mask(
     Ok(Some(GrayImage::from_fn(side, side, |x, y| {
         let ok = small.get_pixel(x, y)[0] > 0.5 && inside(x, (xl, xh)) && inside(y, (yl, yh));
         image::Luma([if ok { 255 } else { 0 }])
+    })))
+}
+
+/// The fraction of each `side × side` output pixel's area that `allowed` (0 / 1 per frame pixel)
+/// covers once framed and resized like the images.
+fn square_fraction(allowed: &GrayF32, framing: SquareFraming, side: u32) -> Result<GrayF32> {
+    resize_area(&square_frame(allowed, framing), [side, side])
+}
+
+/// Where the camera frame lies in a `side × side` image padded by [`SquareFraming::Pad`]: 255 on the
+/// pixels more than half of whose area is frame, 0 on the padding (no border kept off it, unlike
+/// [`square_mask`]: this is where the image is, not where keypoints may be). `None` for cropped frames,
+/// which are frame everywhere.
+pub fn frame_region(frame: [u32; 2], framing: SquareFraming, side: u32) -> Result<Option<GrayImage>> {
+    if framing == SquareFraming::Crop {
+        return Ok(None);
+    }
+    let small = square_fraction(&GrayF32::from_pixel(frame[0], frame[1], image::Luma([1.0])), framing, side)?;
+    Ok(Some(GrayImage::from_fn(side, side, |x, y| {
+        image::Luma([if small.get_pixel(x, y)[0] > 0.5 { 255 } else { 0 }])
     })))
 }
 
@@ -311,6 +331,10 @@ mod tests {
         let both = square_mask(Some(&left), [128, 96], SquareFraming::Pad, 64).unwrap().unwrap();
         assert!((0..64).all(|y| (0..32).all(|x| both.get_pixel(x, y)[0] == 0)));
         assert!(both.get_pixel(40, 30)[0] == 255 && both.get_pixel(40, 10)[0] == 0);
+        // the frame region: rows 8..56, no border off the padding
+        let region = frame_region([128, 96], SquareFraming::Pad, 64).unwrap().unwrap();
+        assert!((0..64).all(|y| (region.get_pixel(20, y)[0] == 255) == (8..56).contains(&y)));
+        assert!(frame_region([128, 96], SquareFraming::Crop, 64).unwrap().is_none());
         // the padded image itself: black padding, the frame in the middle
         let grey = GrayF32::from_pixel(128, 96, image::Luma([200.0]));
         let img = &square_images(&grey, &[64], SquareFraming::Pad).unwrap()[0];

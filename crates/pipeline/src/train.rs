@@ -410,12 +410,29 @@ impl Run<'_> {
             sp.size,
             images.len()
         ));
+        // padded frames: where the camera frame lies in the training squares (every image has one
+        // size: adaptation checked it)
+        let frame = match (framing, data.train.first()) {
+            (SquareFraming::Pad, Some(first)) => {
+                let size = match &data.camera {
+                    Some((_, c)) => fisheye_camera::Camera::size(c),
+                    None => {
+                        datasets::robotcar::read_grey(first, data.kind).map(|g| [g.width(), g.height()])?
+                    }
+                };
+                datasets::robotcar::frame_region(size, framing, sp.size)?.map(|g| {
+                    warp_lut::Mask::new([sp.size, sp.size], g.as_raw().iter().map(|&v| v != 0).collect())
+                })
+            }
+            _ => None,
+        };
         let job = SuperPointJob {
             config: sp.clone(),
             images,
             camera,
             detector: detector.map(Path::to_path_buf),
             validator,
+            frame,
             device: self.req.device.resolve()?,
         };
         let report = train_superpoint(job, dir, self.options(resume))?;

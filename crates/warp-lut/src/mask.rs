@@ -97,6 +97,20 @@ impl Mask {
     pub fn to_f32(&self) -> Vec<f32> {
         self.data.iter().map(|&b| if b { 1.0 } else { 0.0 }).collect()
     }
+
+    /// Set where both masks are (the same size).
+    pub fn and(&self, other: &Mask) -> Mask {
+        assert_eq!(self.size, other.size, "masks of different sizes");
+        Mask { size: self.size, data: self.data.iter().zip(&other.data).map(|(a, b)| *a && *b).collect() }
+    }
+
+    /// This mask seen through `map` (a map onto this mask's grid, as for warping an image): set where
+    /// the bilinear sample of the 0/1 mask is at least ½ (0 outside it).
+    pub fn resampled(&self, map: PixelMap<'_>) -> Mask {
+        let mut out = vec![0f32; map.as_slice().len()];
+        crate::remap_into(&self.to_f32(), self.size, map, &mut out);
+        Mask { size: map.size(), data: out.iter().map(|&v| v >= 0.5).collect() }
+    }
 }
 
 #[cfg(test)]
@@ -118,6 +132,21 @@ mod tests {
         // A full mask stays full, whatever the radius.
         assert_eq!(Mask::new([4, 4], vec![true; 16]).eroded(3).count(), 16);
         assert_eq!(Mask::new([4, 4], vec![true; 16]).eroded(0).count(), 16);
+    }
+
+    #[test]
+    fn a_mask_seen_through_a_shift_moves_with_it() {
+        // rows 2..6 set on a 4×8 grid; seen through x' = x, y' = y + 1: rows 3..7 set
+        let m = Mask::new([4, 8], (0..32).map(|i| (2..6).contains(&(i / 4))).collect());
+        let shift =
+            crate::Homography::new([[1.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]], [4, 8], [4, 8])
+                .unwrap();
+        let seen = m.resampled(PixelMapBuf::warp_map(&shift).view());
+        for y in 0..8 {
+            assert!((0..4).all(|x| seen.get(x, y) == (3..7).contains(&y)), "row {y}");
+        }
+        let top = Mask::new([4, 8], (0..32).map(|i| i < 16).collect());
+        assert_eq!(seen.and(&top).count(), 4, "row 3 only");
     }
 
     /// Against the definition (a set pixel survives iff no unset pixel lies within r), on random

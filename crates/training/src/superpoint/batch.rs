@@ -8,6 +8,7 @@ use superpoint_net::loss::{
 use superpoint_net::tch::{Device, Kind, Tensor};
 use superpoint_net::train::DetTargets;
 use superpoint_net::TrainBatch;
+use warp_lut::Mask;
 
 /// Detector targets of `N` images: `[N, 1, H, W]` images, cell labels (several keypoints in a cell:
 /// `ties`) and cell validity from per-pixel validity (`None` = all valid).
@@ -44,7 +45,7 @@ pub fn batch_tensors(pairs: &[Pair], side: u32, ties: LabelTies, descriptor: boo
     let a = targets(
         &pairs.iter().map(|p| p.image_a.as_slice()).collect::<Vec<_>>(),
         &pairs.iter().map(|p| p.keypoints_a.as_slice()).collect::<Vec<_>>(),
-        &vec![None; pairs.len()],
+        &pairs.iter().map(|p| p.valid_a.as_ref().map(Mask::to_f32)).collect::<Vec<_>>(),
         side,
         ties,
     );
@@ -59,7 +60,11 @@ pub fn batch_tensors(pairs: &[Pair], side: u32, ties: LabelTies, descriptor: boo
         return TrainBatch { a, b: Some(b), positive: None, pair_mask: None };
     }
     let corr: Vec<_> = pairs.iter().map(|p| p.correspondence.shallow_copy()).collect();
-    let (positive, valid_a) = stack_correspondences(&corr, Device::Cpu);
+    let (positive, mut valid_a) = stack_correspondences(&corr, Device::Cpu);
+    if pairs.iter().any(|p| p.valid_a.is_some()) {
+        // padded frames: A cells off the camera frame pair with nothing either
+        valid_a = valid_a.to_kind(Kind::Float) * a.valid.flatten(1, 2).to_kind(Kind::Float);
+    }
     let valid_cells_b = b.valid.flatten(1, 2).to_kind(Kind::Float);
     let mask = pair_mask(&valid_a, &valid_cells_b);
     TrainBatch { a, b: Some(b), positive: Some(positive), pair_mask: Some(mask) }

@@ -5,7 +5,9 @@
 //! correspondences through `F`, and independent photometric augmentation of both images.
 //! With zoom augmentation each image of the pair is moreover an independent random crop of its
 //! view scaled back to the full side (`SuperPointConfig::zoom`): the pair's mapping is then
-//! `Z′ ∘ F ∘ Z⁻¹`, composed through the same trait.
+//! `Z′ ∘ F ∘ Z⁻¹`, composed through the same trait. Frames padded to a square (`--crop none`) bring
+//! the camera frame's region: a pixel of either view is valid only where it lies in the frame and
+//! its source does too (the padding is no image, for the detector and the descriptor losses alike).
 //! Pixels follow `docs/conventions.md` §1; images are `f32` grey in `[0, 1]`.
 
 use super::config::{SuperPointConfig, WarpMode};
@@ -81,8 +83,10 @@ pub struct Pair {
     pub image_b: Vec<f32>,
     pub keypoints_a: Vec<[f32; 2]>,
     pub keypoints_b: Vec<[f32; 2]>,
-    /// `M′` eroded by the border margin, on `I′`'s grid.
+    /// `M′` eroded by the border margin, on `I′`'s grid (and only in the camera frame, when padded).
     pub valid_b: Mask,
+    /// Padded frames: the pixels of `I` (its view) in the camera frame; `None`: all of them.
+    pub valid_a: Option<Mask>,
     pub correspondence: CellCorrespondence,
 }
 
@@ -95,8 +99,18 @@ pub fn make_pair<R: Rng>(
     border_margin: u32,
     rng: &mut R,
 ) -> Pair {
-    make_pair_of_views(img, None, mapping, photometric, border_margin, rng)
+    make_pair_of_views(img, None, mapping, None, photometric, border_margin, rng)
         .expect("a mapping from the image itself composes")
+}
+
+/// The camera frame inside padded training images (`SquareFraming::Pad`).
+#[derive(Clone, Copy)]
+pub struct FrameRegion<'a> {
+    /// The frame's pixels on the grid of the training images.
+    pub region: &'a Mask,
+    /// The crop-and-zoom that made `I′` from the warped image (zoom augmentation), whose own frame
+    /// is `region` seen through it.
+    pub zoom_b: Option<&'a Homography>,
 }
 
 /// A random crop-and-zoom of a `side × side` image ([`Homography::crop_zoom`]): zoom uniform in
@@ -116,6 +130,7 @@ pub fn make_pair_of_views<R: Rng>(
     img: &TrainImage,
     to_a: Option<&Homography>,
     to_b: &dyn ImageMapping,
+    frame: Option<FrameRegion>,
     photometric: &PhotometricConfig,
     border_margin: u32,
     rng: &mut R,
@@ -129,7 +144,21 @@ pub fn make_pair_of_views<R: Rng>(
         (out, map)
     };
     let (b, map_b) = view(to_b);
-    let valid_b = Mask::from_map(map_b.view(), [w, h]).eroded(border_margin);
+    let mut valid_b = Mask::from_map(map_b.view(), [w, h]);
+    let mut valid_a = None;
+    if let Some(f) = frame {
+        // I′'s pixels whose source is in the frame, and which lie in I′'s own frame
+        let own = match f.zoom_b {
+            Some(z) => f.region.resampled(PixelMapBuf::warp_map(z).view()),
+            None => f.region.clone(),
+        };
+        valid_b = valid_b.and(&f.region.resampled(map_b.view())).and(&own);
+        valid_a = Some(match to_a {
+            Some(z) => f.region.resampled(PixelMapBuf::warp_map(z).view()),
+            None => f.region.clone(),
+        });
+    }
+    let valid_b = valid_b.eroded(border_margin);
     let (a, keypoints_a, correspondence) = match to_a {
         None => (source.clone(), img.keypoints.clone(), cell_correspondence(to_b)),
         Some(z) => {
@@ -150,6 +179,7 @@ pub fn make_pair_of_views<R: Rng>(
         keypoints_b: warp_keypoints(to_b, &img.keypoints),
         keypoints_a,
         valid_b,
+        valid_a,
         correspondence,
     })
 }
@@ -172,6 +202,7 @@ pub fn step_pairs(
     images: &[TrainImage],
     warper: &Warper,
     cfg: &SuperPointConfig,
+    frame: Option<&Mask>,
     step: u64,
 ) -> Result<Vec<Pair>> {
     use rayon::prelude::*;
@@ -183,12 +214,22 @@ pub fn step_pairs(
             let mapping = warper.sample(&mut rng)?;
             let (photometric, margin) = (&cfg.photometric, cfg.valid_border_margin);
             if cfg.zoom == [1.0, 1.0] {
-                return Ok(make_pair(&images[i], mapping.as_ref(), photometric, margin, &mut rng));
+                let frame = frame.map(|region| FrameRegion { region, zoom_b: None });
+                return make_pair_of_views(
+                    &images[i],
+                    None,
+                    mapping.as_ref(),
+                    frame,
+                    photometric,
+                    margin,
+                    &mut rng,
+                );
             }
             let z_a = sample_zoom(cfg.zoom, cfg.size, &mut rng)?;
             let z_b = sample_zoom(cfg.zoom, cfg.size, &mut rng)?;
             let to_b = Composed::new(mapping.as_ref(), &z_b)?;
-            make_pair_of_views(&images[i], Some(&z_a), &to_b, photometric, margin, &mut rng)
+            let frame = frame.map(|region| FrameRegion { region, zoom_b: Some(&z_b) });
+            make_pair_of_views(&images[i], Some(&z_a), &to_b, frame, photometric, margin, &mut rng)
         })
         .collect()
 }
@@ -197,6 +238,7 @@ pub fn step_pairs(
 mod tests {
     use super::*;
     use image::GrayImage;
+    use superpoint_net::loss::LabelTies;
     use superpoint_net::tch::Kind;
     use warp_lut::Homography;
 
@@ -219,6 +261,36 @@ mod tests {
     fn test_image(side: u32) -> TrainImage {
         let image = GrayImage::from_fn(side, side, |x, y| image::Luma([((x * 7 + y * 3) % 200) as u8 + 20]));
         TrainImage { name: "t".into(), image, keypoints: vec![[4.0, 4.0], [20.0, 9.0], [30.0, 30.0]] }
+    }
+
+    #[test]
+    fn padded_frames_keep_the_padding_out_of_both_views_and_the_pair_mask() {
+        // a 32² training image whose camera frame is rows 8..24 (padding above and below), shifted
+        // down by 4 px: I′(x, y + 4) = I(x, y)
+        let img = test_image(32);
+        let h = shift(0.0, 4.0, 32);
+        let region = Mask::new([32, 32], (0..32 * 32).map(|i| (8..24).contains(&(i / 32))).collect());
+        let frame = FrameRegion { region: &region, zoom_b: None };
+        let off = PhotometricConfig::disabled();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let p = make_pair_of_views(&img, None, &h, Some(frame), &off, 0, &mut rng).unwrap();
+        assert_eq!(p.valid_a.as_ref(), Some(&region), "I's valid pixels are its frame");
+        // I′ row y comes from row y − 4: in the frame for y in 12..28, and I′'s own frame is 8..24
+        for y in 0..32 {
+            assert_eq!(p.valid_b.get(5, y), (12..24).contains(&y), "row {y}");
+        }
+        // without the frame, everything of I′ with a source is valid
+        let whole = make_pair(&img, &h, &off, 0, &mut ChaCha8Rng::seed_from_u64(1));
+        assert!(whole.valid_a.is_none() && whole.valid_b.get(5, 30));
+        // the batch: A cells off the frame (cell rows 0 and 3) pair with nothing, nor detect
+        let b = crate::superpoint::batch::batch_tensors(std::slice::from_ref(&p), 32, LabelTies::First, true);
+        let mask = b.pair_mask.unwrap();
+        for (row, want) in [(0, false), (1, true), (2, true), (3, false)] {
+            let sum = mask.get(0).narrow(0, row * 4, 4).sum(Kind::Float).double_value(&[]);
+            assert_eq!(sum > 0.0, want, "A cell row {row}: {sum}");
+        }
+        let a_valid = b.a.valid.get(0);
+        assert_eq!(a_valid.sum(Kind::Float).double_value(&[]), 8.0, "cell rows 1 and 2 of 4 × 4");
     }
 
     #[test]
@@ -265,8 +337,8 @@ mod tests {
         let f = shift(3.0, -2.0, side);
         let to_b = Composed::new(&f, &z_b).unwrap();
         let off = PhotometricConfig::disabled();
-        let p =
-            make_pair_of_views(&img, Some(&z_a), &to_b, &off, 0, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+        let p = make_pair_of_views(&img, Some(&z_a), &to_b, None, &off, 0, &mut ChaCha8Rng::seed_from_u64(0))
+            .unwrap();
         // labels: A's through the zoom (the point at (2, 60) is outside the crop), B's through F then Z′
         let expect_a: Vec<[f32; 2]> = vec![[20.5, 16.5], [60.5, 36.5]];
         assert_eq!(p.keypoints_a, expect_a);
@@ -358,7 +430,7 @@ mod tests {
         let warper = Warper::new(&cfg, Some(&cam)).unwrap();
         let mut img = test_image(64);
         img.keypoints = (0..64).map(|i| [i as f32, (i * 5 % 64) as f32]).collect();
-        let pairs = step_pairs(std::slice::from_ref(&img), &warper, &cfg, 2).unwrap();
+        let pairs = step_pairs(std::slice::from_ref(&img), &warper, &cfg, None, 2).unwrap();
         assert_eq!(pairs.len(), 3);
         for p in &pairs {
             assert!(p.keypoints_b.len() < img.keypoints.len());

@@ -19,7 +19,7 @@ use crate::data::Prefetch;
 use crate::log::{self, LogWriter, Stepped};
 use crate::run::RunOptions;
 use crate::skeleton;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use fisheye_camera::FisheyeCamera;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -29,7 +29,7 @@ use superpoint_net::arch::{Arch, Layout};
 use superpoint_net::loss::LabelTies;
 use superpoint_net::tch::{self, Device};
 use superpoint_net::{LayoutChoice, SuperPointNet, TrainBatch, Trainer};
-use warp_lut::Fnv64;
+use warp_lut::{Fnv64, Mask};
 
 /// What one SuperPoint training needs besides its configuration.
 pub struct SuperPointJob {
@@ -42,6 +42,9 @@ pub struct SuperPointJob {
     pub detector: Option<PathBuf>,
     /// Held-out validation (skipped when `None`).
     pub validator: Option<Validator>,
+    /// Frames padded to a square (`SquareFraming::Pad`): the camera frame's pixels at `config.size`
+    /// (`datasets::robotcar::frame_region`); no loss term looks at the padding. `None`: the whole image.
+    pub frame: Option<Mask>,
     pub device: Device,
 }
 
@@ -258,8 +261,17 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     if start < cfg.steps {
         let warper = Arc::new(Warper::new(&cfg, job.camera.as_ref())?);
         let images = Arc::new(job.images);
+        if let Some(f) = &job.frame {
+            ensure!(
+                f.size() == [cfg.size, cfg.size],
+                "the frame region is {:?}, the images {}²",
+                f.size(),
+                cfg.size
+            );
+        }
+        let frame = Arc::new(job.frame);
         let producer = {
-            let (cfg, warper, images) = (cfg.clone(), warper.clone(), images.clone());
+            let (cfg, warper, images, frame) = (cfg.clone(), warper.clone(), images.clone(), frame.clone());
             Prefetch::start(start, cfg.steps, cfg.prefetch, move |step| {
                 // rpautrat's random label ties, drawn from (seed, step) so that a resumed run repeats them
                 let ties = if cfg.loss.random_label_ties {
@@ -267,7 +279,12 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
                 } else {
                     LabelTies::First
                 };
-                Ok(batch_tensors(&step_pairs(&images, &warper, &cfg, step)?, cfg.size, ties, cfg.descriptor))
+                Ok(batch_tensors(
+                    &step_pairs(&images, &warper, &cfg, (*frame).as_ref(), step)?,
+                    cfg.size,
+                    ties,
+                    cfg.descriptor,
+                ))
             })
         };
         for step in start..cfg.steps {
@@ -396,6 +413,7 @@ mod tests {
             camera: Some(camera),
             detector: None,
             validator: None,
+            frame: None,
             device: Device::Cpu,
         }
     }
