@@ -1,6 +1,8 @@
 //! Bad input through the binary (issue classes of `docs/reliability.md`): one clear error naming the
 //! file and the problem, a non-zero exit, no panic and no output written.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -146,10 +148,7 @@ fn refused(args: &[&str], want: &str) {
 fn limits_degenerate_models_bad_numbers_and_empty_work_are_refused_through_the_binary() {
     let d = tempfile::tempdir().unwrap();
     let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
-    let cam =
-        fisheye_camera::FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966])
-            .unwrap();
-    fisheye_camera::io::write_camera_json(&d.path().join("cam.json"), &cam, &serde_json::Map::new()).unwrap();
+    common::write_frame_camera(d.path());
     let good: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(p("cam.json")).unwrap()).unwrap();
     // class 3: sizes and counts beyond the documented limits, before anything is allocated

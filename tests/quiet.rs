@@ -1,5 +1,7 @@
 //! `--quiet` through the binary: the command does its work and prints nothing at all.
 
+mod common;
+
 use std::process::Command;
 
 /// Run `fsp args` and return (success, stdout, stderr).
@@ -12,10 +14,7 @@ fn fsp(args: &[&str]) -> (bool, String, String) {
 fn quiet_commands_print_nothing_and_still_write_their_outputs() {
     let d = tempfile::tempdir().unwrap();
     let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
-    let cam =
-        fisheye_camera::FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966])
-            .unwrap();
-    fisheye_camera::io::write_camera_json(&d.path().join("cam.json"), &cam, &serde_json::Map::new()).unwrap();
+    common::write_frame_camera(d.path());
     let frames = d.path().join("frames");
     std::fs::create_dir(&frames).unwrap();
     for k in 0..3u32 {
