@@ -40,10 +40,9 @@ impl EvalPair {
     /// px inside the image, chosen among those the pair's mask allows.
     fn detect(&self, method: &Method, second: bool, nms: u32, k: usize, border: u32) -> Result<Detections> {
         let (image, key) = if second { (&self.image_b, &self.key_b) } else { (&self.image_a, &self.key_a) };
-        match &self.mask {
-            None => method.detect(image, key, nms, k, border),
-            Some(m) => Ok(m.keep(&method.detect(image, key, nms, usize::MAX, border)?, k)),
-        }
+        keypoints::KeypointMask::top_k_allowed(self.mask.as_deref(), k, |n| {
+            method.detect(image, key, nms, n, border)
+        })
     }
 }
 

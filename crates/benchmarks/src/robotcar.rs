@@ -158,12 +158,8 @@ fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, data: &RobotcarData) -> Resul
         .map(|p| {
             let (fa, fb) = p.file_names();
             let stem = |f: &str| f.trim_end_matches(".png").to_string();
-            let mapping = match &mask {
-                None => p.mapping()?,
-                Some(m) => Box::new(metrics::WithinMask { mapping: p.mapping()?, mask: m.clone() }),
-            };
             Ok(EvalPair {
-                mapping,
+                mapping: metrics::WithinMask::restrict(p.mapping()?, mask.as_ref()),
                 name: p.name.clone(),
                 subset: p.kind,
                 key_a: stem(&fa),

@@ -44,6 +44,20 @@ impl KeypointMask {
         gather_detections(det, &kept)
     }
 
+    /// The top `k` points of `detect(n)` (a detector keeping its best `n`) among those `mask`
+    /// allows: all of them are asked for and the mask picks, so masked points never crowd out
+    /// allowed ones. Without a mask, `detect(k)`.
+    pub fn top_k_allowed<E>(
+        mask: Option<&Self>,
+        k: usize,
+        detect: impl FnOnce(usize) -> Result<Detections, E>,
+    ) -> Result<Detections, E> {
+        match mask {
+            None => detect(k),
+            Some(m) => Ok(m.keep(&detect(usize::MAX)?, k)),
+        }
+    }
+
     /// The points of `points` the mask allows, in their order.
     pub fn keep_points(&self, points: &[[f32; 2]]) -> Vec<[f32; 2]> {
         points.iter().copied().filter(|&p| self.allows(p)).collect()

@@ -15,6 +15,17 @@ pub struct WithinMask {
 }
 
 impl WithinMask {
+    /// `mapping` restricted to `mask` when there is one, as it is otherwise.
+    pub fn restrict(
+        mapping: Box<dyn ImageMapping>,
+        mask: Option<&Arc<KeypointMask>>,
+    ) -> Box<dyn ImageMapping> {
+        match mask {
+            None => mapping,
+            Some(m) => Box::new(WithinMask { mapping, mask: m.clone() }),
+        }
+    }
+
     fn allows(&self, p: [f64; 2]) -> bool {
         self.mask.allows([p[0] as f32, p[1] as f32])
     }

@@ -201,21 +201,22 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
                 ),
                 None => None,
             };
-            let frame = match (&full, images.first()) {
+            // the first image's size: the frame of padded images, and checked against a mask up front
+            let first = match images.first() {
+                Some(path) => Some((path, read_grey(path, kind)?.dimensions())),
+                None => None,
+            };
+            let frame = match (&full, first) {
                 (Some(m), _) => [m.width(), m.height()],
-                (None, Some(first)) => {
-                    let g = read_grey(first, kind)?;
-                    [g.width(), g.height()]
-                }
+                (None, Some((_, (w, h)))) => [w, h],
                 (None, None) => [job.size, job.size],
             };
             let what = match user {
                 Some(path) => format!("keypoint mask {}", path.display()),
                 None => "padded frames: the first image".to_string(),
             };
-            if let Some(first) = images.first() {
-                let grey = read_grey(first, kind)?;
-                check_frame_size(&what, frame, first, [grey.width(), grey.height()])?;
+            if let Some((path, (w, h))) = first {
+                check_frame_size(&what, frame, path, [w, h])?;
             }
             let small = datasets::robotcar::square_mask(full.as_ref(), frame, framing, job.size)?
                 .expect("a mask or padding");

@@ -144,28 +144,27 @@ pub fn make_pair_of_views<R: Rng>(
         (out, map)
     };
     let (b, map_b) = view(to_b);
+    let (a, map_a, keypoints_a, correspondence) = match to_a {
+        None => (source.clone(), None, img.keypoints.clone(), cell_correspondence(to_b)),
+        Some(z) => {
+            let a_to_b = Composed::new(z.inverted(), to_b)?;
+            let (a, map_a) = view(z);
+            (a, Some(map_a), warp_keypoints(z, &img.keypoints), cell_correspondence(&a_to_b))
+        }
+    };
     let mut valid_b = Mask::from_map(map_b.view(), [w, h]);
     let mut valid_a = None;
     if let Some(f) = frame {
-        // I′'s pixels whose source is in the frame, and which lie in I′'s own frame
-        let own = match f.zoom_b {
-            Some(z) => f.region.resampled(PixelMapBuf::warp_map(z).view()),
-            None => f.region.clone(),
+        // the frame seen through a view's map (the frame itself for `I` as it is)
+        let seen = |map: Option<&PixelMapBuf>| {
+            map.map_or_else(|| f.region.clone(), |m| f.region.resampled(m.view()))
         };
-        valid_b = valid_b.and(&f.region.resampled(map_b.view())).and(&own);
-        valid_a = Some(match to_a {
-            Some(z) => f.region.resampled(PixelMapBuf::warp_map(z).view()),
-            None => f.region.clone(),
-        });
+        // I′'s pixels whose source is in the frame, and which lie in I′'s own frame
+        let own = seen(f.zoom_b.map(PixelMapBuf::warp_map).as_ref());
+        valid_b = valid_b.and(&seen(Some(&map_b))).and(&own);
+        valid_a = Some(seen(map_a.as_ref()));
     }
     let valid_b = valid_b.eroded(border_margin);
-    let (a, keypoints_a, correspondence) = match to_a {
-        None => (source.clone(), img.keypoints.clone(), cell_correspondence(to_b)),
-        Some(z) => {
-            let a_to_b = Composed::new(z.inverted(), to_b)?;
-            (view(z).0, warp_keypoints(z, &img.keypoints), cell_correspondence(&a_to_b))
-        }
-    };
     let augment = |data: Vec<f32>, rng: &mut R| {
         let mut c = Canvas { width: w as usize, height: h as usize, data };
         photometric::apply(rng, &mut c, photometric);

@@ -71,16 +71,11 @@ impl Validator {
         let (nms, k, eps) = (self.cfg.nms, self.cfg.k, self.cfg.eps);
         let mut rep = [Vec::new(), Vec::new()];
         let mut mc = [Vec::new(), Vec::new()];
-        let detect = |img: &GrayImage| match &self.mask {
-            None => det.detect(img, nms, k),
-            Some(mask) => Ok(mask.keep(&det.detect(img, nms, usize::MAX)?, k)),
-        };
+        let mask = self.mask.as_deref();
+        let detect = |img: &GrayImage| KeypointMask::top_k_allowed(mask, k, |n| det.detect(img, nms, n));
         for p in &self.pairs {
             let (a, b) = (detect(&p.image_a)?, detect(&p.image_b)?);
-            let m = match &self.mask {
-                None => p.mapping()?,
-                Some(mask) => Box::new(metrics::WithinMask { mapping: p.mapping()?, mask: mask.clone() }),
-            };
+            let m = metrics::WithinMask::restrict(p.mapping()?, self.mask.as_ref());
             let s = (p.kind == Subset::Viewpoint) as usize;
             rep[s].push(metrics::repeatability(&a, &b, m.as_ref(), k, eps));
             // a detector without descriptor head (detector-only rounds) has no M_c
