@@ -79,14 +79,21 @@ pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
     for s in Split::ALL {
         let p = paths.split(s);
         let sum = p.summary()?;
-        let models = p.models.as_ref().map(|m| format!(" --models {} --camera mono_left", m.display()));
+        // the flags that read this split: RobotCar-layout splits are Bayer mosaics with SDK models
+        let flags = match &p.models {
+            Some(models) => format!(
+                "eval-robotcar --robotcar {} --models {} --camera mono_left; train --images {} --bayer --camera {}",
+                p.images.display(),
+                models.display(),
+                p.images.display(),
+                p.camera.display()
+            ),
+            None => format!("--images {} --camera {}", p.images.display(), p.camera.display()),
+        };
         println!(
-            "  {:<10} {} pictures  --images {}{}  (camera {}, manifest sha256 {})",
+            "  {:<10} {} pictures  {flags}  (manifest sha256 {})",
             s.as_str(),
             sum.count,
-            p.images.display(),
-            models.unwrap_or_default(),
-            p.camera.display(),
             sum.manifest_sha256.unwrap_or_default()
         );
     }
