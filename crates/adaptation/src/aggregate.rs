@@ -27,6 +27,24 @@ pub struct AdaptationConfig {
     pub top_k: usize,
     /// Seed of the per-image choice of mappings from a larger bank.
     pub seed: u64,
+    /// How much each mapping's detections count where it saw a pixel.
+    pub view_weight: ViewWeight,
+}
+
+/// The weight `w_i(x)` of mapping `i`'s detection at pixel `x` of A in the average
+/// `P(x) = Σ_i w_i(x)·M_i(x)·p_i(F_i(x)) / Σ_i w_i(x)·M_i(x)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViewWeight {
+    /// Every mapping that saw the pixel counts once (the paper; SuperPoint's plain mean).
+    #[default]
+    Equal,
+    /// A mapping counts `min(1, s_i(x))`, `s_i(x) = |det J_{F_i}(x)|` the area in B_i of A's pixel
+    /// `x`: a view that shows the neighbourhood of `x` smaller than A does (a fisheye rotation that
+    /// moves the centre towards the rim) localises its points there less precisely once brought
+    /// back, and counts in proportion; views at A's scale or magnified count fully (the identity
+    /// always counts 1).
+    Resolution,
 }
 
 impl Default for AdaptationConfig {
@@ -40,6 +58,7 @@ impl Default for AdaptationConfig {
             nms: 4,
             top_k: 0,
             seed: 0,
+            view_weight: ViewWeight::Equal,
         }
     }
 }
@@ -89,6 +108,11 @@ where
     let n_pixels = image.as_raw().len();
     let mut sum = vec![0f32; n_pixels];
     let mut count = vec![0f32; n_pixels];
+    // Σ w_i M_i (the count itself with equal weights)
+    let mut weight = match config.view_weight {
+        ViewWeight::Equal => None,
+        ViewWeight::Resolution => Some(vec![0f32; n_pixels]),
+    };
 
     // Slot 0 is the identity; slots 1.. are source mappings.
     let slots: Vec<Option<usize>> = std::iter::once(None).chain(indices.iter().copied().map(Some)).collect();
@@ -121,16 +145,26 @@ where
                         *s += p;
                         *c += 1.0;
                     }
+                    if let Some(wsum) = weight.as_mut() {
+                        wsum.iter_mut().for_each(|w| *w += 1.0);
+                    }
                 }
-                Some(pair) => accumulate(&mut sum, &mut count, prob, pair, size_a, config.erosion_radius),
+                Some(pair) => accumulate(
+                    Sums { sum: &mut sum, count: &mut count, weight: weight.as_deref_mut() },
+                    prob,
+                    pair,
+                    size_a,
+                    config.erosion_radius,
+                ),
             }
         }
     }
 
     let mut prob = vec![0f32; n_pixels];
+    let denominator = weight.as_deref().unwrap_or(&count);
     for i in 0..n_pixels {
-        if count[i] > 0.0 && count[i] >= config.min_count as f32 {
-            prob[i] = sum[i] / count[i];
+        if count[i] > 0.0 && count[i] >= config.min_count as f32 && denominator[i] > 0.0 {
+            prob[i] = sum[i] / denominator[i];
         }
     }
     let thresholded: Vec<f32> = prob.iter().map(|&p| if p >= config.threshold { p } else { 0.0 }).collect();
@@ -146,15 +180,16 @@ where
     })
 }
 
-/// Add one mapping's contribution: `sum += M·unwarp(M'·p)`, `count += M`.
-fn accumulate(
-    sum: &mut [f32],
-    count: &mut [f32],
-    mut prob: GrayF32,
-    pair: &MapPair<'_>,
-    size_a: [u32; 2],
-    erosion: u32,
-) {
+/// The running sums of the average: `Σ w·M·p`, `Σ M` and, with unequal weights, `Σ w·M`.
+struct Sums<'s> {
+    sum: &'s mut [f32],
+    count: &'s mut [f32],
+    weight: Option<&'s mut [f32]>,
+}
+
+/// Add one mapping's contribution: `sum += w·M·unwarp(M'·p)`, `count += M`, `weight += w·M`
+/// (`w = min(1, |det J_F|)` from the unwarp map when weights are kept).
+fn accumulate(sums: Sums<'_>, mut prob: GrayF32, pair: &MapPair<'_>, size_a: [u32; 2], erosion: u32) {
     let size_b = pair.warp.size();
     let mask_b = Mask::from_map(pair.warp, size_a).eroded(erosion);
     for (p, &m) in prob.iter_mut().zip(mask_b.as_slice()) {
@@ -164,10 +199,28 @@ fn accumulate(
     }
     let back = remap_f32(&prob, pair.unwarp);
     let mask_a = Mask::from_map(pair.unwarp, size_b).eroded(erosion);
-    for (((s, c), &p), &m) in sum.iter_mut().zip(count.iter_mut()).zip(back.as_raw()).zip(mask_a.as_slice()) {
-        if m {
-            *s += p;
-            *c += 1.0;
+    let Sums { sum, count, weight } = sums;
+    match weight {
+        None => {
+            for (((s, c), &p), &m) in
+                sum.iter_mut().zip(count.iter_mut()).zip(back.as_raw()).zip(mask_a.as_slice())
+            {
+                if m {
+                    *s += p;
+                    *c += 1.0;
+                }
+            }
+        }
+        Some(weight) => {
+            let scale = pair.unwarp.area_scale();
+            for (i, &m) in mask_a.as_slice().iter().enumerate() {
+                if m {
+                    let w = scale[i].min(1.0);
+                    sum[i] += w * back.as_raw()[i];
+                    count[i] += 1.0;
+                    weight[i] += w;
+                }
+            }
         }
     }
 }

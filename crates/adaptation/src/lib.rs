@@ -6,6 +6,9 @@
 //!
 //! `P(x) = Σ_i M_i(x)·p_i(F_i(x)) / Σ_i M_i(x)`
 //!
+//! (or, with [`ViewWeight::Resolution`], each term weighted by how much of B_i a pixel of A covers,
+//! at most 1: views that shrink A's content count less where they shrink it).
+//!
 //! where `M_i` (A's grid) is 1 where `F_i(x)` lands inside B_i and `M'_i` (B's grid) is 1 where `F_i⁻¹(x')`
 //! lands inside A, both eroded by `erosion_radius` px so the warped border does not create detections.
 //! Box NMS with threshold and top-k on `P` gives the pseudo ground-truth keypoints.
@@ -36,5 +39,5 @@
 mod aggregate;
 mod sources;
 
-pub use aggregate::{adapt, AdaptationConfig, AdaptationResult};
+pub use aggregate::{adapt, AdaptationConfig, AdaptationResult, ViewWeight};
 pub use sources::{LutMapSource, MapPair, MapSource, OwnedMapSource};

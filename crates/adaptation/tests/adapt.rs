@@ -1,6 +1,6 @@
 //! Adaptation against cases whose answer is known exactly.
 
-use adaptation::{adapt, AdaptationConfig, MapSource, OwnedMapSource};
+use adaptation::{adapt, AdaptationConfig, MapSource, OwnedMapSource, ViewWeight};
 use anyhow::Result;
 use warp_lut::{GrayF32, Homography};
 
@@ -138,4 +138,42 @@ fn a_source_smaller_than_num_is_an_error_not_a_silent_cap() {
     assert!(adapt(&image(), &src, &mut echo, &config(3, 0), 0).is_ok());
     let err = adapt(&image(), &src, &mut echo, &config(4, 0), 0).unwrap_err().to_string();
     assert!(err.contains("num = 4") && err.contains("holds only 2"), "{err}");
+}
+
+/// A detector that answers view `i` of its batch with the constant `values[i]`.
+fn constant_per_view(values: &'static [f32]) -> impl FnMut(&[GrayF32]) -> Result<Vec<GrayF32>> {
+    move |batch: &[GrayF32]| {
+        Ok(batch
+            .iter()
+            .zip(values)
+            .map(|(img, &v)| GrayF32::from_pixel(img.width(), img.height(), image::Luma([v])))
+            .collect())
+    }
+}
+
+#[test]
+fn resolution_weights_count_a_shrinking_view_by_its_area_scale() {
+    // view 1 shows A at half its size: F(x) = x/2, |det J| = 1/4
+    let half =
+        Homography::new([[0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 1.0]], [32, 24], [32, 24]).unwrap();
+    let twice =
+        Homography::new([[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 1.0]], [32, 24], [32, 24]).unwrap();
+    let img = image();
+    for (mapping, scale) in [(half, 0.25f32), (twice, 1.0)] {
+        let source = OwnedMapSource::from_mappings(&[mapping]).unwrap();
+        // the identity sees 0, the other view 1: the average is the other view's share of the weight
+        let run = |view_weight| {
+            let cfg = AdaptationConfig { view_weight, ..config(2, 0) };
+            adapt(&img, &source, &mut constant_per_view(&[0.0, 1.0]), &cfg, 0).unwrap()
+        };
+        let (equal, weighted) = (run(ViewWeight::Equal), run(ViewWeight::Resolution));
+        // a pixel both views see, away from where the second view's map leaves B
+        let (x, y) = (6, 5);
+        assert_eq!(equal.counts.get_pixel(x, y)[0], 2.0);
+        assert_eq!(weighted.counts.get_pixel(x, y)[0], 2.0, "counts stay the number of views");
+        assert!((equal.prob.get_pixel(x, y)[0] - 0.5).abs() < 1e-6);
+        let expected = scale / (1.0 + scale);
+        let got = weighted.prob.get_pixel(x, y)[0];
+        assert!((got - expected).abs() < 1e-5, "scale {scale}: {got} vs {expected}");
+    }
 }

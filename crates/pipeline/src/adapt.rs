@@ -170,6 +170,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         threshold: p.threshold,
         nms: p.nms,
         seed: p.seed,
+        view_weight: p.view_weight,
         ..Default::default()
     };
     let fisheye = match job.mode {
@@ -241,6 +242,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         "threshold": p.threshold,
         "nms": p.nms,
         "seed": p.seed,
+        "view_weight": p.view_weight,
         "mask": job.mask,
         "framing": job.framing,
         "homography": (job.mode == WarpMode::Homographic).then_some(&p.homography),

@@ -28,6 +28,9 @@ pub struct AdaptStageConfig {
     /// Homographic mode: the random homographies (default: rpautrat's label-export settings,
     /// [`rpautrat_export_homographies`]).
     pub homography: warp_lut::HomographyConfig,
+    /// How the mappings' detections are weighted in the average (`equal`, the paper's, or
+    /// `resolution`: by how much of a view a pixel covers, at most 1; `docs/conventions.md` §7).
+    pub view_weight: adaptation::ViewWeight,
 }
 
 /// rpautrat `magic-point_coco_export.yaml` `homography_adaptation.homographies`: translation,
@@ -59,6 +62,7 @@ impl Default for AdaptStageConfig {
             seed: 0,
             precision: superpoint_net::PrecisionChoice::Auto,
             homography: rpautrat_export_homographies(),
+            view_weight: adaptation::ViewWeight::Equal,
         }
     }
 }
