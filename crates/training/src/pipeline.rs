@@ -379,4 +379,34 @@ mod tests {
         assert!(PipelineConfig::with_overrides(Preset::Demo, r#"{"rounds": 0}"#, "t").is_err());
         assert!(PipelineConfig::with_overrides(Preset::Demo, "[1]", "t").is_err());
     }
+
+    #[test]
+    fn adaptation_weighs_views_equally_unless_told_and_names_a_bad_weighting() {
+        for p in [Preset::Paper, Preset::Demo, Preset::Cpu] {
+            assert_eq!(PipelineConfig::preset(p).adaptation.view_weight, adaptation::ViewWeight::Equal);
+        }
+        let c = PipelineConfig::with_overrides(
+            Preset::Cpu,
+            r#"{"adaptation": {"view_weight": "resolution"}}"#,
+            "t",
+        )
+        .unwrap();
+        assert_eq!(c.adaptation.view_weight, adaptation::ViewWeight::Resolution);
+        let mut want = PipelineConfig::cpu();
+        want.adaptation.view_weight = adaptation::ViewWeight::Resolution;
+        assert_eq!(c, want, "nothing else changes");
+        // a configuration written before the field existed reads as the paper's mean
+        let mut old = serde_json::to_value(PipelineConfig::cpu()).unwrap();
+        old["adaptation"].as_object_mut().unwrap().remove("view_weight");
+        let back: PipelineConfig = serde_json::from_value(old).unwrap();
+        assert_eq!(back, PipelineConfig::cpu());
+        let err = PipelineConfig::with_overrides(
+            Preset::Cpu,
+            r#"{"adaptation": {"view_weight": "area"}}"#,
+            "w.json",
+        )
+        .unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(msg.contains("w.json") && msg.contains("area"), "{msg}");
+    }
 }
