@@ -30,7 +30,20 @@ pub struct AdaptStageConfig {
     pub homography: warp_lut::HomographyConfig,
     /// How the mappings' detections are weighted in the average (`equal`, the paper's, or
     /// `resolution`: by how much of a view a pixel covers, at most 1; `docs/conventions.md` §7).
-    pub view_weight: adaptation::ViewWeight,
+    pub view_weight: ViewWeight,
+}
+
+/// The adaptation average's weighting, as the configuration names it (`pipeline` hands it to
+/// `adaptation::ViewWeight`, whose documentation gives the formulas; this crate never runs
+/// adaptation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViewWeight {
+    /// Every view that saw a pixel counts once (the paper).
+    #[default]
+    Equal,
+    /// A view counts `min(1, |det J_F(x)|)` at pixel `x`.
+    Resolution,
 }
 
 /// rpautrat `magic-point_coco_export.yaml` `homography_adaptation.homographies`: translation,
@@ -62,7 +75,7 @@ impl Default for AdaptStageConfig {
             seed: 0,
             precision: superpoint_net::PrecisionChoice::Auto,
             homography: rpautrat_export_homographies(),
-            view_weight: adaptation::ViewWeight::Equal,
+            view_weight: ViewWeight::Equal,
         }
     }
 }
@@ -383,7 +396,7 @@ mod tests {
     #[test]
     fn adaptation_weighs_views_equally_unless_told_and_names_a_bad_weighting() {
         for p in [Preset::Paper, Preset::Demo, Preset::Cpu] {
-            assert_eq!(PipelineConfig::preset(p).adaptation.view_weight, adaptation::ViewWeight::Equal);
+            assert_eq!(PipelineConfig::preset(p).adaptation.view_weight, ViewWeight::Equal);
         }
         let c = PipelineConfig::with_overrides(
             Preset::Cpu,
@@ -391,9 +404,9 @@ mod tests {
             "t",
         )
         .unwrap();
-        assert_eq!(c.adaptation.view_weight, adaptation::ViewWeight::Resolution);
+        assert_eq!(c.adaptation.view_weight, ViewWeight::Resolution);
         let mut want = PipelineConfig::cpu();
-        want.adaptation.view_weight = adaptation::ViewWeight::Resolution;
+        want.adaptation.view_weight = ViewWeight::Resolution;
         assert_eq!(c, want, "nothing else changes");
         // a configuration written before the field existed reads as the paper's mean
         let mut old = serde_json::to_value(PipelineConfig::cpu()).unwrap();
