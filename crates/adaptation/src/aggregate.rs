@@ -4,7 +4,7 @@ use crate::sources::{select_indices, MapPair, MapSource};
 use anyhow::{bail, ensure, Result};
 use keypoints::{select_from_score_map, Detections};
 use serde::{Deserialize, Serialize};
-use warp_lut::{remap_f32, GrayF32, Mask};
+use warp_lut::{remap_f32, GrayF32, Mask, ViewWeight};
 
 /// Adaptation settings. Defaults follow SuperPoint/rpautrat label export (N = 100, erosion 3 px,
 /// threshold 0.015, NMS 4, no top-k).
@@ -29,22 +29,6 @@ pub struct AdaptationConfig {
     pub seed: u64,
     /// How much each mapping's detections count where it saw a pixel.
     pub view_weight: ViewWeight,
-}
-
-/// The weight `w_i(x)` of mapping `i`'s detection at pixel `x` of A in the average
-/// `P(x) = Σ_i w_i(x)·M_i(x)·p_i(F_i(x)) / Σ_i w_i(x)·M_i(x)`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ViewWeight {
-    /// Every mapping that saw the pixel counts once (the paper; SuperPoint's plain mean).
-    #[default]
-    Equal,
-    /// A mapping counts `min(1, s_i(x))`, `s_i(x) = |det J_{F_i}(x)|` the area in B_i of A's pixel
-    /// `x`: a view that shows the neighbourhood of `x` smaller than A does (a fisheye rotation that
-    /// moves the centre towards the rim) localises its points there less precisely once brought
-    /// back, and counts in proportion; views at A's scale or magnified count fully (the identity
-    /// always counts 1).
-    Resolution,
 }
 
 impl Default for AdaptationConfig {
@@ -109,10 +93,7 @@ where
     let mut sum = vec![0f32; n_pixels];
     let mut count = vec![0f32; n_pixels];
     // Σ w_i M_i (the count itself with equal weights)
-    let mut weight = match config.view_weight {
-        ViewWeight::Equal => None,
-        ViewWeight::Resolution => Some(vec![0f32; n_pixels]),
-    };
+    let mut weight = (config.view_weight != ViewWeight::Equal).then(|| vec![0f32; n_pixels]);
 
     // Slot 0 is the identity; slots 1.. are source mappings.
     let slots: Vec<Option<usize>> = std::iter::once(None).chain(indices.iter().copied().map(Some)).collect();
@@ -155,6 +136,7 @@ where
                     pair,
                     size_a,
                     config.erosion_radius,
+                    config.view_weight,
                 ),
             }
         }
@@ -188,8 +170,15 @@ struct Sums<'s> {
 }
 
 /// Add one mapping's contribution: `sum += w·M·unwarp(M'·p)`, `count += M`, `weight += w·M`
-/// (`w = min(1, |det J_F|)` from the unwarp map when weights are kept).
-fn accumulate(sums: Sums<'_>, mut prob: GrayF32, pair: &MapPair<'_>, size_a: [u32; 2], erosion: u32) {
+/// (`w` from the unwarp map by `view_weight` when weights are kept).
+fn accumulate(
+    sums: Sums<'_>,
+    mut prob: GrayF32,
+    pair: &MapPair<'_>,
+    size_a: [u32; 2],
+    erosion: u32,
+    view_weight: ViewWeight,
+) {
     let size_b = pair.warp.size();
     let mask_b = Mask::from_map(pair.warp, size_a).eroded(erosion);
     for (p, &m) in prob.iter_mut().zip(mask_b.as_slice()) {
@@ -212,10 +201,10 @@ fn accumulate(sums: Sums<'_>, mut prob: GrayF32, pair: &MapPair<'_>, size_a: [u3
             }
         }
         Some(weight) => {
-            let scale = pair.unwarp.area_scale();
+            let w_view = view_weight.weights(pair.unwarp).unwrap_or_else(|| vec![1.0; weight.len()]);
             for (i, &m) in mask_a.as_slice().iter().enumerate() {
                 if m {
-                    let w = scale[i].min(1.0);
+                    let w = w_view[i];
                     sum[i] += w * back.as_raw()[i];
                     count[i] += 1.0;
                     weight[i] += w;

@@ -39,5 +39,7 @@
 mod aggregate;
 mod sources;
 
-pub use aggregate::{adapt, AdaptationConfig, AdaptationResult, ViewWeight};
+pub use aggregate::{adapt, AdaptationConfig, AdaptationResult};
 pub use sources::{LutMapSource, MapPair, MapSource, OwnedMapSource};
+/// The weighting of the views in the average (defined beside the area scale it is computed from).
+pub use warp_lut::ViewWeight;

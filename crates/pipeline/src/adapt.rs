@@ -170,10 +170,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         threshold: p.threshold,
         nms: p.nms,
         seed: p.seed,
-        view_weight: match p.view_weight {
-            training::pipeline::ViewWeight::Equal => adaptation::ViewWeight::Equal,
-            training::pipeline::ViewWeight::Resolution => adaptation::ViewWeight::Resolution,
-        },
+        view_weight: p.view_weight,
         ..Default::default()
     };
     let fisheye = match job.mode {

@@ -9,6 +9,7 @@ use crate::superpoint::config::{LrMilestone, SuperPointConfig, ValidationConfig}
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use warp_lut::ViewWeight;
 
 /// The adaptation stage (`docs/conventions.md` §7): `num` mappings per image (identity included), probability maps
 /// averaged, label keypoints above `threshold` after box NMS of side `nms` px. Fisheye mode draws
@@ -31,19 +32,6 @@ pub struct AdaptStageConfig {
     /// How the mappings' detections are weighted in the average (`equal`, the paper's, or
     /// `resolution`: by how much of a view a pixel covers, at most 1; `docs/conventions.md` §7).
     pub view_weight: ViewWeight,
-}
-
-/// The adaptation average's weighting, as the configuration names it (`pipeline` hands it to
-/// `adaptation::ViewWeight`, whose documentation gives the formulas; this crate never runs
-/// adaptation).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ViewWeight {
-    /// Every view that saw a pixel counts once (the paper).
-    #[default]
-    Equal,
-    /// A view counts `min(1, |det J_F(x)|)` at pixel `x`.
-    Resolution,
 }
 
 /// rpautrat `magic-point_coco_export.yaml` `homography_adaptation.homographies`: translation,
