@@ -12,7 +12,7 @@ use keypoints::draw::match_figure;
 use keypoints::Detections;
 use metrics::{
     homography_accuracy, homography_accuracy_rate, matching_score, mean_matching_score, mean_repeatability,
-    repeatability, rmse, RansacParams,
+    repeatability_by_zone, repeated_points, rmse, RansacParams,
 };
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -33,6 +33,8 @@ pub struct EvalPair {
     pub mapping: Box<dyn ImageMapping>,
     /// Where keypoints may lie in both images (the camera frame's mask at the pair's size).
     pub mask: Option<std::sync::Arc<keypoints::KeypointMask>>,
+    /// Rings of field angle of both images' camera: repeatability is also reported per ring.
+    pub zones: Option<std::sync::Arc<crate::zones::FieldAngleZones>>,
 }
 
 impl EvalPair {
@@ -101,7 +103,8 @@ pub struct Outcome {
 }
 
 enum PairValues {
-    Rep(metrics::RepeatabilityPair),
+    /// The pair's repeatability and, where the pair has rings, `(repeated, counted)` per ring.
+    Rep(metrics::RepeatabilityPair, Option<Vec<(usize, usize)>>),
     Hom(metrics::HomographyPair),
     Match(metrics::MatchingPair),
 }
@@ -169,7 +172,11 @@ pub fn evaluate(
 fn measure(task: &Task, a: &Detections, b: &Detections, p: &EvalPair) -> Result<PairValues> {
     let (m, k, eps) = (p.mapping.as_ref(), task.k, task.eps);
     Ok(match task.measure {
-        Measure::Repeatability => PairValues::Rep(repeatability(a, b, m, k, eps)),
+        Measure::Repeatability => {
+            let points = repeated_points(a, b, m, k, eps);
+            let rings = p.zones.as_ref().map(|z| repeatability_by_zone(&points, z.rings(), |q| z.zone_of(q)));
+            PairValues::Rep(points.summary(), rings)
+        }
         Measure::Homography => {
             PairValues::Hom(homography_accuracy(a, b, m, k, eps, &RansacParams::opencv(eps))?)
         }
@@ -221,12 +228,40 @@ fn aggregate(
         Measure::Repeatability => {
             let v: Vec<_> = idx
                 .iter()
-                .filter_map(|&i| if let PairValues::Rep(r) = &per[i] { Some(r.clone()) } else { None })
+                .filter_map(
+                    |&i| if let PairValues::Rep(r, z) = &per[i] { Some((i, r, z.as_ref())) } else { None },
+                )
                 .collect();
-            let used = v.iter().filter(|r| r.repeatability.is_some()).count();
-            out.results.push(record("repeatability", used, mean_repeatability(&v)));
-            for (&i, r) in idx.iter().zip(&v) {
-                out.per_pair.push(pair_record(i, "repeatability", r.repeatability));
+            let reps: Vec<_> = v.iter().map(|(_, r, _)| (*r).clone()).collect();
+            let used = reps.iter().filter(|r| r.repeatability.is_some()).count();
+            out.results.push(record("repeatability", used, mean_repeatability(&reps)));
+            for (i, r, _) in &v {
+                out.per_pair.push(pair_record(*i, "repeatability", r.repeatability));
+            }
+            // per ring of field angle: each pair's ratio in the ring (none where it has no point
+            // there), averaged over the pairs that have one
+            let edges = idx.first().and_then(|&i| pairs[i].zones.as_ref()).map(|z| z.edges_deg().to_vec());
+            if let Some(edges) = edges {
+                for (ring, metric) in crate::zones::FieldAngleZones::metric_names(&edges).iter().enumerate() {
+                    let values: Vec<(usize, Option<f64>)> = v
+                        .iter()
+                        .map(|(i, _, z)| {
+                            let value = z
+                                .and_then(|z| z.get(ring))
+                                .and_then(|&(rep, n)| (n > 0).then(|| rep as f64 / n as f64));
+                            (*i, value)
+                        })
+                        .collect();
+                    let defined = values.iter().filter(|v| v.1.is_some()).count();
+                    out.results.push(record(
+                        metric,
+                        defined,
+                        metrics::mean(values.iter().filter_map(|v| v.1)),
+                    ));
+                    for (i, value) in values {
+                        out.per_pair.push(pair_record(i, metric, value));
+                    }
+                }
             }
         }
         Measure::Homography => {
@@ -426,7 +461,6 @@ pub(crate) fn col(
     }
 }
 
-/// Table 1 of the paper for one dataset: repeatability, illumination and viewpoint, NMS 4 and 8.
 /// What the fisheye pairs of a report are, for its headings: "RobotCar" for RobotCar frames, else
 /// "fisheye pairs of <data name>" (the fisheye set's test split, or any `--images` folder).
 pub(crate) fn fisheye_data_label(config: &serde_json::Value) -> String {
@@ -438,6 +472,7 @@ pub(crate) fn fisheye_data_label(config: &serde_json::Value) -> String {
     }
 }
 
+/// Table 1 of the paper for one dataset: repeatability, illumination and viewpoint, NMS 4 and 8.
 pub(crate) fn repeatability_table(dataset: &str, label: &str, results: &[ResultRecord]) -> String {
     let title =
         format!("Table 1 — detector repeatability, {label} ({}, k = 300)", size_of(results, "repeatability"));
@@ -500,6 +535,7 @@ mod mask_tests {
                 .unwrap(),
             ),
             mask: mask.map(|m| std::sync::Arc::new(KeypointMask::new(m))),
+            zones: None,
         };
         let plain = pair(None).detect(&method, false, 4, 5, 4).unwrap();
         assert_eq!(plain.points.first(), Some(&[4.0, 4.0]), "the border rule alone");

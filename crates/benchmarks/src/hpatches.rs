@@ -120,6 +120,7 @@ fn hpatches_pairs(seqs: &[Sequence], size: [u32; 2], resize: ResizeMode) -> Resu
                 image_b: p.image_b,
                 mapping: Box::new(mapping),
                 mask: None,
+                zones: None,
             })
         })
         .collect()

@@ -31,6 +31,7 @@ mod method;
 mod progress;
 pub mod report;
 mod robotcar;
+pub mod zones;
 
 pub use engine::DEFAULT_BORDER;
 pub use hpatches::{bench_hpatches, HpatchesData, HpatchesProtocol};

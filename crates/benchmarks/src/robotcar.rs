@@ -8,6 +8,7 @@ use crate::engine::{
 use crate::method::Methods;
 use crate::progress::Execution;
 use crate::report::{markdown_table, BenchReport, ResultRecord};
+use crate::zones::{FieldAngleZones, FIELD_ANGLE_EDGES_DEG};
 use anyhow::{Context, Result};
 use datasets::pairs::{make_pairs, plan, TestPair};
 use datasets::robotcar::{even_sample, FisheyeFolder};
@@ -158,6 +159,7 @@ fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, data: &RobotcarData) -> Resul
         .map(|p| {
             let (fa, fb) = p.file_names();
             let stem = |f: &str| f.trim_end_matches(".png").to_string();
+            let zones = FieldAngleZones::new(p.camera.clone(), &FIELD_ANGLE_EDGES_DEG);
             Ok(EvalPair {
                 mapping: metrics::WithinMask::restrict(p.mapping()?, mask.as_ref()),
                 name: p.name.clone(),
@@ -167,6 +169,7 @@ fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, data: &RobotcarData) -> Resul
                 image_a: p.image_a,
                 image_b: p.image_b,
                 mask: mask.clone(),
+                zones: Some(std::sync::Arc::new(zones)),
             })
         })
         .collect()
@@ -268,11 +271,29 @@ fn robotcar_tables(results: &[ResultRecord], config: &serde_json::Value) -> Stri
         ],
     );
     format!(
-        "{}\n{}\n{paper}\n{t2}\n{}\n",
+        "{}\n{}\n{}\n{paper}\n{t2}\n{}\n",
         repeatability_table("robotcar", &label, results),
+        field_angle_table(&label, results),
         crate::report::REPEATABILITY_DEFINITION,
         crate::report::MATCHING_DEFINITION
     )
+}
+
+/// Viewpoint repeatability in rings of field angle θ (each point by its position in its own image;
+/// per pair the ring's repeated / counted points, averaged over the pairs with points there).
+fn field_angle_table(label: &str, results: &[ResultRecord]) -> String {
+    let edges = FIELD_ANGLE_EDGES_DEG;
+    let rings = FieldAngleZones::metric_names(&edges).into_iter().zip(FieldAngleZones::headers(&edges));
+    let columns: Vec<crate::report::Column> = rings
+        .flat_map(|(metric, header)| {
+            [4, 8].map(|nms| col("robotcar", &format!("{header} NMS={nms}"), "viewpoint", &metric, nms))
+        })
+        .collect();
+    let title = format!(
+        "Viewpoint repeatability by field angle θ, {label} ({}, k = 300)",
+        size_of(results, "repeatability")
+    );
+    markdown_table(&title, results, &columns)
 }
 
 #[cfg(test)]
@@ -314,5 +335,6 @@ mod tests {
         assert!(paper.contains("n = 300 pairs per value."), "{paper}");
         assert!(md.contains("inlier RMSE viewp.") && md.contains("outliers included"), "{md}");
         assert!(md.contains("*Repeatability*") && md.contains("*M_c*"), "{md}");
+        assert!(md.contains("| method | θ < 30° NMS=4 | θ < 30° NMS=8 | 30–60° NMS=4 |"), "{md}");
     }
 }

@@ -32,13 +32,16 @@ pub use homography_accuracy::{corners, homography_accuracy, homography_accuracy_
 pub use matching_score::{inlier_rmse, matching_score, mean_matching_score, rmse, MatchingPair};
 pub use ransac::{find_homography, HomographyEstimate, RansacParams};
 pub use region::WithinMask;
-pub use repeatability::{mean_repeatability, repeatability, RepeatabilityPair};
+pub use repeatability::{
+    mean_repeatability, repeatability, repeatability_by_zone, repeated_points, RepeatabilityPair,
+    RepeatedPoints,
+};
 
 /// Default correctness / repeatability distance ε, pixels (`docs/conventions.md` §6).
 pub const DEFAULT_EPS: f64 = 3.0;
 
 /// Arithmetic mean; `None` for an empty sequence.
-fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+pub fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
     let (s, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
     (n > 0).then(|| s / n as f64)
 }

@@ -1,7 +1,7 @@
 //! Repeatability (`docs/conventions.md` §6; rpautrat/SuperPoint `compute_repeatability`).
 
 use crate::region::{shared_in_a, shared_in_b, to_f64};
-use crate::spatial::count_within;
+use crate::spatial::within;
 use keypoints::Detections;
 use serde::Serialize;
 use warp_lut::ImageMapping;
@@ -32,14 +32,65 @@ pub fn repeatability(
     k: usize,
     eps: f64,
 ) -> RepeatabilityPair {
-    let mapped_a: Vec<[f64; 2]> = shared_in_a(det_a, mapping, k).into_iter().map(|(_, q)| q).collect();
-    let pts_b: Vec<[f64; 2]> =
-        shared_in_b(det_b, mapping, k).into_iter().map(|(i, _)| to_f64(det_b.points[i])).collect();
-    let (n1, n2) = (mapped_a.len(), pts_b.len());
-    let count1 = count_within(&mapped_a, &pts_b, eps);
-    let count2 = count_within(&pts_b, &mapped_a, eps);
-    let repeatability = (n1 + n2 > 0).then(|| (count1 + count2) as f64 / (n1 + n2) as f64);
-    RepeatabilityPair { n1, n2, count1, count2, repeatability }
+    repeated_points(det_a, det_b, mapping, k, eps).summary()
+}
+
+/// The points [`repeatability`] counts, each at its position in its own image with whether it
+/// repeats: `a` — A's shared points (pixels of A), `b` — B's shared points (pixels of B).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RepeatedPoints {
+    pub a: Vec<([f64; 2], bool)>,
+    pub b: Vec<([f64; 2], bool)>,
+}
+
+impl RepeatedPoints {
+    /// The pair's repeatability from its points.
+    pub fn summary(&self) -> RepeatabilityPair {
+        let (n1, n2) = (self.a.len(), self.b.len());
+        let count1 = self.a.iter().filter(|p| p.1).count();
+        let count2 = self.b.iter().filter(|p| p.1).count();
+        let repeatability = (n1 + n2 > 0).then(|| (count1 + count2) as f64 / (n1 + n2) as f64);
+        RepeatabilityPair { n1, n2, count1, count2, repeatability }
+    }
+}
+
+/// Every point [`repeatability`] counts, with whether it repeats (same rules: top `k` shared points
+/// of each image, distances in B, `≤ eps`).
+pub fn repeated_points(
+    det_a: &Detections,
+    det_b: &Detections,
+    mapping: &dyn ImageMapping,
+    k: usize,
+    eps: f64,
+) -> RepeatedPoints {
+    let shared_a = shared_in_a(det_a, mapping, k);
+    let mapped_a: Vec<[f64; 2]> = shared_a.iter().map(|&(_, q)| q).collect();
+    let shared_b = shared_in_b(det_b, mapping, k);
+    let pts_b: Vec<[f64; 2]> = shared_b.iter().map(|&(i, _)| to_f64(det_b.points[i])).collect();
+    let a_repeats = within(&mapped_a, &pts_b, eps);
+    let b_repeats = within(&pts_b, &mapped_a, eps);
+    RepeatedPoints {
+        a: shared_a.iter().zip(a_repeats).map(|(&(i, _), r)| (to_f64(det_a.points[i]), r)).collect(),
+        b: pts_b.into_iter().zip(b_repeats).collect(),
+    }
+}
+
+/// Repeatability of one pair within zones of the image (e.g. rings of field angle): for each zone,
+/// `(repeated, counted)` over both images' points that lie in it, each point zoned by its position
+/// in its own image with `zone_of` (`None`: in no zone). The zone's repeatability is their ratio.
+pub fn repeatability_by_zone(
+    points: &RepeatedPoints,
+    zones: usize,
+    zone_of: impl Fn([f64; 2]) -> Option<usize>,
+) -> Vec<(usize, usize)> {
+    let mut out = vec![(0, 0); zones];
+    for &(p, repeated) in points.a.iter().chain(&points.b) {
+        if let Some(z) = zone_of(p).filter(|&z| z < zones) {
+            out[z].1 += 1;
+            out[z].0 += repeated as usize;
+        }
+    }
+    out
 }
 
 /// Mean repeatability over the pairs that were not skipped; `None` when all were.
@@ -79,6 +130,36 @@ mod tests {
         let r = repeatability(&det(a), &det(b), &m, 300, 3.0);
         assert_eq!((r.n1, r.n2, r.count1, r.count2), (10, 10, 7, 7));
         assert!((r.repeatability.unwrap() - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn zones_split_the_same_counts_by_each_point_s_position_in_its_own_image() {
+        // the pair of `seven_of_ten_repeat`, zoned by x < 50 (0) or not (1) in the point's own image
+        let m = Affine::translation([5.0, 2.0], [100, 100], [100, 100]);
+        let a: Vec<[f32; 2]> = (0..10).map(|i| [10.0 + 8.0 * i as f32, 20.0 + 7.0 * i as f32]).collect();
+        let off = [[0.0, 0.0], [1.0, 1.0], [3.0, 0.0], [0.0, -3.0], [1.5, 2.0], [-2.0, 0.5], [0.1, 0.1]];
+        let b: Vec<[f32; 2]> = a
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let o = off.get(i).copied().unwrap_or([4.0 + i as f32, 0.0]);
+                [p[0] + 5.0 + o[0], p[1] + 2.0 + o[1]]
+            })
+            .collect();
+        let (da, db) = (det(a), det(b));
+        let points = repeated_points(&da, &db, &m, 300, 3.0);
+        assert_eq!(points.a.len(), 10);
+        assert_eq!(points.a[4], ([42.0, 48.0], true));
+        assert_eq!(points.b[5].0, [53.0, 57.5]); // in B's own pixels
+                                                 // A: x = 10…42 (all repeat) | 50…82 (5, 6 repeat); B: x = 15…48.5 (all repeat) | 53… (5, 6 repeat)
+        let zones = repeatability_by_zone(&points, 2, |p| Some((p[0] >= 50.0) as usize));
+        assert_eq!(zones, vec![(10, 10), (4, 10)]);
+        let whole = repeatability(&da, &db, &m, 300, 3.0);
+        assert_eq!(zones.iter().map(|z| z.0).sum::<usize>(), whole.count1 + whole.count2);
+        assert_eq!(zones.iter().map(|z| z.1).sum::<usize>(), whole.n1 + whole.n2);
+        // points in no zone, or beyond the last, are not counted
+        assert_eq!(repeatability_by_zone(&points, 1, |p| (p[0] < 30.0).then_some(0)), vec![(5, 5)]);
+        assert_eq!(repeatability_by_zone(&points, 1, |_| Some(3)), vec![(0, 0)]);
     }
 
     #[test]

@@ -90,13 +90,13 @@ impl<'a> PointGrid<'a> {
     }
 }
 
-/// How many of `queries` have a point of `points` within `radius` (distance `≤ radius`).
-pub fn count_within(queries: &[[f64; 2]], points: &[[f64; 2]], radius: f64) -> usize {
+/// For each of `queries`, whether a point of `points` lies within `radius` (distance `≤ radius`).
+pub fn within(queries: &[[f64; 2]], points: &[[f64; 2]], radius: f64) -> Vec<bool> {
     if points.is_empty() {
-        return 0;
+        return vec![false; queries.len()];
     }
     let grid = PointGrid::new(points, radius);
-    queries.iter().filter(|&&q| grid.any_within(q, radius)).count()
+    queries.iter().map(|&q| grid.any_within(q, radius)).collect()
 }
 
 #[cfg(test)]
@@ -114,18 +114,19 @@ mod tests {
                 (0..200).map(|_| [rng.random_range(-20.0..100.0), rng.random_range(-20.0..100.0)]).collect();
             let qs: Vec<[f64; 2]> =
                 (0..200).map(|_| [rng.random_range(-20.0..100.0), rng.random_range(-20.0..100.0)]).collect();
-            let want = qs
+            let want: Vec<bool> = qs
                 .iter()
-                .filter(|q| pts.iter().any(|p| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() <= r))
-                .count();
-            assert_eq!(count_within(&qs, &pts, r), want);
+                .map(|q| pts.iter().any(|p| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() <= r))
+                .collect();
+            assert_eq!(within(&qs, &pts, r), want);
         }
     }
 
     #[test]
     fn boundary_is_inclusive() {
-        assert_eq!(count_within(&[[0.0, 0.0]], &[[3.0, 0.0]], 3.0), 1);
-        assert_eq!(count_within(&[[0.0, 0.0]], &[[3.0, 4.0]], 5.0), 1);
-        assert_eq!(count_within(&[[0.0, 0.0]], &[[3.0000001, 0.0]], 3.0), 0);
+        assert_eq!(within(&[[0.0, 0.0]], &[[3.0, 0.0]], 3.0), [true]);
+        assert_eq!(within(&[[0.0, 0.0]], &[[3.0, 4.0]], 5.0), [true]);
+        assert_eq!(within(&[[0.0, 0.0]], &[[3.0000001, 0.0]], 3.0), [false]);
+        assert_eq!(within(&[[0.0, 0.0], [1.0, 1.0]], &[], 3.0), [false, false]);
     }
 }
