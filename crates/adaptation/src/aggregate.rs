@@ -201,10 +201,10 @@ fn accumulate(
             }
         }
         Some(weight) => {
-            let w_view = view_weight.weights(pair.unwarp).unwrap_or_else(|| vec![1.0; weight.len()]);
+            let w_view = view_weight.weights(pair.unwarp);
             for (i, &m) in mask_a.as_slice().iter().enumerate() {
                 if m {
-                    let w = w_view[i];
+                    let w = w_view.as_ref().map_or(1.0, |w| w[i]);
                     sum[i] += w * back.as_raw()[i];
                     count[i] += 1.0;
                     weight[i] += w;

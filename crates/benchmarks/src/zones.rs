@@ -32,9 +32,8 @@ impl FieldAngleZones {
     /// The ring of pixel `p` (`[x, y]`, pixel centres at integers), `None` where the camera sees no
     /// ray.
     pub fn zone_of(&self, p: [f64; 2]) -> Option<usize> {
-        let ray = self.camera.unproject(p)?;
-        let norm = (ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]).sqrt();
-        let theta_deg = (ray[2] / norm).clamp(-1.0, 1.0).acos().to_degrees();
+        // a unit ray: its z is cos θ
+        let theta_deg = self.camera.unproject(p)?[2].clamp(-1.0, 1.0).acos().to_degrees();
         Some(self.edges_deg.iter().take_while(|&&e| theta_deg >= e).count())
     }
 

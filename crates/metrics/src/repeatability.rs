@@ -150,8 +150,8 @@ mod tests {
         let points = repeated_points(&da, &db, &m, 300, 3.0);
         assert_eq!(points.a.len(), 10);
         assert_eq!(points.a[4], ([42.0, 48.0], true));
-        assert_eq!(points.b[5].0, [53.0, 57.5]); // in B's own pixels
-                                                 // A: x = 10…42 (all repeat) | 50…82 (5, 6 repeat); B: x = 15…48.5 (all repeat) | 53… (5, 6 repeat)
+        assert_eq!(points.b[5].0, [53.0, 57.5], "in B's own pixels");
+        // A: x = 10…42 (all repeat) | 50…82 (5, 6 repeat); B: x = 15…48.5 (all repeat) | 53… (5, 6 repeat)
         let zones = repeatability_by_zone(&points, 2, |p| Some((p[0] >= 50.0) as usize));
         assert_eq!(zones, vec![(10, 10), (4, 10)]);
         let whole = repeatability(&da, &db, &m, 300, 3.0);
