@@ -384,43 +384,51 @@ fn read_marker(root: &Path) -> Option<Value> {
     serde_json::from_str(&std::fs::read_to_string(root.join(MARKER)).ok()?).ok()
 }
 
+/// What a build of `cfg` starts from: the photographs found, the base camera (if one is given)
+/// and the marker a finished set of them carries.
+struct BuildInputs {
+    found: photos::FoundPhotos,
+    base: Option<FisheyeCamera>,
+    want: Value,
+}
+
+impl BuildInputs {
+    fn of(cfg: &FisheyeSetConfig) -> Result<Self> {
+        cfg.validate()?;
+        let found = photos::find(&cfg.photos, cfg.test_fraction, cfg.validation_fraction)?;
+        let base = load_base_camera(cfg)?;
+        let cam_json = fisheye_camera::io::camera_to_json(
+            base.as_ref().unwrap_or(&robotcar_set::sample_camera(robotcar_set::FULL_SIDE)?),
+            &Default::default(),
+        )?;
+        let want = marker_value(cfg, &found.records, &cam_json);
+        Ok(Self { found, base, want })
+    }
+
+    /// Build into `root` (all or nothing), saying first what the photograph search noted.
+    fn build(&self, root: &Path, cfg: &FisheyeSetConfig, keep: impl Fn(&Path) -> bool) -> Result<()> {
+        for n in &self.found.notes {
+            eprintln!("fisheye set: {n}");
+        }
+        build_with(root, cfg, &self.found.records, self.base.as_ref(), &self.want, keep)
+    }
+}
+
 /// Make sure `root` holds the set of `cfg`: reuse it when its marker matches (same builder,
 /// configuration, photographs and camera), else build it (all or nothing).
 pub fn ensure(root: &Path, cfg: &FisheyeSetConfig) -> Result<(FisheyeSetPaths, Outcome)> {
-    cfg.validate()?;
-    let found = photos::find(&cfg.photos, cfg.test_fraction, cfg.validation_fraction)?;
-    let base = load_base_camera(cfg)?;
-    let cam_json = fisheye_camera::io::camera_to_json(
-        base.as_ref().unwrap_or(&robotcar_set::sample_camera(robotcar_set::FULL_SIDE)?),
-        &Default::default(),
-    )?;
-    let want = marker_value(cfg, &found.records, &cam_json);
-    if read_marker(root).as_ref() == Some(&want) {
+    let inputs = BuildInputs::of(cfg)?;
+    if read_marker(root).as_ref() == Some(&inputs.want) {
         return Ok((FisheyeSetPaths::at(root, cfg), Outcome::Reused));
     }
-    for n in &found.notes {
-        eprintln!("fisheye set: {n}");
-    }
-    let same = |dest: &Path| read_marker(dest).as_ref() == Some(&want);
-    build_with(root, cfg, &found.records, base.as_ref(), &want, same)?;
+    inputs.build(root, cfg, |dest| read_marker(dest).as_ref() == Some(&inputs.want))?;
     Ok((FisheyeSetPaths::at(root, cfg), Outcome::Built))
 }
 
 /// Build the set of `cfg` into `root` even when a matching one is there (all or nothing). `root`
 /// must be absent, empty or a fisheye set.
 pub fn build(root: &Path, cfg: &FisheyeSetConfig) -> Result<FisheyeSetPaths> {
-    cfg.validate()?;
-    let found = photos::find(&cfg.photos, cfg.test_fraction, cfg.validation_fraction)?;
-    for n in &found.notes {
-        eprintln!("fisheye set: {n}");
-    }
-    let base = load_base_camera(cfg)?;
-    let cam_json = fisheye_camera::io::camera_to_json(
-        base.as_ref().unwrap_or(&robotcar_set::sample_camera(robotcar_set::FULL_SIDE)?),
-        &Default::default(),
-    )?;
-    let want = marker_value(cfg, &found.records, &cam_json);
-    build_with(root, cfg, &found.records, base.as_ref(), &want, |_| false)?;
+    BuildInputs::of(cfg)?.build(root, cfg, |_| false)?;
     Ok(FisheyeSetPaths::at(root, cfg))
 }
 
