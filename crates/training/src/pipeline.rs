@@ -250,8 +250,8 @@ impl PipelineConfig {
                 steps: CPU_SUPERPOINT_STEPS,
                 batch: 2,
                 lr: 1e-3,
-                // measured on the shipped models: 2000 steps at 1e-4 after 8000 at 1e-3 raised the
-                // held-out scores of both modes (docs/training.md)
+                // measured on the shorter schedule once shipped: 2000 steps at 1e-4 after 8000 at
+                // 1e-3 raised the held-out scores of both modes (docs/training.md)
                 lr_schedule: vec![LrMilestone {
                     from_step: CPU_SUPERPOINT_STEPS - CPU_DECAYED_STEPS,
                     lr: 1e-4,
