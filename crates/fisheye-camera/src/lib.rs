@@ -29,6 +29,7 @@ mod fisheye;
 pub mod fit;
 mod fov;
 pub mod io;
+mod model;
 mod pinhole;
 mod poly;
 
@@ -38,5 +39,6 @@ pub use fisheye::{FisheyeCamera, SquareFraming, MAX_IMAGE_SIDE, PROJECT_BLOCK};
 pub use fit::{fit_lut, FitReport};
 pub use fov::FieldOfView;
 pub use io::load_camera;
+pub use model::{CameraModel, MAX_PARAM, MODEL_NAMES};
 pub use pinhole::PinholeCamera;
 pub use poly::{RadialPoly, INVERSE_REL_TOL, MAX_COEFFS};

@@ -11,8 +11,9 @@ use anyhow::{bail, Result};
 use std::fmt;
 use std::sync::Arc;
 
-/// Maximum number of coefficients accepted (`docs/conventions.md` §2: n = 4 by default, up to 6).
-pub const MAX_COEFFS: usize = 6;
+/// Maximum number of coefficients accepted (`docs/conventions.md` §2: n = 4 by default, up to 9, so
+/// that the Kannala–Brandt polynomial `θ + k1θ³ + … + k4θ⁹` is one of them).
+pub const MAX_COEFFS: usize = 9;
 
 /// Relative residual `|p(θ) − ρ| / ρ` that [`RadialPoly::inverse`] guarantees.
 ///
@@ -61,12 +62,21 @@ impl fmt::Debug for RadialPoly {
 impl RadialPoly {
     /// Build the polynomial and find `θ_max` = the first zero of `p'(θ)` in `(0, π]` (π if none).
     ///
-    /// Errors when a coefficient is not finite, when there are 0 or more than 6 coefficients, or when
+    /// Errors when a coefficient is not finite, when there are 0 or more than 9 coefficients, or when
     /// the polynomial is not invertible at all (`p'(0) = k1 ≤ 0`).
     /// Largest coefficient magnitude accepted (pixels per radianⁱ): real cameras are below 10⁴.
     pub const MAX_COEFF: f64 = 1e7;
 
     pub fn new(coeffs: &[f64]) -> Result<Self> {
+        Self::with_table_range(coeffs, f64::INFINITY)
+    }
+
+    /// [`RadialPoly::new`] whose interpolation table covers only `[0, min(ρ_max, table_rho)]`: the
+    /// radii an image actually has. A polynomial whose valid range reaches far beyond its image (a
+    /// Kannala–Brandt `θ_d(π)` is often 100× the image's largest radius) would otherwise spend its
+    /// table where no pixel is. Radii beyond the table are solved by the bracketed solver: still
+    /// exact, only slower.
+    pub fn with_table_range(coeffs: &[f64], table_rho: f64) -> Result<Self> {
         if coeffs.is_empty() || coeffs.len() > MAX_COEFFS {
             bail!("radial polynomial needs 1..={MAX_COEFFS} coefficients, got {}", coeffs.len());
         }
@@ -113,7 +123,7 @@ impl RadialPoly {
                 i * (i - 1.0) * k.abs() * p.theta_max.powi(j as i32 - 1)
             })
             .sum();
-        p.table = Arc::new(InverseTable::build(&p));
+        p.table = Arc::new(InverseTable::build(&p, p.rho_max.min(table_rho)));
         Ok(p)
     }
 
@@ -132,13 +142,19 @@ impl RadialPoly {
     }
 
     /// `p(θ)`. Estrin's scheme (short dependency chains: this is the hot path of unprojection):
-    /// `p = θ·((k1 + k2θ) + θ²(k3 + k4θ) + θ⁴(k5 + k6θ))`.
+    /// `p = θ·((k1 + k2θ) + θ²(k3 + k4θ) + θ⁴((k5 + k6θ) + θ²(k7 + k8θ)) + θ⁸k9)`. The zero
+    /// coefficients past a polynomial's degree add exact zeros, so a degree-6 polynomial evaluates
+    /// to the same bits as with a six-term scheme.
     #[inline]
     pub fn eval(&self, theta: f64) -> f64 {
         let k = &self.padded;
         let t2 = theta * theta;
         let t4 = t2 * t2;
-        theta * ((k[0] + k[1] * theta) + t2 * (k[2] + k[3] * theta) + t4 * (k[4] + k[5] * theta))
+        theta
+            * ((k[0] + k[1] * theta)
+                + t2 * (k[2] + k[3] * theta)
+                + t4 * ((k[4] + k[5] * theta) + t2 * (k[6] + k[7] * theta))
+                + (t4 * t4) * k[8])
     }
 
     /// `p'(θ) = Σ i·k_i θ^(i−1)`, Estrin's scheme.
@@ -147,7 +163,10 @@ impl RadialPoly {
         let d = &self.deriv_coeffs;
         let t2 = theta * theta;
         let t4 = t2 * t2;
-        (d[0] + d[1] * theta) + t2 * (d[2] + d[3] * theta) + t4 * (d[4] + d[5] * theta)
+        (d[0] + d[1] * theta)
+            + t2 * (d[2] + d[3] * theta)
+            + t4 * ((d[4] + d[5] * theta) + t2 * (d[6] + d[7] * theta))
+            + (t4 * t4) * d[8]
     }
 
     /// `(p(θ), p'(θ))`.
@@ -194,6 +213,9 @@ impl RadialPoly {
         }
         if rho == 0.0 {
             return Some(0.0);
+        }
+        if rho > self.table.rho_end {
+            return Some(self.inverse_bracketed(rho, f64::NAN));
         }
         // The table alone is usually exact to the tolerance: verify by evaluating p.
         let guess = self.table.guess(rho);
@@ -259,18 +281,20 @@ struct InverseTable {
     /// `1 / h`, the reciprocal interval width (1 / pixels).
     inv_h: f64,
     cubics: Vec<[f64; 4]>,
+    /// The table's last radius (pixels): `ρ_max` unless limited.
+    rho_end: f64,
 }
 
 impl InverseTable {
-    fn build(p: &RadialPoly) -> Self {
+    fn build(p: &RadialPoly, rho_end: f64) -> Self {
         let n = TABLE_INTERVALS;
-        let h = p.rho_max / n as f64;
+        let h = rho_end / n as f64;
         // Node values θ_i (exact) and scaled slopes h·dθ/dρ = h / p'(θ_i).
         let nodes: Vec<(f64, f64)> = (0..=n)
             .map(|i| {
                 let theta = if i == 0 {
                     0.0
-                } else if i == n {
+                } else if i == n && rho_end == p.rho_max {
                     p.theta_max
                 } else {
                     p.inverse_bracketed(h * i as f64, f64::NAN)
@@ -286,7 +310,7 @@ impl InverseTable {
                 [t0, m0, 3.0 * (t1 - t0) - 2.0 * m0 - m1, 2.0 * (t0 - t1) + m0 + m1]
             })
             .collect();
-        InverseTable { inv_h: 1.0 / h, cubics }
+        InverseTable { inv_h: 1.0 / h, cubics, rho_end }
     }
 
     /// Interpolated `θ(ρ)` for `0 ≤ ρ ≤ ρ_max` (may be NaN in an interval touching a flat end of `p`).
@@ -323,7 +347,7 @@ mod tests {
         assert!(RadialPoly::new(&[0.0, 1.0]).is_err());
         assert!(RadialPoly::new(&[-3.0, 1.0]).is_err());
         assert!(RadialPoly::new(&[]).is_err());
-        assert!(RadialPoly::new(&[1.0; 7]).is_err());
+        assert!(RadialPoly::new(&[1.0; 10]).is_err());
         let e = RadialPoly::new(&[1.0, f64::NAN]).unwrap_err().to_string();
         assert!(e.contains("k2"), "{e}");
     }

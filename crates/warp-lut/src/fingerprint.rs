@@ -33,16 +33,25 @@ impl Fnv64 {
     }
 }
 
-/// Fingerprint of every parameter of a fisheye camera (coefficients, principal point, aspect
-/// ratio, size), bit-exact.
+/// Fingerprint of every parameter of a camera (its model's name and parameters, the size),
+/// bit-exact. A `radial_poly` camera hashes as it always has (coefficients, principal point, aspect
+/// ratio, size), so existing LUT folders keep their fingerprints.
 pub fn camera_fingerprint(camera: &FisheyeCamera) -> u64 {
     let mut h = Fnv64::default();
-    h.bytes(b"radial_poly").u64(camera.coeffs().len() as u64);
-    for &k in camera.coeffs() {
-        h.f64(k);
+    if let fisheye_camera::CameraModel::RadialPoly { .. } = camera.model() {
+        h.bytes(b"radial_poly").u64(camera.coeffs().len() as u64);
+        for &k in camera.coeffs() {
+            h.f64(k);
+        }
+        let [cx, cy] = camera.principal_point();
+        h.f64(cx).f64(cy).f64(camera.aspect_ratio());
+    } else {
+        let params = camera.model().parameters();
+        h.bytes(camera.model().name().as_bytes()).u64(params.len() as u64);
+        for (_, v) in params {
+            h.f64(v);
+        }
     }
-    let [cx, cy] = camera.principal_point();
-    h.f64(cx).f64(cy).f64(camera.aspect_ratio());
     let [w, hh] = fisheye_camera::Camera::size(camera);
     h.u64(w as u64).u64(hh as u64);
     h.finish()

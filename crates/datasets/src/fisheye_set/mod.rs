@@ -359,13 +359,13 @@ fn camera_at(base: Option<&FisheyeCamera>, side: u32) -> Result<(FisheyeCamera, 
 }
 
 /// The undistorted pinhole camera that the RobotCar-layout LUT of `cam` refers to: for the default
-/// camera the sample set's, else one with the focal length of the fisheye's centre (`k1`).
+/// camera the sample set's, else one with the focal lengths of the fisheye's centre (its scale on
+/// the optical axis, `k1` for the radial polynomial).
 fn pinhole_for(cam: &FisheyeCamera, default: bool, side: u32) -> Result<PinholeCamera> {
     if default {
         return robotcar_set::sample_pinhole(side);
     }
-    let f = cam.coeffs()[0];
-    PinholeCamera::new([f, f * cam.aspect_ratio()], cam.principal_point(), cam.size())
+    PinholeCamera::new(cam.axis_focal(), cam.principal_point(), cam.size())
 }
 
 /// The marker of `cfg` with these photographs and this camera.
