@@ -85,7 +85,7 @@ fn invalid_corners_and_aspect_ratio() {
     let cam = common::flat_end();
     let [cx, cy] = cam.principal_point();
     let a = cam.aspect_ratio();
-    let th = |rho: f64| cam.poly().inverse(rho).unwrap();
+    let th = |rho: f64| cam.poly().unwrap().inverse(rho).unwrap();
     let fov = cam.field_of_view();
     let want =
         [th(cx) + th(1279.0 - cx), th(cy / a) + th((965.0 - cy) / a), 2.0 * cam.theta_max(), cam.theta_max()];
@@ -129,7 +129,7 @@ fn woodscape_like_is_a_190_degree_fisheye_not_360() {
     let cam = common::woodscape_like();
     assert!((cam.fov_deg() - 360.0).abs() < 1e-9);
     let [cx, cy] = cam.principal_point();
-    let th = |rho: f64| cam.poly().inverse(rho).unwrap();
+    let th = |rho: f64| cam.poly().unwrap().inverse(rho).unwrap();
     let fov = cam.field_of_view();
     close(fov.horizontal_deg, (th(cx) + th(1279.0 - cx)).to_degrees(), 1e-6, "horizontal");
     close(fov.vertical_deg, (th(cy) + th(965.0 - cy)).to_degrees(), 1e-6, "vertical");

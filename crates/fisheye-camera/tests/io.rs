@@ -108,7 +108,7 @@ fn missing_and_bad_fields_are_named() {
     let cases: [(&str, Value, &str); 7] = [
         ("model", json!("pinhole"), "`model`"),
         ("coefficients", json!([300.0, "x"]), "`coefficients[1]`"),
-        ("coefficients", json!([1, 2, 3, 4, 5, 6, 7]), "`coefficients`"),
+        ("coefficients", json!([1, 2, 3, 4, 5, 6, 7, 8, 9, 10]), "`coefficients`"),
         ("coefficients", json!([-300.0, 1.0]), "k1"),
         ("principal_point", json!([1.0]), "`principal_point`"),
         ("aspect_ratio", json!(0.0), "`aspect_ratio`"),

@@ -94,7 +94,7 @@ fn check_round_trip_every_pixel(cam: &FisheyeCamera) -> usize {
             let norm = (ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]).sqrt();
             assert!((norm - 1.0).abs() < 1e-14);
             let theta = ray[0].hypot(ray[1]).atan2(ray[2]);
-            assert!((cam.poly().eval(theta) - rho).abs() <= 1e-9 * rho.max(1.0), "{px:?}");
+            assert!((cam.poly().unwrap().eval(theta) - rho).abs() <= 1e-9 * rho.max(1.0), "{px:?}");
             let back = cam.project(ray).expect("unprojected ray projects");
             let err = (back[0] - px[0]).hypot(back[1] - px[1]);
             assert!(err <= 1e-6, "{px:?}: reprojection error {err:e}");

@@ -25,13 +25,20 @@ pub fn shared_dir() -> Option<PathBuf> {
     d.is_dir().then_some(d)
 }
 
-/// A fixture file under `shared/fixtures`, or `None` after printing why the test is skipped.
+/// A fixture file under `shared/fixtures` (real calibrations and images, kept out of the repository),
+/// or `None` after printing `skipped: <why>` to stderr. Under `CI=true` a missing fixture is a
+/// failure instead: CI always has the folder, so a skip there would hide a broken path.
 pub fn fixture(rel: &str) -> Option<PathBuf> {
-    match shared_dir() {
-        Some(d) if d.join("fixtures").join(rel).is_file() => Some(d.join("fixtures").join(rel)),
-        _ => {
-            eprintln!("skipped: ../shared not found (fixture {rel})");
-            None
+    let found = shared_dir().map(|d| d.join("fixtures").join(rel)).filter(|p| p.is_file());
+    if found.is_none() {
+        let why = match shared_dir() {
+            None => format!("../shared not found (fixture {rel})"),
+            Some(d) => format!("fixture {rel} not found under {}", d.join("fixtures").display()),
+        };
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!("CI=true but {why}");
         }
+        eprintln!("skipped: {why}");
     }
+    found
 }
