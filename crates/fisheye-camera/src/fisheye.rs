@@ -14,7 +14,8 @@ use std::f64::consts::PI;
 #[derive(Clone, Debug)]
 pub struct FisheyeCamera {
     model: CameraModel,
-    kernel: Kernel,
+    /// Shared and immutable: a camera is cloned into every warp and stays small.
+    kernel: std::sync::Arc<Kernel>,
     /// `[width, height]` in pixels.
     size: [u32; 2],
 }
@@ -91,11 +92,14 @@ impl FisheyeCamera {
         if !(aspect_ratio.is_finite() && aspect_ratio > 0.0) {
             bail!("aspect ratio {aspect_ratio} must be finite and > 0");
         }
+        if !(1e-3..=1e3).contains(&aspect_ratio) {
+            bail!("aspect ratio {aspect_ratio} is outside [0.001, 1000]: not a camera");
+        }
         let model = CameraModel::RadialPoly { coefficients: coeffs.to_vec(), principal_point, aspect_ratio };
         Self::check_frame(&model, size)?;
         let kernel =
             Kernel::Radial { poly, pixel_poly: true, f: [1.0, aspect_ratio], c: principal_point, skew: 0.0 };
-        Ok(FisheyeCamera { model, kernel, size })
+        Ok(FisheyeCamera { model, kernel: kernel.into(), size })
     }
 
     /// A camera of any model. Errors name the parameter out of range (`CameraModel` documents each
@@ -108,7 +112,7 @@ impl FisheyeCamera {
         model.validate().with_context(|| format!("{} camera", model.title()))?;
         Self::check_frame(&model, size)?;
         let kernel = Kernel::compile(&model, size).with_context(|| format!("{} camera", model.title()))?;
-        let cam = FisheyeCamera { model, kernel, size };
+        let cam = FisheyeCamera { model, kernel: kernel.into(), size };
         if !cam.has_valid_pixel() {
             bail!("the {} camera has no valid pixel in its {}×{} image", cam.model.title(), size[0], size[1]);
         }
@@ -152,7 +156,7 @@ impl FisheyeCamera {
     /// The radial polynomial of a `radial_poly` camera (pixels) or of a `kannala_brandt` one
     /// (normalised: `θ + k1θ³ + …`); `None` for other models.
     pub fn poly(&self) -> Option<&RadialPoly> {
-        match &self.kernel {
+        match &*self.kernel {
             Kernel::Radial { poly, .. } => Some(poly),
             _ => None,
         }
@@ -181,7 +185,7 @@ impl FisheyeCamera {
     /// centre (`dρ/dθ` at θ = 0), what a pinhole camera of the same centre resolution would take
     /// as its focal lengths.
     pub fn axis_focal(&self) -> [f64; 2] {
-        match &self.kernel {
+        match &*self.kernel {
             Kernel::Radial { poly, pixel_poly: true, f, .. } => {
                 let k1 = poly.coeffs()[0];
                 [k1, k1 * f[1]]
@@ -205,7 +209,7 @@ impl FisheyeCamera {
     /// End of the valid range of θ (radians, from the optical axis): points beyond it cannot be
     /// projected.
     pub fn theta_max(&self) -> f64 {
-        match &self.kernel {
+        match &*self.kernel {
             Kernel::Radial { poly, .. } => poly.theta_max(),
             Kernel::OCam(k) => k.theta_max,
             Kernel::DoubleSphere { cos_min, .. } | Kernel::Eucm { cos_min, .. } => cos_min.acos(),
@@ -214,7 +218,7 @@ impl FisheyeCamera {
     /// The largest image radius that can be unprojected, along the x axis from the principal point
     /// (pixels); infinite where every pixel unprojects.
     pub fn rho_max(&self) -> f64 {
-        match &self.kernel {
+        match &*self.kernel {
             Kernel::Radial { poly, f, .. } => poly.rho_max() * f[0],
             Kernel::OCam(k) => k.rho_max * k.a[0][0].hypot(k.a[1][0]),
             Kernel::DoubleSphere { f, r2_max, .. } | Kernel::Eucm { f, r2_max, .. } => r2_max.sqrt() * f[0],
@@ -444,7 +448,7 @@ impl FisheyeCamera {
     /// models, so loops over it vectorise.
     #[inline(always)]
     pub fn project_lane(&self, p: [f64; 3]) -> [f64; 2] {
-        match &self.kernel {
+        match &*self.kernel {
             Kernel::Radial { poly, pixel_poly, f, c, skew } => {
                 let [x, y, z] = p;
                 let chi = (x * x + y * y).sqrt();
@@ -559,7 +563,7 @@ impl Camera for FisheyeCamera {
     /// the model's valid range.
     #[inline]
     fn unproject(&self, px: [f64; 2]) -> Option<[f64; 3]> {
-        match &self.kernel {
+        match &*self.kernel {
             Kernel::Radial { poly, f, c, skew, .. } => {
                 let y = (px[1] - c[1]) / f[1];
                 let x = (px[0] - c[0]) / f[0] - skew * y;
@@ -636,7 +640,7 @@ impl FisheyeCamera {
         use rayon::prelude::*;
         let [w, h] = self.size;
         assert_eq!(out.len(), w as usize * h as usize, "grid output is not W·H long");
-        let Kernel::Radial { poly, f, c: [cx, cy], skew, .. } = &self.kernel else {
+        let Kernel::Radial { poly, f, c: [cx, cy], skew, .. } = &*self.kernel else {
             out.par_chunks_mut(w as usize).enumerate().for_each(|(row, dst)| {
                 for (col, o) in dst.iter_mut().enumerate() {
                     *o = conv(self.unproject([col as f64, row as f64]).unwrap_or([f64::NAN; 3]));

@@ -476,7 +476,7 @@ fn conversions_between_kannala_brandt_and_the_radial_polynomial() {
     assert_names(&e, &["Kalibr", "no skew"]);
     let e =
         format!("{:#}", write_camera_as(&d.path().join("x.yaml"), &ds(), CameraFormat::OpenCv).unwrap_err());
-    assert_names(&e, &["a Double Sphere camera has no OpenCV fisheye form"]);
+    assert_names(&e, &["a Double Sphere camera is not Kannala–Brandt, so it has no OpenCV fisheye form"]);
     assert!(!d.path().join("x.yaml").exists());
 }
 

@@ -1,34 +1,112 @@
-//! camera-info, fit-camera.
+//! camera-info, convert-camera, fit-camera.
 
 use anyhow::{Context, Result};
 use clap::Args;
-use fisheye_camera::io::{load_camera_with_format, robotcar, write_camera_json, CameraFormat};
+use fisheye_camera::io::{load_camera_as, robotcar, write_camera_as, write_camera_json, CameraFormat};
 use fisheye_camera::{fit_lut, Camera, FisheyeCamera};
 use serde_json::{json, Map};
 use std::path::{Path, PathBuf};
 
-#[derive(Args)]
-pub struct CameraInfoArgs {
-    /// Camera file: the project's camera JSON or a WoodScape calibration JSON (auto-detected).
-    #[arg(long)]
-    camera: PathBuf,
+fn parse_format(s: &str) -> Result<CameraFormat, String> {
+    s.parse::<CameraFormat>().map_err(|e| e.to_string())
 }
 
-/// Print what a camera file describes: size, principal point, coefficients, θ_max, the field of view
-/// the image covers, ρ_max and how much of the image the model can unproject.
+#[derive(Args)]
+pub struct CameraInfoArgs {
+    /// Camera file of any supported format, auto-detected: the project's JSON, WoodScape, OpenCV
+    /// FileStorage (YAML or JSON, cv2.fisheye), Kalibr camchain, Basalt, camodocal/VINS, OCamCalib
+    /// calib_results.txt (`docs/formats.md` §1). `FILE#cam1` or `FILE#1` picks one camera of a
+    /// multi-camera file.
+    #[arg(long)]
+    camera: PathBuf,
+    /// Read the file as this format instead of detecting it: project, woodscape, opencv, kalibr,
+    /// basalt, camodocal, ocamcalib.
+    #[arg(long, value_parser = parse_format)]
+    camera_format: Option<CameraFormat>,
+}
+
+/// Print what a camera file describes: format, model and parameters, size, principal point, θ_max,
+/// the field of view the image covers, ρ_max and how much of the image the model can unproject.
 pub fn camera_info(args: CameraInfoArgs) -> Result<()> {
-    print!("{}", camera_info_text(&args.camera)?);
-    Ok(())
+    crate::stdout::print(&camera_info_text(&args.camera, args.camera_format)?)
 }
 
 /// The text `camera-info` prints for the camera file at `path`.
-fn camera_info_text(path: &Path) -> Result<String> {
-    let (cam, format) = load_camera_with_format(path)?;
-    let kind = match format {
-        CameraFormat::Project => "camera file (radial_poly)",
-        CameraFormat::WoodScape => "WoodScape calibration",
-    };
-    Ok(format!("{}: {kind}\n{}", path.display(), describe_camera(&cam)))
+fn camera_info_text(path: &Path, format: Option<CameraFormat>) -> Result<String> {
+    let (cam, format) = load_camera_as(path, format)?;
+    Ok(format!("{}: {} ({})\n{}", path.display(), format.title(), cam.model().name(), describe_camera(&cam)))
+}
+
+#[derive(Args)]
+pub struct ConvertCameraArgs {
+    /// Camera file of any supported format (auto-detected; `FILE#cam1` picks one camera).
+    #[arg(long)]
+    camera: PathBuf,
+    /// Read the input as this format instead of detecting it.
+    #[arg(long, value_parser = parse_format)]
+    camera_format: Option<CameraFormat>,
+    /// The format to write: project, woodscape, opencv, kalibr, basalt, camodocal, ocamcalib. A
+    /// model the format cannot hold exactly is refused, naming why (docs/formats.md §1).
+    #[arg(long, value_parser = parse_format)]
+    to: CameraFormat,
+    /// Output file (written atomically; an OpenCV file ending in .json is FileStorage JSON, else YAML).
+    #[arg(long)]
+    out: PathBuf,
+    /// No summary line; errors still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Read a camera file and write the same camera in another format, exactly or not at all.
+pub fn convert_camera(args: ConvertCameraArgs) -> Result<()> {
+    let (cam, from) = load_camera_as(&args.camera, args.camera_format)?;
+    write_camera_as(&args.out, &cam, args.to)?;
+    // What was written must read back as the same camera: checked, not assumed (and removed if not).
+    let check =
+        load_camera_as(&args.out, Some(args.to)).and_then(|(back, _)| check_same_projection(&cam, &back));
+    if let Err(e) = check {
+        let _ = std::fs::remove_file(&args.out);
+        return Err(e.context(format!(
+            "{} did not read back as the camera of {}, so it was removed",
+            args.out.display(),
+            args.camera.display()
+        )));
+    }
+    if !args.quiet {
+        crate::stdout::print(&format!(
+            "{} ({}, {}) → {} ({})\n",
+            args.camera.display(),
+            from.title(),
+            cam.model().name(),
+            args.out.display(),
+            args.to.title()
+        ))?;
+    }
+    Ok(())
+}
+
+/// Two cameras of one image agree when every valid pixel of a grid unprojects to the same ray
+/// (1e-9 rad) in both.
+fn check_same_projection(a: &FisheyeCamera, b: &FisheyeCamera) -> Result<()> {
+    anyhow::ensure!(a.size() == b.size(), "size {:?} became {:?}", a.size(), b.size());
+    let [w, h] = a.size();
+    for j in 0..=32 {
+        for i in 0..=32 {
+            let px = [(w - 1) as f64 * i as f64 / 32.0, (h - 1) as f64 * j as f64 / 32.0];
+            match (a.unproject(px), b.unproject(px)) {
+                (Some(p), Some(q)) => {
+                    // the angle between the rays, accurate near 0 (acos is not)
+                    let c = [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
+                    let dot = p[0] * q[0] + p[1] * q[1] + p[2] * q[2];
+                    let angle = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt().atan2(dot);
+                    anyhow::ensure!(angle <= 1e-9, "pixel {px:?}: rays {angle:.3e} rad apart");
+                }
+                (None, None) => {}
+                _ => anyhow::bail!("pixel {px:?} is valid in one camera only"),
+            }
+        }
+    }
+    Ok(())
 }
 
 fn print_camera(cam: &FisheyeCamera) {
@@ -46,11 +124,14 @@ fn describe_camera(cam: &FisheyeCamera) -> String {
         [[0.0, 0.0], [w as f64 - 1.0, 0.0], [0.0, h as f64 - 1.0], [w as f64 - 1.0, h as f64 - 1.0]];
     let valid: Vec<&str> =
         corners.iter().map(|&c| if cam.unproject(c).is_some() { "valid" } else { "invalid" }).collect();
+    let params: Vec<String> = cam.model().parameters().iter().map(|(n, v)| format!("{n} = {v}")).collect();
+    let rho_max = cam.rho_max();
     [
+        format!("  model:            {} ({})", cam.model().name(), cam.model().title()),
+        format!("  parameters:       {}", params.join(", ")),
         format!("  size:             {w} x {h} px"),
         format!("  principal point:  ({cx:.4}, {cy:.4}) px"),
         format!("  aspect ratio:     {}", cam.aspect_ratio()),
-        format!("  coefficients:     {:?} (px / rad^i, k1 first)", cam.coeffs()),
         format!("  theta_max:        {:.6} rad ({:.3} deg)", cam.theta_max(), cam.theta_max().to_degrees()),
         format!(
             "  field of view:    horizontal {}, vertical {}, diagonal {} {}",
@@ -63,7 +144,11 @@ fn describe_camera(cam: &FisheyeCamera) -> String {
             "  max off-axis:     {} (largest angle of a valid pixel from the optical axis)",
             deg(fov.max_off_axis_deg)
         ),
-        format!("  rho_max:          {:.3} px", cam.rho_max()),
+        if rho_max.is_finite() {
+            format!("  rho_max:          {rho_max:.3} px (largest valid radius along +x)")
+        } else {
+            "  rho_max:          unbounded (every radius is valid)".to_string()
+        },
         format!("  valid pixels:     {:.4} %", 100.0 * cam.valid_pixel_fraction()),
         format!("  corner pixels:    {} (top-left, top-right, bottom-left, bottom-right)", valid.join(", ")),
     ]
@@ -161,7 +246,7 @@ mod tests {
         }
         let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
         assert!(doc["fit_report"]["rms_px"].as_f64().unwrap() < 0.05);
-        camera_info(CameraInfoArgs { camera: out }).unwrap();
+        camera_info(CameraInfoArgs { camera: out, camera_format: None }).unwrap();
     }
 
     /// A WoodScape-like camera (made-up numbers, θ_max = π) in the project's camera JSON: the model's
@@ -178,9 +263,9 @@ mod tests {
             "size": [1280, 966],
         });
         std::fs::write(&path, doc.to_string()).unwrap();
-        let text = camera_info_text(&path).unwrap();
+        let text = camera_info_text(&path, None).unwrap();
         assert!(!text.contains("360.0"), "{text}");
-        let cam = load_camera_with_format(&path).unwrap().0;
+        let cam = load_camera_as(&path, None).unwrap().0;
         assert!((cam.fov_deg() - 360.0).abs() < 1e-9, "the model's range is the whole sphere");
         // "  field of view:    horizontal H deg, vertical V deg, diagonal D deg (…)"
         let line =
@@ -197,6 +282,49 @@ mod tests {
             text.contains("max off-axis:") && text.contains("corner pixels:    valid, valid, valid, valid"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn convert_camera_writes_an_exact_copy_or_nothing() {
+        let d = tempfile::tempdir().unwrap();
+        let kb = FisheyeCamera::from_model(
+            fisheye_camera::CameraModel::KannalaBrandt {
+                focal: [302.5, 320.7],
+                principal_point: [496.6, 331.2],
+                skew: 0.0,
+                k: [-0.0437, 0.0217, -0.0264, 0.0084],
+            },
+            [960, 640],
+        )
+        .unwrap();
+        let src = d.path().join("kb.json");
+        write_camera_json(&src, &kb, &Map::new()).unwrap();
+        let text = camera_info_text(&src, None).unwrap();
+        assert!(text.contains("model:            kannala_brandt") && text.contains("k4 = 0.0084"), "{text}");
+        let args = |to: CameraFormat, out: &str| ConvertCameraArgs {
+            camera: src.clone(),
+            camera_format: None,
+            to,
+            out: d.path().join(out),
+            quiet: true,
+        };
+        for (to, out) in [
+            (CameraFormat::OpenCv, "kb.yaml"),
+            (CameraFormat::Kalibr, "camchain.yaml"),
+            (CameraFormat::Basalt, "basalt.json"),
+        ] {
+            convert_camera(args(to, out)).unwrap();
+            let (back, format) = load_camera_as(&d.path().join(out), None).unwrap();
+            assert_eq!((back.model().name(), format), ("kannala_brandt", to));
+            check_same_projection(&kb, &back).unwrap();
+        }
+        // A Kannala–Brandt camera has no OCamCalib form: refused, naming why, nothing written.
+        let e = format!("{:#}", convert_camera(args(CameraFormat::OCamCalib, "x.txt")).unwrap_err());
+        assert!(e.contains("OCamCalib"), "{e}");
+        assert!(!d.path().join("x.txt").exists());
+        // Two different cameras are told apart.
+        let other = kb.resized([961, 640]).unwrap().cropped([1, 0], [960, 640]).unwrap();
+        assert!(check_same_projection(&kb, &other).is_err());
     }
 
     #[test]

@@ -366,7 +366,8 @@ pub fn camera_file_text(cam: &FisheyeCamera, format: CameraFormat, json: bool) -
 /// otherwise.
 pub fn write_camera_as(path: &Path, cam: &FisheyeCamera, format: CameraFormat) -> Result<()> {
     let json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    let text = camera_file_text(cam, format, json)
-        .with_context(|| format!("writing {} as a {} ({})", path.display(), format.title(), format.name()))?;
+    let text = camera_file_text(cam, format, json).with_context(|| {
+        format!("writing {} in the `{}` format ({})", path.display(), format.name(), format.title())
+    })?;
     atomic_file::write_bytes(path, text.as_bytes())
 }

@@ -97,7 +97,7 @@ fn image_size(doc: &At) -> Result<[u32; 2]> {
 /// `(K row-major, [k1..k4])` of a camera OpenCV's fisheye model holds.
 pub(crate) fn form(model: &CameraModel) -> Result<([f64; 9], [f64; 4])> {
     let ([fx, fy], [cx, cy], skew, k) = super::convert::kannala_brandt_form(model)
-        .map_err(|e| anyhow!("{e}: a {} camera has no OpenCV fisheye form", model.title()))?;
+        .map_err(|e| anyhow!("{e}, so it has no OpenCV fisheye form"))?;
     Ok(([fx, skew * fx, cx, 0.0, fy, cy, 0.0, 0.0, 1.0], k))
 }
 

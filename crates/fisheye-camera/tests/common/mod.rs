@@ -21,24 +21,13 @@ pub fn flat_end() -> FisheyeCamera {
 
 /// The sibling `shared` folder of the checkout (`<workspace>/../shared`), when present.
 pub fn shared_dir() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared");
-    d.is_dir().then_some(d)
+    test_support::shared_dir()
 }
 
 /// A fixture file under `shared/fixtures` (real calibrations and images, kept out of the repository),
-/// or `None` after printing `skipped: <why>` to stderr. Under `CI=true` a missing fixture is a
-/// failure instead: CI always has the folder, so a skip there would hide a broken path.
+/// or `None` after printing `skipped: <test>: <why>` to stderr (`test_support::require_fixture`).
+/// Under `CI=true` a missing fixture is a failure instead: CI always has the folder, so a skip there
+/// would hide a broken path.
 pub fn fixture(rel: &str) -> Option<PathBuf> {
-    let found = shared_dir().map(|d| d.join("fixtures").join(rel)).filter(|p| p.is_file());
-    if found.is_none() {
-        let why = match shared_dir() {
-            None => format!("../shared not found (fixture {rel})"),
-            Some(d) => format!("fixture {rel} not found under {}", d.join("fixtures").display()),
-        };
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("CI=true but {why}");
-        }
-        eprintln!("skipped: {why}");
-    }
-    found
+    test_support::require_fixture(rel)
 }
