@@ -60,8 +60,7 @@ fn bf16_evaluates_like_fp32_on_the_sample_set() {
     let test = datasets::fisheye_set::ensure_demo().unwrap().test;
     let models = test.models.clone().expect("the test split is in the RobotCar layout");
     let camera = datasets::samples::robotcar_set::CAMERA_NAME;
-    if let Err(e) = PrecisionChoice::Bf16.resolve(Device::Cpu) {
-        eprintln!("skipped: {e}");
+    if !test_support::require_bf16_hardware(PrecisionChoice::Bf16.resolve(Device::Cpu)) {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();

@@ -71,7 +71,9 @@ fn run_tests(rest: &[String]) -> Result<(), String> {
         println!(
             "cargo xtask test [--no-lint] [-- ARGS]\n\n\
              Prepares libtorch and OpenCV, then runs `cargo fmt --check`, `cargo clippy --workspace\n\
-             --all-targets -D warnings` and `cargo test --workspace` (ARGS go to cargo test)."
+             --all-targets -D warnings` and `cargo test --workspace` (ARGS go to cargo test), and lists\n\
+             the tests that skipped something (a fixture, the Python environment or bf16 hardware\n\
+             missing; under CI=true a missing fixture or Python fails instead)."
         );
         return Ok(());
     }
@@ -92,7 +94,46 @@ fn run_tests(rest: &[String]) -> Result<(), String> {
     test.args(["test", "--workspace"]);
     test.args(extra);
     e.apply(&mut test);
-    status(test, "cargo test")
+    // Every test that skips something appends a line to this file (crates/test-support); libtest
+    // hides a passing test's output, so the runner lists them.
+    let skips = std::env::temp_dir().join(format!("fsp-test-skips-{}.log", std::process::id()));
+    let _ = std::fs::remove_file(&skips);
+    test.env(SKIP_LOG_ENV, &skips);
+    let result = status(test, "cargo test");
+    match std::fs::read_to_string(&skips) {
+        Ok(text) => eprint!("{}", skip_summary(&text)),
+        Err(_) if result.is_ok() => eprintln!("[xtask] no test skipped"),
+        Err(_) => {}
+    }
+    let _ = std::fs::remove_file(&skips);
+    result
+}
+
+/// The variable `test_support::SKIP_LOG_ENV` names: the file each skip is appended to.
+const SKIP_LOG_ENV: &str = "FSP_SKIP_LOG";
+
+/// `N tests skipped:` and the skip lines (`skipped: <test>: <why>`), sorted; a test that skipped two
+/// parts counts once.
+fn skip_summary(log: &str) -> String {
+    let mut lines: Vec<&str> = log.lines().filter(|l| !l.trim().is_empty()).collect();
+    lines.sort_unstable();
+    lines.dedup();
+    let mut tests: Vec<&str> = lines
+        .iter()
+        .map(|l| l.strip_prefix("skipped: ").unwrap_or(l))
+        .map(|l| l.split_once(": ").map_or(l, |(name, _)| name))
+        .collect();
+    tests.sort_unstable();
+    tests.dedup();
+    let mut out = match tests.len() {
+        0 => return "[xtask] no test skipped\n".into(),
+        1 => "[xtask] 1 test skipped:\n".to_string(),
+        n => format!("[xtask] {n} tests skipped:\n"),
+    };
+    for l in lines {
+        out += &format!("  {l}\n");
+    }
+    out
 }
 
 /// Build the release `fsp` binary and run it with the given arguments.
@@ -116,5 +157,22 @@ fn run_fsp(args: &[String]) -> Result<(), String> {
     } else {
         // The binary already printed its own error; just propagate the exit code.
         std::process::exit(st.code().unwrap_or(1));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::skip_summary;
+
+    #[test]
+    fn skips_are_listed_and_counted_by_test() {
+        let log = "skipped: b::t: no bf16 hardware\nskipped: a/x::t: fixture f not found\n\
+                   skipped: a/x::t: fixture g not found\n";
+        assert_eq!(
+            skip_summary(log),
+            "[xtask] 2 tests skipped:\n  skipped: a/x::t: fixture f not found\n  \
+             skipped: a/x::t: fixture g not found\n  skipped: b::t: no bf16 hardware\n"
+        );
+        assert_eq!(skip_summary(""), "[xtask] no test skipped\n");
     }
 }

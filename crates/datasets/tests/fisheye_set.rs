@@ -13,15 +13,10 @@ use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// The shared WoodScape photograph, when the sibling `shared` folder is there.
+/// The shared WoodScape photograph, or `None` after a visible skip of the WoodScape part (a failure
+/// under `CI=true`).
 fn woodscape_photo() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/woodscape/front.jpg");
-    if p.is_file() {
-        Some(p)
-    } else {
-        eprintln!("skipped the WoodScape part: ../shared/fixtures/woodscape/front.jpg not found");
-        None
-    }
+    test_support::require_fixture("woodscape/front.jpg")
 }
 
 /// A folder of `n` distinct made-up "photographs" (random blocks), plus the WoodScape photograph

@@ -1,17 +1,11 @@
 //! npz files written by numpy itself (`np.savez`, `np.savez_compressed`) read back exactly, and ours
 //! load in numpy. Runs only where `$FSP_PYTHON` (a Python with numpy) is available; otherwise it
-//! says it skipped.
+//! says it skipped (and fails under `CI=true`).
 
 use keypoints::npz::{read_npz, write_npz, NpyArray, NpyData};
 use keypoints::{Descriptors, Detections};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-
-fn python() -> Option<PathBuf> {
-    let py = PathBuf::from(std::env::var_os("FSP_PYTHON")?);
-    let ok = Command::new(&py).args(["-c", "import numpy"]).output().ok()?.status.success();
-    ok.then_some(py)
-}
 
 fn run_py(py: &Path, script: &str, dir: &Path) {
     let out = Command::new(py).arg("-c").arg(script).arg(dir).output().expect("running python");
@@ -20,10 +14,7 @@ fn run_py(py: &Path, script: &str, dir: &Path) {
 
 #[test]
 fn numpy_files_read_and_ours_load_in_numpy() {
-    let Some(py) = python() else {
-        eprintln!("SKIPPED: $FSP_PYTHON with numpy not available");
-        return;
-    };
+    let Some(py) = test_support::require_python(&["numpy"]) else { return };
     let dir = tempfile::tempdir().unwrap();
     let script = r#"
 import sys, numpy as np

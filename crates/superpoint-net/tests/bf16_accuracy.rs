@@ -5,10 +5,11 @@
 //! median cosine ≥ 0.99.
 //!
 //! Images: scikit-image's photographs (through `$FSP_PYTHON`, which `cargo xtask test` sets), the
-//! WoodScape fixture photo when `../shared/fixtures` is present, else seeded procedural scenes.
+//! WoodScape fixture photo when `../shared/fixtures` is present (each missing one a visible skip, a
+//! failure under `CI=true`), else seeded procedural scenes.
 //! Weights: the shipped FisheyeSuperPoint when present; otherwise the committed MagicPoint, with a
-//! seeded descriptor head on its encoder for the descriptor check. Skipped (with a note) on a CPU
-//! without native bf16, where bf16 is refused.
+//! seeded descriptor head on its encoder for the descriptor check. Skipped (visibly, on CI too) on
+//! a CPU without native bf16, where bf16 is refused.
 
 use image::GrayImage;
 use keypoints::{Descriptors, Detector};
@@ -35,19 +36,20 @@ fn grey(img: image::DynamicImage) -> GrayImage {
 /// Grey test images (real photographs where available).
 fn images() -> Vec<(String, GrayImage)> {
     let mut out = Vec::new();
-    if let Some(dir) = datasets::samples::sources::skimage_data_dir() {
+    let skimage = test_support::require_python(&["skimage"])
+        .and_then(|_| datasets::samples::sources::skimage_data_dir());
+    if let Some(dir) = skimage {
         for name in ["astronaut.png", "coffee.png", "chelsea.png", "rocket.jpg", "motorcycle_left.png"] {
             if let Ok(img) = image::open(dir.join(name)) {
                 out.push((name.to_string(), grey(img)));
             }
         }
     }
-    let woodscape = repo().join("../shared/fixtures/woodscape/front.jpg");
-    if let Ok(img) = image::open(&woodscape) {
-        out.push(("woodscape front.jpg".into(), grey(img)));
+    if let Some(woodscape) = test_support::require_fixture("woodscape/front.jpg") {
+        out.push(("woodscape front.jpg".into(), grey(image::open(&woodscape).unwrap())));
     }
     if out.is_empty() {
-        eprintln!("no photographs found ($FSP_PYTHON unset?): using procedural scenes");
+        eprintln!("no photographs found: using procedural scenes");
         for seed in 0..3 {
             let scene = datasets::samples::sources::procedural_scene(320, 240, seed);
             out.push((format!("procedural {seed}"), grey(image::DynamicImage::ImageRgb8(scene))));
@@ -91,8 +93,7 @@ fn detector(net: &SuperPointNet, p: Precision) -> SuperPointDetector {
 
 #[test]
 fn bf16_keeps_fp32_keypoints_and_descriptors() {
-    if let Err(e) = PrecisionChoice::Bf16.resolve(Device::Cpu) {
-        eprintln!("skipped: {e}");
+    if !test_support::require_bf16_hardware(PrecisionChoice::Bf16.resolve(Device::Cpu)) {
         return;
     }
     let (what, net) = network();
@@ -136,7 +137,7 @@ fn bf16_keeps_fp32_keypoints_and_descriptors() {
 
 #[test]
 fn outputs_are_fp32_in_bf16() {
-    if PrecisionChoice::Bf16.resolve(Device::Cpu).is_err() {
+    if !test_support::require_bf16_hardware(PrecisionChoice::Bf16.resolve(Device::Cpu)) {
         return;
     }
     let (_, net) = network();

@@ -1,5 +1,6 @@
 //! Cross-check against PyTorch (`docs/bench/superpoint_reference.py`) when `FSP_PYTHON` names a
-//! Python with torch and safetensors (set by `cargo xtask env`); skipped otherwise.
+//! Python with torch and safetensors (set by `cargo xtask env`); skipped otherwise, visibly (and a
+//! failure under `CI=true`).
 //!
 //! Random weights (random batch-norm statistics too) saved by [`SuperPointNet::save`] must load
 //! strictly into the PyTorch modules of both layouts and give the same probability map, dense
@@ -17,10 +18,7 @@ fn max_diff(a: &Tensor, b: &Tensor) -> f64 {
 
 #[test]
 fn matches_pytorch() {
-    let Some(python) = std::env::var_os("FSP_PYTHON") else {
-        eprintln!("FSP_PYTHON not set: PyTorch cross-check skipped");
-        return;
-    };
+    let Some(python) = test_support::require_python(&["torch", "safetensors"]) else { return };
     let script =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/bench/superpoint_reference.py");
     let dir = tempfile::tempdir().unwrap();

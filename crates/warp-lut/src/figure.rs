@@ -1,11 +1,10 @@
 //! What the paper's Figure 3 shows for one warp: the original image, the warped one, the warped one
 //! unwarped back, and their |difference| inside the mask of pixels that survive the round trip.
-//! [`figure3`] draws them with the `figures` crate: titled panels, the difference in colour with
-//! its colour bar.
+//! Only the panels' images are computed here; the figure with its titles and colour bar is drawn
+//! by `benchmarks::figure3` (through the `figures` crate).
 
 use crate::{remap_u8, FisheyeWarp, Mask, PixelMapBuf};
-use anyhow::Result;
-use image::{GrayImage, Luma, RgbImage};
+use image::{GrayImage, Luma};
 
 /// The panels of Figure 3, all of the original's size.
 pub struct Figure3Panels {
@@ -42,20 +41,6 @@ pub fn figure_panels(grey: &GrayImage, warp: &FisheyeWarp) -> Figure3Panels {
     });
     let mean = if n == 0 { f64::NAN } else { sum as f64 / n as f64 };
     Figure3Panels { original: grey.clone(), warped, unwarped, difference, mask, mean }
-}
-
-/// Figure 3 of `grey` under `warp`, drawn, and the mean |original − unwarped| inside the mask.
-pub fn figure3(grey: &GrayImage, warp: &FisheyeWarp) -> Result<(RgbImage, f64)> {
-    let p = figure_panels(grey, warp);
-    let view = figures::WarpPanels {
-        original: &p.original,
-        warped: &p.warped,
-        unwarped: &p.unwarped,
-        difference: &p.difference,
-        mask: &p.mask,
-        mean: p.mean,
-    };
-    Ok((figures::warp_figure(&view)?, p.mean))
 }
 
 #[cfg(test)]
