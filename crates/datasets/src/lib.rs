@@ -12,6 +12,7 @@ pub mod env;
 pub mod fisheye_set;
 pub mod hpatches;
 pub mod image_file;
+pub mod mask_source;
 pub mod pairs;
 pub mod robotcar;
 pub mod samples;

@@ -1,6 +1,6 @@
 //! Known mappings between two images — the fisheye Euclidean warp `F(x) = π(R·π⁻¹(x) + t)` and the
 //! homography — behind one trait, [`ImageMapping`]; warp sampling and banks; LUT files; remapping;
-//! validity masks; test-image preprocessing.
+//! validity masks and the image circle of a frame; test-image preprocessing.
 //!
 //! Pixel convention: `docs/conventions.md` §1 (`[x, y]`, pixel centres at integers). Image A is the original, image B
 //! the warped one: `forward` maps A → B, `inverse` maps B → A. Angles are degrees where a name says
@@ -22,6 +22,7 @@ pub mod figure;
 mod fingerprint;
 mod fisheye_warp;
 mod homography;
+pub mod image_circle;
 pub mod lut;
 pub mod lut_set;
 mod mapping;
@@ -43,7 +44,11 @@ mod warp_image_tests;
 pub use bank::{derive_seed, WarpBank, WarpSampling};
 pub use fingerprint::{camera_fingerprint, warps_fingerprint, Fnv64};
 pub use fisheye_warp::{FisheyeWarp, WarpParams};
-pub use homography::{homography_from_points, sample_homography, Homography, HomographyConfig};
+pub use homography::{
+    homography_dlt, homography_dlt_rays, homography_from_points, sample_homography, Homography,
+    HomographyConfig,
+};
+pub use image_circle::{image_circle, ImageCircle};
 pub use lut::{LutFile, LutHeader};
 pub use mapping::{Composed, Identity, ImageMapping};
 pub use mask::Mask;
