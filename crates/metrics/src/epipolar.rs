@@ -1,15 +1,14 @@
 //! The fundamental matrix by RANSAC on pixel correspondences: minimal samples of 8, the normalised
 //! eight-point algorithm (Hartley: centroid shift and scaling to mean distance √2, SVD, rank 2
-//! enforced), inliers by the Sampson distance, the adaptive iteration count of
-//! [`crate::ransac`], and a final refit on the inliers. `x′ᵀ F x = 0` for `x` in the first image.
+//! enforced), inliers by the Sampson distance, a final refit on the inliers — through the one
+//! RANSAC driver, [`crate::ransac::ransac`]. `x′ᵀ F x = 0` for `x` in the first image.
 //!
 //! A pinhole model: on fisheye pixels the epipolar constraint holds only approximately, so for
-//! fisheye images the threshold must allow for the distortion (or the points be undistorted first).
+//! fisheye images the threshold must allow for the distortion (or the points be undistorted first;
+//! with a calibrated camera, [`crate::two_view`]'s essential matrix on bearings is exact).
 
-use crate::ransac::RansacParams;
+use crate::ransac::{ransac, Model, RansacParams};
 use nalgebra::{DMatrix, Matrix3, Vector3};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 
 /// A fundamental-matrix estimate: `f` (row-major, `|f| = 1`) and which correspondences are inliers.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,71 +72,56 @@ pub fn sampson_sq(f: &Matrix3<f64>, x: [f64; 2], xp: [f64; 2]) -> f64 {
     }
 }
 
-fn inliers(f: &Matrix3<f64>, src: &[[f64; 2]], dst: &[[f64; 2]], thr2: f64) -> Vec<bool> {
-    src.iter().zip(dst).map(|(&p, &q)| sampson_sq(f, p, q) <= thr2).collect()
+/// The fundamental matrix as a RANSAC [`Model`]: correspondences `(x, x′)` in pixels, residual the
+/// squared Sampson distance.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FundamentalModel;
+
+impl Model for FundamentalModel {
+    type Datum = ([f64; 2], [f64; 2]);
+    type Fit = Matrix3<f64>;
+    fn sample_size(&self) -> usize {
+        8
+    }
+    fn fit_sample(&self, sample: &[Self::Datum], out: &mut Vec<Self::Fit>) {
+        let (s, d): (Vec<[f64; 2]>, Vec<[f64; 2]>) = sample.iter().copied().unzip();
+        out.extend(eight_point(&s, &d));
+    }
+    fn residual(&self, f: &Self::Fit, (x, xp): &Self::Datum) -> f64 {
+        sampson_sq(f, *x, *xp)
+    }
+    fn bound(&self, threshold: f64) -> f64 {
+        threshold * threshold
+    }
+    fn refit(&self, inliers: &[Self::Datum], _f: &Self::Fit) -> Option<Self::Fit> {
+        let (s, d): (Vec<[f64; 2]>, Vec<[f64; 2]>) = inliers.iter().copied().unzip();
+        eight_point(&s, &d)
+    }
 }
 
 /// Estimate `F` (first image → epipolar lines in the second) by RANSAC; inliers have a Sampson
-/// distance `≤ params.threshold` px. `None` with fewer than 8 correspondences or no model.
+/// distance `≤ params.threshold` px; the refit on the inliers is kept when it explains at least as
+/// many. `None` with fewer than 8 correspondences or no model.
 pub fn find_fundamental(
     src: &[[f64; 2]],
     dst: &[[f64; 2]],
     params: &RansacParams,
 ) -> Option<FundamentalEstimate> {
     assert_eq!(src.len(), dst.len(), "find_fundamental: one destination per source point");
-    let n = src.len();
-    if n < 8 {
-        return None;
-    }
-    let thr2 = params.threshold * params.threshold;
-    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-    let mut best: Option<(Matrix3<f64>, Vec<bool>, usize)> = None;
-    let (mut iters, mut it) = (params.max_iters, 0);
-    while it < iters {
-        it += 1;
-        let idx = rand::seq::index::sample(&mut rng, n, 8).into_vec();
-        let s: Vec<[f64; 2]> = idx.iter().map(|&i| src[i]).collect();
-        let d: Vec<[f64; 2]> = idx.iter().map(|&i| dst[i]).collect();
-        let Some(f) = eight_point(&s, &d) else { continue };
-        let mask = inliers(&f, src, dst, thr2);
-        let good = mask.iter().filter(|&&m| m).count();
-        if good > best.as_ref().map_or(7, |b| b.2) {
-            let eps = (n - good) as f64 / n as f64;
-            let denom = (1.0 - (1.0 - eps).powi(8)).ln();
-            if denom < 0.0 {
-                let need = ((1.0 - params.confidence).ln() / denom).ceil();
-                if need.is_finite() && need >= 0.0 {
-                    iters = iters.min(need as usize);
-                }
-            }
-            best = Some((f, mask, good));
-        }
-    }
-    let (f, mask, _) = best?;
-    // refit on the inliers, keep the refit when it explains at least as many
-    let (si, di): (Vec<[f64; 2]>, Vec<[f64; 2]>) =
-        src.iter().zip(dst).zip(&mask).filter(|(_, &m)| m).map(|((&p, &q), _)| (p, q)).unzip();
-    let (f, mask) = match eight_point(&si, &di) {
-        Some(g) => {
-            let m2 = inliers(&g, src, dst, thr2);
-            if m2.iter().filter(|&&m| m).count() >= mask.iter().filter(|&&m| m).count() {
-                (g, m2)
-            } else {
-                (f, mask)
-            }
-        }
-        None => (f, mask),
-    };
+    let data: Vec<([f64; 2], [f64; 2])> = src.iter().copied().zip(dst.iter().copied()).collect();
+    let est = ransac(&FundamentalModel, &data, params)?;
+    let f = est.model;
     Some(FundamentalEstimate {
         f: std::array::from_fn(|i| std::array::from_fn(|j| f[(i, j)])),
-        inliers: mask,
+        inliers: est.inliers,
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::Rng;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     /// Two pinhole cameras looking at random 3-D points: correspondences with a known geometry.
     fn scene(n: usize, seed: u64) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {

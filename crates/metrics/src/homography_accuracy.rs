@@ -1,6 +1,7 @@
 //! Homography estimation correctness H_c (`docs/conventions.md` §6; rpautrat/SuperPoint `compute_homography`).
 
 use crate::matching::mutual_matches;
+use crate::matching_score::Kept;
 use crate::ransac::{find_homography, RansacParams};
 use crate::region::{shared_in_a, shared_in_b, to_f64};
 use anyhow::{Context, Result};
@@ -45,15 +46,9 @@ pub fn homography_accuracy(
     eps: f64,
     ransac: &RansacParams,
 ) -> Result<HomographyPair> {
-    let sa = shared_in_a(det_a, mapping, k);
-    let sb = shared_in_b(det_b, mapping, k);
-    let ia: Vec<usize> = sa.iter().map(|s| s.0).collect();
-    let ib: Vec<usize> = sb.iter().map(|s| s.0).collect();
-    let da = det_a.descriptors.as_ref().context("H_c needs descriptors: first image has none")?;
-    let db = det_b.descriptors.as_ref().context("H_c needs descriptors: second image has none")?;
-    let matches = mutual_matches(&gather_descriptors(da, &ia), &gather_descriptors(db, &ib))?;
-    let src: Vec<[f64; 2]> = matches.iter().map(|m| to_f64(det_a.points[ia[m.a]])).collect();
-    let dst: Vec<[f64; 2]> = matches.iter().map(|m| to_f64(det_b.points[ib[m.b]])).collect();
+    let Kept { n1, n2, matches } = shared_mutual_matches(det_a, det_b, mapping, k)?;
+    let src: Vec<[f64; 2]> = matches.iter().map(|m| to_f64(det_a.points[m.0])).collect();
+    let dst: Vec<[f64; 2]> = matches.iter().map(|m| to_f64(det_b.points[m.1])).collect();
     let est = find_homography(&src, &dst, ransac);
     let inliers = est.as_ref().map_or(0, |e| e.inliers.iter().filter(|&&b| b).count());
     let corner_error = est.as_ref().and_then(|e| {
@@ -68,7 +63,35 @@ pub fn homography_accuracy(
         mean.is_finite().then_some(mean)
     });
     let correct = corner_error.is_some_and(|e| e <= eps);
-    Ok(HomographyPair { n1: sa.len(), n2: sb.len(), matches: matches.len(), inliers, corner_error, correct })
+    Ok(HomographyPair { n1, n2, matches: matches.len(), inliers, corner_error, correct })
+}
+
+/// The matches [`homography_accuracy`] gives its RANSAC, `(index into det_a, index into det_b)`:
+/// what a figure of H_c draws.
+pub fn homography_matches(
+    det_a: &Detections,
+    det_b: &Detections,
+    mapping: &dyn ImageMapping,
+    k: usize,
+) -> Result<Vec<(usize, usize)>> {
+    Ok(shared_mutual_matches(det_a, det_b, mapping, k)?.matches)
+}
+
+/// Kept points of each image and the mutual matches of their descriptors.
+fn shared_mutual_matches(
+    det_a: &Detections,
+    det_b: &Detections,
+    mapping: &dyn ImageMapping,
+    k: usize,
+) -> Result<Kept<(usize, usize)>> {
+    let sa = shared_in_a(det_a, mapping, k);
+    let sb = shared_in_b(det_b, mapping, k);
+    let ia: Vec<usize> = sa.iter().map(|s| s.0).collect();
+    let ib: Vec<usize> = sb.iter().map(|s| s.0).collect();
+    let da = det_a.descriptors.as_ref().context("H_c needs descriptors: first image has none")?;
+    let db = det_b.descriptors.as_ref().context("H_c needs descriptors: second image has none")?;
+    let matches = mutual_matches(&gather_descriptors(da, &ia), &gather_descriptors(db, &ib))?;
+    Ok(Kept { n1: sa.len(), n2: sb.len(), matches: matches.iter().map(|m| (ia[m.a], ib[m.b])).collect() })
 }
 
 /// Fraction of correct pairs; `None` for no pairs.

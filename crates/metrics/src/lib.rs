@@ -25,11 +25,16 @@ mod repeatability;
 mod spatial;
 #[cfg(test)]
 mod test_mapping;
+pub mod two_view;
 pub mod verify;
 
 pub use bootstrap::{paired_difference, DifferenceInterval};
-pub use homography_accuracy::{corners, homography_accuracy, homography_accuracy_rate, HomographyPair};
-pub use matching_score::{inlier_rmse, matching_score, mean_matching_score, rmse, MatchingPair};
+pub use homography_accuracy::{
+    corners, homography_accuracy, homography_accuracy_rate, homography_matches, HomographyPair,
+};
+pub use matching_score::{
+    inlier_rmse, matching_score, matching_score_matches, mean_matching_score, rmse, MatchingPair,
+};
 pub use ransac::{find_homography, HomographyEstimate, RansacParams};
 pub use region::WithinMask;
 pub use repeatability::{

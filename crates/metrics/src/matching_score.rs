@@ -39,26 +39,13 @@ pub fn matching_score(
     k: usize,
     eps: f64,
 ) -> Result<MatchingPair> {
-    let sa = shared_in_a(det_a, mapping, k);
-    let sb = shared_in_b(det_b, mapping, k);
-    let ia: Vec<usize> = sa.iter().map(|s| s.0).collect();
-    let ib: Vec<usize> = sb.iter().map(|s| s.0).collect();
-    let da = det_a.descriptors.as_ref().context("M_c needs descriptors: first image has none")?;
-    let db = det_b.descriptors.as_ref().context("M_c needs descriptors: second image has none")?;
-    let nn = nearest_neighbours(&gather_descriptors(da, &ia), &gather_descriptors(db, &ib))?;
-    let distances: Vec<f64> = nn
-        .iter()
-        .map(|m| {
-            let f = sa[m.a].1;
-            let q = to_f64(det_b.points[ib[m.b]]);
-            ((f[0] - q[0]).powi(2) + (f[1] - q[1]).powi(2)).sqrt()
-        })
-        .collect();
+    let Kept { n1, n2, matches: scored } = scored_matches(det_a, det_b, mapping, k)?;
+    let distances: Vec<f64> = scored.iter().map(|s| s.2).collect();
     let inliers = distances.iter().filter(|&&d| d < eps).count();
     let matches = distances.len();
     Ok(MatchingPair {
-        n1: sa.len(),
-        n2: sb.len(),
+        n1,
+        n2,
         matches,
         inliers,
         matching_score: (matches > 0).then(|| inliers as f64 / matches as f64),
@@ -66,6 +53,49 @@ pub fn matching_score(
         sum_sq_inlier_distance: distances.iter().filter(|&&d| d < eps).map(|d| d * d).sum(),
         distances,
     })
+}
+
+/// The matches [`matching_score`] counts, `(index into det_a, index into det_b, d)` in the order
+/// of the kept first-image points: what a figure of M_c draws (correct where `d < eps`).
+pub fn matching_score_matches(
+    det_a: &Detections,
+    det_b: &Detections,
+    mapping: &dyn ImageMapping,
+    k: usize,
+) -> Result<Vec<(usize, usize, f64)>> {
+    Ok(scored_matches(det_a, det_b, mapping, k)?.matches)
+}
+
+/// How many points of each image were kept, and the matches among them.
+pub(crate) struct Kept<M> {
+    pub n1: usize,
+    pub n2: usize,
+    pub matches: Vec<M>,
+}
+
+/// Kept points of each image and the one-directional matches with their `d`.
+fn scored_matches(
+    det_a: &Detections,
+    det_b: &Detections,
+    mapping: &dyn ImageMapping,
+    k: usize,
+) -> Result<Kept<(usize, usize, f64)>> {
+    let sa = shared_in_a(det_a, mapping, k);
+    let sb = shared_in_b(det_b, mapping, k);
+    let ia: Vec<usize> = sa.iter().map(|s| s.0).collect();
+    let ib: Vec<usize> = sb.iter().map(|s| s.0).collect();
+    let da = det_a.descriptors.as_ref().context("M_c needs descriptors: first image has none")?;
+    let db = det_b.descriptors.as_ref().context("M_c needs descriptors: second image has none")?;
+    let nn = nearest_neighbours(&gather_descriptors(da, &ia), &gather_descriptors(db, &ib))?;
+    let scored = nn
+        .iter()
+        .map(|m| {
+            let f = sa[m.a].1;
+            let q = to_f64(det_b.points[ib[m.b]]);
+            (ia[m.a], ib[m.b], ((f[0] - q[0]).powi(2) + (f[1] - q[1]).powi(2)).sqrt())
+        })
+        .collect();
+    Ok(Kept { n1: sa.len(), n2: sb.len(), matches: scored })
 }
 
 /// Mean M_c over the pairs with matches; `None` when there are none.

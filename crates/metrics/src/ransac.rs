@@ -1,27 +1,49 @@
-//! Homography estimation by RANSAC, following OpenCV's `findHomography(src, dst, RANSAC, thr)`
-//! (calib3d `fundam.cpp` / `ptsetreg.cpp`, OpenCV 4.x):
+//! One RANSAC driver, [`ransac`], over a [`Model`] trait — used by the homography ([`find_homography`]),
+//! the fundamental matrix ([`crate::epipolar`]) and the essential matrix on bearings and its
+//! degeneracy checks ([`crate::two_view`]).
 //!
-//! - minimal samples of 4 correspondences, rejected when 3 points of a sample are collinear (in
-//!   either image) or when the 4 triangles' orientations are inconsistent between the images;
-//! - model by the normalised DLT (centroid shift, mean-L1-distance scaling, smallest eigenvector of
-//!   `LᵀL`), normalised so `H[2][2] = 1`;
+//! The driver (OpenCV's `RANSACPointSetRegistrator`, calib3d `ptsetreg.cpp`, 4.x):
+//!
+//! - minimal samples of [`Model::sample_size`] distinct correspondences, drawn by a seeded
+//!   generator and redrawn (up to 10 000 times) while [`Model::sample_ok`] rejects them;
+//! - each sample gives zero or more candidate models ([`Model::fit_sample`]: one for a DLT, up to
+//!   ten for the five-point solver); a correspondence is an inlier of a candidate when
+//!   [`Model::residual`] is at most [`Model::bound`]`(threshold)`;
+//! - a candidate with more inliers than the best so far (and at least the sample size) becomes the
+//!   best and shrinks the iteration count to the standard adaptive bound
+//!   `N = log(1 − p) / log(1 − w^s)` (p the confidence, w the inlier ratio, s the sample size),
+//!   rounded to the nearest integer and never above the current count (OpenCV's
+//!   `RANSACUpdateNumIters`);
+//! - a least-squares refit on the best model's inliers ([`Model::refit`]); where
+//!   [`Model::rescore_refit`] says so the refit's own inliers replace the mask when there are at
+//!   least as many.
+//!
+//! With exactly [`Model::sample_size`] correspondences there is no sampling: the candidates of the
+//! whole set are scored.
+//!
+//! The homography follows OpenCV's `findHomography(src, dst, RANSAC, thr)`:
+//!
+//! - samples rejected when 3 points are collinear (in either image) or when the 4 triangles'
+//!   orientations are inconsistent between the images;
+//! - model by [`warp_lut::homography_dlt`] (exact for the 4 points of a sample; the normalised DLT
+//!   as OpenCV's kernel for more), `H[2][2] = 1`;
 //! - inlier when the squared reprojection error `|H·src − dst|²` is `≤ thr²`;
-//! - a better model (more inliers) shrinks the iteration count adaptively:
-//!   `N = log(1 − confidence) / log(1 − (1 − ε)⁴)` (ε = outlier ratio), never above `max_iters`;
 //! - final refit on the inliers (DLT), then 10 Levenberg–Marquardt iterations minimising the
-//!   reprojection error in the second image.
+//!   reprojection error in the second image; the mask stays the RANSAC model's.
 //!
 //! The random sampling is seeded and deterministic, but it is not OpenCV's generator: estimates on
 //! noisy data agree with OpenCV's to well within a pixel, not bit for bit.
 
-use nalgebra::{Matrix3, SMatrix, SVector};
+use nalgebra::{SMatrix, SVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use warp_lut::homography_dlt;
 
 /// RANSAC settings; [`RansacParams::opencv`] gives `findHomography`'s defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RansacParams {
-    /// Maximum reprojection error of an inlier, pixels.
+    /// Largest residual of an inlier, in the model's unit: pixels (homography: reprojection error,
+    /// fundamental matrix: Sampson distance), degrees (essential matrix: angular error).
     pub threshold: f64,
     /// Desired probability that at least one sample is outlier-free.
     pub confidence: f64,
@@ -35,6 +57,189 @@ impl RansacParams {
     pub fn opencv(threshold: f64) -> Self {
         RansacParams { threshold, confidence: 0.995, max_iters: 2000, seed: 0 }
     }
+}
+
+/// A model RANSAC can fit: what a minimal sample is, how it becomes candidate models, how far one
+/// correspondence is from a model, and how the inliers refit it.
+pub trait Model {
+    /// One correspondence (a pixel pair, a bearing pair).
+    type Datum: Copy;
+    /// A fitted model (a 3×3 matrix, a rotation).
+    type Fit: Clone;
+    /// Correspondences in a minimal sample.
+    fn sample_size(&self) -> usize;
+    /// Whether a minimal sample is worth fitting (e.g. not collinear); every sample by default.
+    fn sample_ok(&self, _sample: &[Self::Datum]) -> bool {
+        true
+    }
+    /// The candidate models of a minimal sample (possibly none), appended to `out`.
+    fn fit_sample(&self, sample: &[Self::Datum], out: &mut Vec<Self::Fit>);
+    /// The residual of one correspondence, compared with [`Model::bound`].
+    fn residual(&self, fit: &Self::Fit, datum: &Self::Datum) -> f64;
+    /// The largest residual of an inlier for a threshold in the model's unit (the identity by
+    /// default; e.g. the squared threshold for a squared residual).
+    fn bound(&self, threshold: f64) -> f64 {
+        threshold
+    }
+    /// The least-squares model of `inliers` (the best RANSAC model's), starting from `fit`; `None`
+    /// keeps `fit`.
+    fn refit(&self, inliers: &[Self::Datum], fit: &Self::Fit) -> Option<Self::Fit>;
+    /// Whether the refit's own inliers replace the RANSAC model's mask (when there are at least as
+    /// many); `true` by default.
+    fn rescore_refit(&self) -> bool {
+        true
+    }
+}
+
+/// What [`ransac`] found: the refitted model, its inlier mask and the samples drawn.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate<F> {
+    pub model: F,
+    pub inliers: Vec<bool>,
+    /// Minimal samples fitted (0 when the data was one minimal sample).
+    pub iterations: usize,
+}
+
+impl<F> Estimate<F> {
+    /// Number of inliers.
+    pub fn inlier_count(&self) -> usize {
+        self.inliers.iter().filter(|&&b| b).count()
+    }
+}
+
+/// The standard adaptive RANSAC iteration count `log(1 − p) / log(1 − w^s)` for confidence `p`,
+/// inlier ratio `w` and sample size `s`, rounded, never above `max_iters` (OpenCV's
+/// `RANSACUpdateNumIters`); 0 when every correspondence is an inlier.
+pub fn iterations_needed(confidence: f64, inlier_ratio: f64, sample_size: usize, max_iters: usize) -> usize {
+    update_iters(confidence, 1.0 - inlier_ratio, sample_size, max_iters)
+}
+
+/// [`iterations_needed`] from the outlier ratio, in OpenCV's arithmetic.
+fn update_iters(confidence: f64, outlier_ratio: f64, sample_size: usize, max_iters: usize) -> usize {
+    let p = confidence.clamp(0.0, 1.0);
+    let ep = outlier_ratio.clamp(0.0, 1.0);
+    let num = (1.0 - p).max(f64::MIN_POSITIVE);
+    let denom = 1.0 - (1.0 - ep).powi(sample_size as i32);
+    if denom < f64::MIN_POSITIVE {
+        return 0;
+    }
+    let (num, denom) = (num.ln(), denom.ln());
+    if denom >= 0.0 || -num >= max_iters as f64 * -denom {
+        max_iters
+    } else {
+        (num / denom).round() as usize
+    }
+}
+
+/// Fit `model` to `data` by RANSAC (module documentation). `None` with fewer correspondences than
+/// a minimal sample, when no sample passes [`Model::sample_ok`], or when no candidate has at least
+/// [`Model::sample_size`] inliers.
+pub fn ransac<M: Model>(model: &M, data: &[M::Datum], params: &RansacParams) -> Option<Estimate<M::Fit>> {
+    let (n, s) = (data.len(), model.sample_size());
+    if n < s || s == 0 {
+        return None;
+    }
+    let bound = model.bound(params.threshold);
+    let mut mask = vec![false; n];
+    let mut fits = Vec::new();
+    let mut best: Option<(M::Fit, Vec<bool>, usize)> = None;
+    let mut iterations = 0;
+    if n == s {
+        model.fit_sample(data, &mut fits);
+        for f in fits.drain(..) {
+            let good = count_inliers(model, &f, data, bound, &mut mask, 0);
+            if good == s && best.is_none() {
+                best = Some((f, mask.clone(), good));
+            }
+        }
+    } else {
+        let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+        let mut niters = params.max_iters;
+        let mut idx = vec![0usize; s];
+        let mut sample = Vec::with_capacity(s);
+        while iterations < niters {
+            if !draw_sample(model, data, &mut rng, &mut idx, &mut sample) {
+                if iterations == 0 {
+                    return None;
+                }
+                break;
+            }
+            iterations += 1;
+            model.fit_sample(&sample, &mut fits);
+            for f in fits.drain(..) {
+                let need = best.as_ref().map_or(s - 1, |b| b.2.max(s - 1));
+                let good = count_inliers(model, &f, data, bound, &mut mask, need);
+                if good > need {
+                    niters = update_iters(params.confidence, (n - good) as f64 / n as f64, s, niters);
+                    best = Some((f, mask.clone(), good));
+                }
+            }
+        }
+    }
+    let (fit, mask, good) = best?;
+    let inlier_data: Vec<M::Datum> = data.iter().zip(&mask).filter(|(_, &m)| m).map(|(d, _)| *d).collect();
+    let Some(refit) = model.refit(&inlier_data, &fit) else {
+        return Some(Estimate { model: fit, inliers: mask, iterations });
+    };
+    if !model.rescore_refit() {
+        return Some(Estimate { model: refit, inliers: mask, iterations });
+    }
+    let mut mask2 = vec![false; n];
+    if count_inliers(model, &refit, data, bound, &mut mask2, 0) >= good {
+        Some(Estimate { model: refit, inliers: mask2, iterations })
+    } else {
+        Some(Estimate { model: fit, inliers: mask, iterations })
+    }
+}
+
+/// Inliers of `fit` into `mask`, and their count; stops early (with a count `≤ need`) once the
+/// count can no longer exceed `need`.
+fn count_inliers<M: Model>(
+    model: &M,
+    fit: &M::Fit,
+    data: &[M::Datum],
+    bound: f64,
+    mask: &mut [bool],
+    need: usize,
+) -> usize {
+    let n = data.len();
+    let mut good = 0;
+    for (i, d) in data.iter().enumerate() {
+        let ok = model.residual(fit, d) <= bound;
+        mask[i] = ok;
+        good += ok as usize;
+        if good + (n - 1 - i) <= need {
+            return good;
+        }
+    }
+    good
+}
+
+/// A minimal sample accepted by [`Model::sample_ok`] (distinct indices), up to 10 000 attempts.
+fn draw_sample<M: Model>(
+    model: &M,
+    data: &[M::Datum],
+    rng: &mut ChaCha8Rng,
+    idx: &mut [usize],
+    sample: &mut Vec<M::Datum>,
+) -> bool {
+    let n = data.len();
+    for _ in 0..10_000 {
+        for k in 0..idx.len() {
+            idx[k] = loop {
+                let i = rng.random_range(0..n);
+                if !idx[..k].contains(&i) {
+                    break i;
+                }
+            };
+        }
+        sample.clear();
+        sample.extend(idx.iter().map(|&i| data[i]));
+        if model.sample_ok(sample) {
+            return true;
+        }
+    }
+    false
 }
 
 /// A homography estimate: `h` maps first-image pixels to second-image pixels (row-major,
@@ -57,42 +262,6 @@ impl HomographyEstimate {
 pub fn apply(h: &[[f64; 3]; 3], p: [f64; 2]) -> [f64; 2] {
     let w = h[2][0] * p[0] + h[2][1] * p[1] + h[2][2];
     [(h[0][0] * p[0] + h[0][1] * p[1] + h[0][2]) / w, (h[1][0] * p[0] + h[1][1] * p[1] + h[1][2]) / w]
-}
-
-/// Normalised DLT on `src[i] → dst[i]` (any count ≥ 4), as OpenCV's homography kernel.
-/// `None` for degenerate input (all points coincide, or a non-finite solution).
-pub fn dlt(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<[[f64; 3]; 3]> {
-    let n = src.len() as f64;
-    let centroid = |p: &[[f64; 2]]| {
-        let s = p.iter().fold([0.0, 0.0], |a, q| [a[0] + q[0], a[1] + q[1]]);
-        [s[0] / n, s[1] / n]
-    };
-    let (c_s, c_d) = (centroid(src), centroid(dst));
-    let l1 = |p: &[[f64; 2]], c: [f64; 2]| {
-        p.iter().map(|q| (q[0] - c[0]).abs() + (q[1] - c[1]).abs()).sum::<f64>()
-    };
-    let (l_s, l_d) = (l1(src, c_s), l1(dst, c_d));
-    if l_s.abs() < f64::EPSILON || l_d.abs() < f64::EPSILON {
-        return None;
-    }
-    let (s_s, s_d) = (n / l_s, n / l_d);
-    let mut ltl = SMatrix::<f64, 9, 9>::zeros();
-    for (p, q) in src.iter().zip(dst) {
-        let (x_, y_) = ((p[0] - c_s[0]) * s_s, (p[1] - c_s[1]) * s_s);
-        let (x, y) = ((q[0] - c_d[0]) * s_d, (q[1] - c_d[1]) * s_d);
-        let lx = SVector::<f64, 9>::from([x_, y_, 1.0, 0.0, 0.0, 0.0, -x * x_, -x * y_, -x]);
-        let ly = SVector::<f64, 9>::from([0.0, 0.0, 0.0, x_, y_, 1.0, -y * x_, -y * y_, -y]);
-        ltl += lx * lx.transpose() + ly * ly.transpose();
-    }
-    let eig = ltl.symmetric_eigen();
-    let imin = eig.eigenvalues.imin();
-    let v = eig.eigenvectors.column(imin);
-    let h0 = Matrix3::new(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]);
-    let inv_norm_d = Matrix3::new(1.0 / s_d, 0.0, c_d[0], 0.0, 1.0 / s_d, c_d[1], 0.0, 0.0, 1.0);
-    let norm_s = Matrix3::new(s_s, 0.0, -c_s[0] * s_s, 0.0, s_s, -c_s[1] * s_s, 0.0, 0.0, 1.0);
-    let h = inv_norm_d * h0 * norm_s;
-    let h = h / h[(2, 2)];
-    h.iter().all(|x| x.is_finite()).then(|| std::array::from_fn(|i| std::array::from_fn(|j| h[(i, j)])))
 }
 
 /// Squared reprojection error of `src → dst` under `h`, OpenCV style (`h[2][2]` taken as 1).
@@ -137,36 +306,46 @@ fn sample_ok(s: &[[f64; 2]; 4], d: &[[f64; 2]; 4]) -> bool {
     negative == 0 || negative == 4
 }
 
-/// OpenCV `RANSACUpdateNumIters`.
-fn update_iters(confidence: f64, outlier_ratio: f64, max_iters: usize) -> usize {
-    let p = confidence.clamp(0.0, 1.0);
-    let ep = outlier_ratio.clamp(0.0, 1.0);
-    let num = (1.0 - p).max(f64::MIN_POSITIVE);
-    let denom = 1.0 - (1.0 - ep).powi(4);
-    if denom < f64::MIN_POSITIVE {
-        return 0;
-    }
-    let (num, denom) = (num.ln(), denom.ln());
-    if denom >= 0.0 || -num >= max_iters as f64 * -denom {
-        max_iters
-    } else {
-        (num / denom).round() as usize
-    }
-}
+/// The pixel homography as a RANSAC [`Model`] (OpenCV's `findHomography`, module documentation):
+/// correspondences `(src, dst)`, residual the squared reprojection error.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct HomographyModel;
 
-fn count_inliers(
-    h: &[[f64; 3]; 3],
-    src: &[[f64; 2]],
-    dst: &[[f64; 2]],
-    thr2: f64,
-    mask: &mut [bool],
-) -> usize {
-    let mut n = 0;
-    for i in 0..src.len() {
-        mask[i] = sq_error(h, src[i], dst[i]) <= thr2;
-        n += mask[i] as usize;
+impl Model for HomographyModel {
+    type Datum = ([f64; 2], [f64; 2]);
+    type Fit = [[f64; 3]; 3];
+    fn sample_size(&self) -> usize {
+        4
     }
-    n
+    fn sample_ok(&self, sample: &[Self::Datum]) -> bool {
+        let s: [[f64; 2]; 4] = std::array::from_fn(|i| sample[i].0);
+        let d: [[f64; 2]; 4] = std::array::from_fn(|i| sample[i].1);
+        sample_ok(&s, &d)
+    }
+    fn fit_sample(&self, sample: &[Self::Datum], out: &mut Vec<Self::Fit>) {
+        let s: [[f64; 2]; 4] = std::array::from_fn(|i| sample[i].0);
+        let d: [[f64; 2]; 4] = std::array::from_fn(|i| sample[i].1);
+        out.extend(homography_dlt(&s, &d));
+    }
+    fn residual(&self, h: &Self::Fit, (p, q): &Self::Datum) -> f64 {
+        sq_error(h, *p, *q)
+    }
+    fn bound(&self, threshold: f64) -> f64 {
+        threshold * threshold
+    }
+    /// OpenCV's post-processing: refit on the inliers by DLT, then 10 Levenberg–Marquardt steps on
+    /// the 8 free entries (`h[2][2] = 1`) minimising the reprojection error.
+    fn refit(&self, inliers: &[Self::Datum], h: &Self::Fit) -> Option<Self::Fit> {
+        if inliers.len() <= 4 {
+            return None;
+        }
+        let (s, d): (Vec<[f64; 2]>, Vec<[f64; 2]>) = inliers.iter().copied().unzip();
+        let h = homography_dlt(&s, &d).unwrap_or(*h);
+        Some(levenberg_marquardt(h, &s, &d, 10))
+    }
+    fn rescore_refit(&self) -> bool {
+        false
+    }
 }
 
 /// Estimate the homography `src → dst` (pixels) by RANSAC as OpenCV's `findHomography` does.
@@ -177,80 +356,9 @@ pub fn find_homography(
     params: &RansacParams,
 ) -> Option<HomographyEstimate> {
     assert_eq!(src.len(), dst.len(), "find_homography: one destination per source point");
-    let n = src.len();
-    if n < 4 {
-        return None;
-    }
-    let thr2 = params.threshold * params.threshold;
-    let mut mask = vec![false; n];
-    let (best_h, best_mask) = if n == 4 {
-        let h = dlt(src, dst)?;
-        (h, vec![true; 4])
-    } else {
-        let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-        let mut best: Option<([[f64; 3]; 3], Vec<bool>, usize)> = None;
-        let mut niters = params.max_iters;
-        let mut iter = 0;
-        while iter < niters {
-            let Some(idx) = draw_sample(src, dst, &mut rng) else {
-                if iter == 0 {
-                    return None;
-                }
-                break;
-            };
-            iter += 1;
-            let s = idx.map(|i| src[i]);
-            let d = idx.map(|i| dst[i]);
-            let Some(h) = dlt(&s, &d) else { continue };
-            let good = count_inliers(&h, src, dst, thr2, &mut mask);
-            if good > best.as_ref().map_or(3, |b| b.2.max(3)) {
-                niters = update_iters(params.confidence, (n - good) as f64 / n as f64, niters);
-                best = Some((h, mask.clone(), good));
-            }
-        }
-        let (h, m, _) = best?;
-        (h, m)
-    };
-    let (h, inliers) = refine(best_h, best_mask, src, dst);
-    Some(HomographyEstimate { h, inliers })
-}
-
-/// A valid minimal sample (distinct indices, OpenCV's geometric checks), up to 10000 attempts.
-fn draw_sample(src: &[[f64; 2]], dst: &[[f64; 2]], rng: &mut ChaCha8Rng) -> Option<[usize; 4]> {
-    let n = src.len();
-    for _ in 0..10_000 {
-        let mut idx = [0usize; 4];
-        for k in 0..4 {
-            idx[k] = loop {
-                let i = rng.random_range(0..n);
-                if !idx[..k].contains(&i) {
-                    break i;
-                }
-            };
-        }
-        if sample_ok(&idx.map(|i| src[i]), &idx.map(|i| dst[i])) {
-            return Some(idx);
-        }
-    }
-    None
-}
-
-/// OpenCV's post-processing: refit on the inliers by DLT, then 10 Levenberg–Marquardt steps on the
-/// 8 free entries (`h[2][2] = 1`) minimising the reprojection error. The inlier mask is the RANSAC
-/// model's.
-fn refine(
-    h: [[f64; 3]; 3],
-    mask: Vec<bool>,
-    src: &[[f64; 2]],
-    dst: &[[f64; 2]],
-) -> ([[f64; 3]; 3], Vec<bool>) {
-    let (s, d): (Vec<[f64; 2]>, Vec<[f64; 2]>) =
-        (0..src.len()).filter(|&i| mask[i]).map(|i| (src[i], dst[i])).unzip();
-    if s.len() <= 4 {
-        return (h, mask);
-    }
-    let h = dlt(&s, &d).unwrap_or(h);
-    (levenberg_marquardt(h, &s, &d, 10), mask)
+    let data: Vec<([f64; 2], [f64; 2])> = src.iter().copied().zip(dst.iter().copied()).collect();
+    let est = ransac(&HomographyModel, &data, params)?;
+    Some(HomographyEstimate { h: est.model, inliers: est.inliers })
 }
 
 fn total_error(h: &[[f64; 3]; 3], s: &[[f64; 2]], d: &[[f64; 2]]) -> f64 {
@@ -326,10 +434,10 @@ mod tests {
         let src = grid_points(4);
         let src = vec![src[0], [300.0, 5.0], [10.0, 200.0], [250.0, 220.0]];
         let dst: Vec<_> = src.iter().map(|&p| apply(&H, p)).collect();
-        assert!(close(&dlt(&src, &dst).unwrap(), &H, 1e-9));
+        assert!(close(&homography_dlt(&src, &dst).unwrap(), &H, 1e-9));
         let src = grid_points(50);
         let dst: Vec<_> = src.iter().map(|&p| apply(&H, p)).collect();
-        assert!(close(&dlt(&src, &dst).unwrap(), &H, 1e-9));
+        assert!(close(&homography_dlt(&src, &dst).unwrap(), &H, 1e-9));
     }
 
     #[test]
@@ -353,11 +461,58 @@ mod tests {
         assert!(find_homography(&line, &line, &RansacParams::opencv(3.0)).is_none());
     }
 
+    /// `y = x + c`: one-point samples giving two candidates (one of them absurd), refit by the mean.
+    struct Offset;
+    impl Model for Offset {
+        type Datum = (f64, f64);
+        type Fit = f64;
+        fn sample_size(&self) -> usize {
+            1
+        }
+        fn fit_sample(&self, s: &[(f64, f64)], out: &mut Vec<f64>) {
+            out.extend([s[0].1 - s[0].0 + 1000.0, s[0].1 - s[0].0]);
+        }
+        fn residual(&self, c: &f64, (x, y): &(f64, f64)) -> f64 {
+            (y - x - c).abs()
+        }
+        fn refit(&self, inl: &[(f64, f64)], _c: &f64) -> Option<f64> {
+            Some(inl.iter().map(|(x, y)| y - x).sum::<f64>() / inl.len() as f64)
+        }
+    }
+
+    #[test]
+    fn the_driver_scores_every_candidate_and_refits() {
+        let data: Vec<(f64, f64)> = (0..40)
+            .map(|i| {
+                let x = i as f64;
+                if i % 4 == 0 {
+                    (x, 100.0 - x)
+                } else {
+                    (x, x + 5.0 + if i % 2 == 0 { 0.1 } else { -0.1 })
+                }
+            })
+            .collect();
+        let p = RansacParams { threshold: 0.5, confidence: 0.99, max_iters: 100, seed: 3 };
+        let est = ransac(&Offset, &data, &p).unwrap();
+        assert!((est.model - (5.0 - 1.0 / 30.0)).abs() < 1e-12, "the mean of the inliers: {}", est.model);
+        assert_eq!(est.inlier_count(), 30);
+        assert!(est.iterations >= 1 && est.iterations <= 10, "{} samples for 75 % inliers", est.iterations);
+        // one minimal sample of data: no sampling
+        let one = ransac(&Offset, &data[1..2], &p).unwrap();
+        assert_eq!((one.iterations, one.inliers.clone()), (0, vec![true]));
+        assert!(ransac(&Offset, &[], &p).is_none());
+        // same seed, same estimate
+        assert_eq!(ransac(&Offset, &data, &p), ransac(&Offset, &data, &p));
+    }
+
     #[test]
     fn iteration_update_matches_formula() {
-        // 50 % outliers: log(0.005) / log(1 − 0.5⁴) = 82.4 → 82.
-        assert_eq!(update_iters(0.995, 0.5, 2000), 82);
-        assert_eq!(update_iters(0.995, 0.0, 2000), 0);
-        assert_eq!(update_iters(0.995, 0.99, 2000), 2000);
+        // 50 % inliers: log(0.005) / log(1 − 0.5⁴) = 82.4 → 82.
+        assert_eq!(iterations_needed(0.995, 0.5, 4, 2000), 82);
+        assert_eq!(iterations_needed(0.995, 1.0, 4, 2000), 0);
+        assert_eq!(iterations_needed(0.995, 0.01, 4, 2000), 2000);
+        // 30 % inliers, 5-point samples, 99 %: log(0.01) / log(1 − 0.3⁵) = 1893.2
+        assert_eq!(iterations_needed(0.99, 0.3, 5, 10_000), 1893);
+        assert_eq!(iterations_needed(0.99, 0.3, 5, 1000), 1000);
     }
 }

@@ -201,9 +201,80 @@ fn centred_map(pts: &[[f64; 2]; 4], f: impl Fn([f64; 2]) -> [f64; 2]) -> [[f64; 
     })
 }
 
-/// The homography sending the four points `from[i]` to `to[i]` exactly (a direct 8×8 linear solve
-/// with `h22 = 1`); an error for points in degenerate position (three collinear).
+/// The homography sending the four points `from[i]` to `to[i]` exactly, by [`homography_dlt`]; an
+/// error for points in degenerate position (three collinear in either set).
 pub fn homography_from_points(from: &[[f64; 2]; 4], to: &[[f64; 2]; 4]) -> Result<Matrix3<f64>> {
+    ensure!(
+        !has_collinear_triple(from) && !has_collinear_triple(to),
+        "degenerate corner configuration (three points on a line): no homography"
+    );
+    let h = homography_dlt(from, to).context("degenerate corner configuration: no homography")?;
+    Ok(Matrix3::from_fn(|i, j| h[i][j]))
+}
+
+/// Whether three of the four points lie on one line (relative to their spread).
+fn has_collinear_triple(p: &[[f64; 2]; 4]) -> bool {
+    let scale = p.iter().flat_map(|q| p.iter().map(move |r| (q[0] - r[0]).abs() + (q[1] - r[1]).abs()));
+    let scale = scale.fold(0.0, f64::max);
+    const TRIPLES: [[usize; 3]; 4] = [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]];
+    TRIPLES.iter().any(|&[i, j, k]| {
+        let area = (p[j][0] - p[i][0]) * (p[k][1] - p[i][1]) - (p[j][1] - p[i][1]) * (p[k][0] - p[i][0]);
+        area.abs() <= 1e-12 * scale * scale
+    })
+}
+
+/// The one homography solver of the project, the direct linear transform on `src[i] → dst[i]`
+/// (pixels, any count ≥ 4), scaled to `h[2][2] = 1`, row-major like [`Homography::new`] and
+/// [`Homography::matrix`]:
+///
+/// - four points: the exact solution of the 8×8 system with `h[2][2] = 1` (LU; the four points map
+///   exactly, to ~1e-12 px), or, when that system is singular, the general case below;
+/// - more: least squares as OpenCV's homography kernel — both point sets shifted to their centroid
+///   and scaled to a mean L1 distance of 1, the smallest eigenvector of `LᵀL` over the two
+///   equations per correspondence, the normalisation undone.
+///
+/// `None` for degenerate input (fewer than four points, all points of a set coinciding, or a
+/// non-finite solution); points in degenerate position (three collinear) give a singular or
+/// meaningless matrix — callers that may see them check first, as [`homography_from_points`] does.
+pub fn homography_dlt(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<[[f64; 3]; 3]> {
+    if src.len() < 4 || src.len() != dst.len() {
+        return None;
+    }
+    if src.len() == 4 {
+        if let Some(h) = four_point_exact(src, dst) {
+            return Some(h);
+        }
+    }
+    let n = src.len() as f64;
+    let centroid = |p: &[[f64; 2]]| {
+        let s = p.iter().fold([0.0, 0.0], |a, q| [a[0] + q[0], a[1] + q[1]]);
+        [s[0] / n, s[1] / n]
+    };
+    let (c_s, c_d) = (centroid(src), centroid(dst));
+    let l1 = |p: &[[f64; 2]], c: [f64; 2]| {
+        p.iter().map(|q| (q[0] - c[0]).abs() + (q[1] - c[1]).abs()).sum::<f64>()
+    };
+    let (l_s, l_d) = (l1(src, c_s), l1(dst, c_d));
+    if l_s.abs() < f64::EPSILON || l_d.abs() < f64::EPSILON {
+        return None;
+    }
+    let (s_s, s_d) = (n / l_s, n / l_d);
+    let pairs = src.iter().zip(dst).map(|(p, q)| {
+        (
+            [(p[0] - c_s[0]) * s_s, (p[1] - c_s[1]) * s_s, 1.0],
+            [(q[0] - c_d[0]) * s_d, (q[1] - c_d[1]) * s_d, 1.0],
+        )
+    });
+    let h0 = dlt_kernel(pairs, false)?;
+    let inv_norm_d = Matrix3::new(1.0 / s_d, 0.0, c_d[0], 0.0, 1.0 / s_d, c_d[1], 0.0, 0.0, 1.0);
+    let norm_s = Matrix3::new(s_s, 0.0, -c_s[0] * s_s, 0.0, s_s, -c_s[1] * s_s, 0.0, 0.0, 1.0);
+    let h = inv_norm_d * h0 * norm_s;
+    let h = h / h[(2, 2)];
+    h.iter().all(|x| x.is_finite()).then(|| std::array::from_fn(|i| std::array::from_fn(|j| h[(i, j)])))
+}
+
+/// Four correspondences: the 8×8 system of the DLT with `h22 = 1`, solved exactly (LU).
+fn four_point_exact(from: &[[f64; 2]], to: &[[f64; 2]]) -> Option<[[f64; 3]; 3]> {
     let mut a = SMatrix::<f64, 8, 8>::zeros();
     let mut b = SVector::<f64, 8>::zeros();
     for i in 0..4 {
@@ -217,8 +288,76 @@ pub fn homography_from_points(from: &[[f64; 2]; 4], to: &[[f64; 2]; 4]) -> Resul
         b[2 * i] = u;
         b[2 * i + 1] = v;
     }
-    let h = a.lu().solve(&b).context("degenerate corner configuration: no homography")?;
-    Ok(Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0))
+    let h = a.lu().solve(&b)?;
+    let h = [[h[0], h[1], h[2]], [h[3], h[4], h[5]], [h[6], h[7], 1.0]];
+    h.iter().flatten().all(|x| x.is_finite()).then_some(h)
+}
+
+/// [`homography_dlt`]'s kernel on homogeneous points (rays): `b[i] ∝ H·a[i]` for any directions,
+/// e.g. unit bearing vectors of two cameras (a rotation or a plane seen from two centres), with no
+/// normalisation (unit vectors are already well conditioned). Every row of `b × (H·a) = 0` is used,
+/// so no coordinate is privileged. Scaled to a unit Frobenius norm (the sign is arbitrary); `None`
+/// with fewer than four rays or a non-finite solution.
+pub fn homography_dlt_rays(a: &[[f64; 3]], b: &[[f64; 3]]) -> Option<Matrix3<f64>> {
+    if a.len() < 4 || a.len() != b.len() {
+        return None;
+    }
+    let h = dlt_kernel(a.iter().copied().zip(b.iter().copied()), true)?;
+    let norm = h.norm();
+    (norm.is_finite() && norm > 0.0).then(|| h / norm)
+}
+
+/// The smallest eigenvector of `LᵀL`, `L` holding for each pair `(a, b)` the rows of
+/// `b × (H·a) = 0` — the two of OpenCV's kernel (exact for `b = (x, y, 1)`), and with `all_rows`
+/// the third as well. Row-major 3×3, unscaled.
+fn dlt_kernel(pairs: impl Iterator<Item = ([f64; 3], [f64; 3])>, all_rows: bool) -> Option<Matrix3<f64>> {
+    let mut ltl = SMatrix::<f64, 9, 9>::zeros();
+    for (a, b) in pairs {
+        // b2·(h1·a) − b0·(h3·a) and b2·(h2·a) − b1·(h3·a): with b2 = 1 these are OpenCV's rows
+        let lx = SVector::<f64, 9>::from([
+            b[2] * a[0],
+            b[2] * a[1],
+            b[2] * a[2],
+            0.0,
+            0.0,
+            0.0,
+            -b[0] * a[0],
+            -b[0] * a[1],
+            -b[0] * a[2],
+        ]);
+        let ly = SVector::<f64, 9>::from([
+            0.0,
+            0.0,
+            0.0,
+            b[2] * a[0],
+            b[2] * a[1],
+            b[2] * a[2],
+            -b[1] * a[0],
+            -b[1] * a[1],
+            -b[1] * a[2],
+        ]);
+        ltl += lx * lx.transpose() + ly * ly.transpose();
+        if all_rows {
+            // b1·(h1·a) − b0·(h2·a)
+            let lz = SVector::<f64, 9>::from([
+                b[1] * a[0],
+                b[1] * a[1],
+                b[1] * a[2],
+                -b[0] * a[0],
+                -b[0] * a[1],
+                -b[0] * a[2],
+                0.0,
+                0.0,
+                0.0,
+            ]);
+            ltl += lz * lz.transpose();
+        }
+    }
+    let eig = ltl.symmetric_eigen();
+    let imin = eig.eigenvalues.imin();
+    let v = eig.eigenvectors.column(imin);
+    let h = Matrix3::new(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]);
+    h.iter().all(|x| x.is_finite()).then_some(h)
 }
 
 /// Sample a random homography for images of `size = [width, height]` as rpautrat's
@@ -336,6 +475,48 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    fn map(h: &[[f64; 3]; 3], p: [f64; 2]) -> [f64; 2] {
+        let w = h[2][0] * p[0] + h[2][1] * p[1] + h[2][2];
+        [(h[0][0] * p[0] + h[0][1] * p[1] + h[0][2]) / w, (h[1][0] * p[0] + h[1][1] * p[1] + h[1][2]) / w]
+    }
+
+    #[test]
+    fn dlt_is_exact_for_four_points_and_least_squares_beyond() {
+        let h = [[0.9, 0.1, 12.0], [-0.05, 1.1, -7.0], [2e-4, -1e-4, 1.0]];
+        let close = |a: &[[f64; 3]; 3], tol: f64| {
+            (0..3).all(|i| (0..3).all(|j| (a[i][j] - h[i][j]).abs() <= tol * (1.0 + h[i][j].abs())))
+        };
+        let four = [[3.0, 4.0], [300.0, 5.0], [10.0, 200.0], [250.0, 220.0]];
+        let dst: Vec<_> = four.iter().map(|&p| map(&h, p)).collect();
+        assert!(close(&homography_dlt(&four, &dst).unwrap(), 1e-12));
+        let many: Vec<[f64; 2]> = (0..50).map(|i| [(i * 37 % 311) as f64, (i * 53 % 229) as f64]).collect();
+        let dst: Vec<_> = many.iter().map(|&p| map(&h, p)).collect();
+        assert!(close(&homography_dlt(&many, &dst).unwrap(), 1e-9));
+        assert!(homography_dlt(&many[..3], &dst[..3]).is_none());
+        assert!(homography_dlt(&[[1.0, 1.0]; 6], &dst[..6]).is_none(), "all points coincide");
+        // between rays, the homography a plane induces, R + t·nᵀ/d, for directions on the whole sphere
+        let r = *nalgebra::Rotation3::from_euler_angles(0.2, -0.4, 0.7).matrix();
+        let hm = r + nalgebra::Vector3::new(0.3, -0.1, 0.2) * nalgebra::RowVector3::new(0.1, 0.2, 0.9);
+        let rays: Vec<[f64; 3]> = (0..12)
+            .map(|i| {
+                let (t, p) = (0.3 + 0.25 * i as f64, 1.7 * i as f64);
+                [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()]
+            })
+            .collect();
+        let imaged: Vec<[f64; 3]> = rays
+            .iter()
+            .map(|r| {
+                let v = hm * nalgebra::Vector3::from(*r);
+                (v / v.norm()).into()
+            })
+            .collect();
+        for n in [4, 12] {
+            let est = homography_dlt_rays(&rays[..n], &imaged[..n]).unwrap();
+            let est = est * (hm[(2, 2)] / est[(2, 2)]);
+            assert!((est - hm).abs().max() < 1e-9, "{n} rays: {est}");
+        }
+    }
 
     #[test]
     fn round_trip_is_exact_wherever_valid() {
