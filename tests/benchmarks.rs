@@ -245,3 +245,145 @@ fn whole_frames_are_padded_not_cropped() {
     assert!(blank(&img, 0) && blank(&img, 63) && !blank(&img, 32), "padding above and below the frame");
     assert!(!blank(&crop_img, 0) && !blank(&crop_img, 63), "the crop has no padding");
 }
+
+/// The paper's protocol on each real fisheye camera of the fixtures, read from the calibration file
+/// its own tool wrote: WoodScape's JSON (radial polynomial), OpenCV's fisheye YAML and Kalibr's
+/// camchain (Kannala–Brandt), OCamCalib's calib_results.txt and Basalt's Double Sphere JSON. The
+/// 640×480 Double Sphere frame is smaller than the 512² M_c square, so it is measured at 480², said
+/// in the report.
+#[test]
+fn eval_robotcar_runs_on_every_real_camera_with_its_original_calibration_file() {
+    let cases = [
+        ("woodscape/front.jpg", "woodscape/front.json", [1280, 966]),
+        ("realfisheye/opencv-fisheye/front.png", "realfisheye/opencv-fisheye/front.yaml", [960, 640]),
+        (
+            "realfisheye/opencv-fisheye/front.png",
+            "realfisheye/opencv-fisheye/front-camchain.yaml",
+            [960, 640],
+        ),
+        ("realfisheye/ocamcalib/img0.jpg", "realfisheye/ocamcalib/calib_results_0.txt", [1600, 1600]),
+        ("realfisheye/double-sphere/sample.jpg", "realfisheye/double-sphere/calibration.json", [640, 480]),
+    ];
+    let tmp = tempfile::tempdir().unwrap();
+    for (i, (image, calib, size)) in cases.iter().enumerate() {
+        let (Some(image), Some(calib)) =
+            (test_support::require_fixture(image), test_support::require_fixture(calib))
+        else {
+            continue;
+        };
+        let folder = tmp.path().join(format!("camera-{i}"));
+        std::fs::create_dir_all(&folder).unwrap();
+        std::fs::copy(&image, folder.join(image.file_name().unwrap())).unwrap();
+        let out = tmp.path().join(format!("report-{i}"));
+        let o = fsp(&[
+            "eval-robotcar",
+            "--images",
+            folder.to_str().unwrap(),
+            "--camera",
+            calib.to_str().unwrap(),
+            "--methods",
+            "harris,fast",
+            "--count",
+            "1",
+            "--figures",
+            "0",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let r = report(&out);
+        let cam = &r["config"]["camera"];
+        assert_eq!(cam["size"], serde_json::json!(size), "{}: {cam}", calib.display());
+        let rep = value(&r, "harris", "viewpoint", "repeatability", 4);
+        assert!(rep > 0.2 && rep <= 1.0, "{}: harris repeatability {rep}", calib.display());
+        let reduced = &r["config"]["sides_reduced"];
+        if size[1] < 512 {
+            assert_eq!(r["config"]["M_c"]["size"], serde_json::json!([480, 480]), "{}", calib.display());
+            let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+            assert!(
+                md.contains("480²") && reduced["frame_square"] == 480,
+                "{md}\n{reduced}\n{}",
+                String::from_utf8_lossy(&o.stdout)
+            );
+        } else {
+            assert!(reduced.is_null(), "{reduced}");
+        }
+    }
+}
+
+/// A newcomer's own folder, benchmarked with the shipped FisheyeSuperPoint by name: the report opens
+/// with the folder's name, the images used and a warning on the copied frame, cautions at n = 4,
+/// and names the data, not the benchmark, in pairs.csv.
+#[test]
+fn a_users_folder_with_a_copied_frame_and_the_shipped_network_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let images = tmp.path().join("garage-fisheye");
+    std::fs::create_dir_all(&images).unwrap();
+    for k in [0, 1, 2, 4u32] {
+        image::GrayImage::from_fn(96, 64, |x, y| {
+            image::Luma([(((x / (5 + k) + y / 6) % 2) * 170 + 40) as u8])
+        })
+        .save(images.join(format!("{k:03}.png")))
+        .unwrap();
+    }
+    std::fs::copy(images.join("000.png"), images.join("003.png")).unwrap();
+    let camera = tmp.path().join("camera.json");
+    std::fs::write(
+        &camera,
+        r#"{"model": "radial_poly", "coefficients": [40.0, 0.0, -2.0, 0.0], "principal_point": [47.5, 31.5],
+            "aspect_ratio": 1.0, "size": [96, 64]}"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("rc");
+    let (images_arg, camera_arg, out_arg) =
+        (images.to_str().unwrap(), camera.to_str().unwrap(), out.to_str().unwrap());
+    fsp(&[
+        "eval-robotcar",
+        "--images",
+        images_arg,
+        "--camera",
+        camera_arg,
+        "--methods",
+        "fisheye-superpoint,sift",
+        "--compare",
+        "fisheye-superpoint:sift",
+        "--count",
+        "4",
+        "--rep-side",
+        "64",
+        "--match-side",
+        "64",
+        "--figures",
+        "1",
+        "--device",
+        "cpu",
+        "--quiet",
+        "--out",
+        out_arg,
+    ]);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.starts_with("# eval-robotcar — garage-fisheye\n\n**What was measured.**"), "{md}");
+    assert!(md.contains("synthetic copy") && md.contains("Konrad et al."), "{md}");
+    // --count 4 of 5 images, evenly: 000 to 003 — and 003 is a copy of 000
+    assert!(md.contains("Images used: 4 of the 5 in `garage-fisheye`"), "{md}");
+    assert!(md.contains("`000.png`, `001.png`, `002.png`, `003.png`."), "{md}");
+    assert!(md.contains("**Warning — duplicate images.**") && md.contains("000.png = 003.png"), "{md}");
+    assert!(md.contains("**Caution:** n = 4 < 30: intervals are unreliable"), "{md}");
+    assert!(
+        md.contains("| garage-fisheye | viewpoint | M_c | 8 |") && md.contains("n = 4 < 30: unreliable"),
+        "{md}"
+    );
+    assert!(md.contains("fisheye-superpoint = the shipped FisheyeSuperPoint"), "{md}");
+    assert!(!md.contains("/../"), "paths are printed canonical: {md}");
+    let r = report(&out);
+    let net = &r["config"]["networks"]["fisheye-superpoint"];
+    let weights = net["weights"].as_str().unwrap();
+    assert!(weights.ends_with("data/fisheye-superpoint/fisheye-superpoint.safetensors"), "{net}");
+    assert!(!weights.contains(".."), "{net}");
+    assert_eq!(r["data_used"]["name"], "garage-fisheye");
+    assert_eq!(r["data_used"]["images"].as_array().unwrap().len(), 4);
+    assert!(r["data_used"]["warning"].as_str().unwrap().contains("000.png = 003.png"), "{}", r["data_used"]);
+    assert!(results(&r).iter().all(|x| x["dataset"] == "robotcar"), "report.json keeps its dataset key");
+    let csv = std::fs::read_to_string(out.join("pairs.csv")).unwrap();
+    assert!(csv.lines().skip(1).all(|l| l.split(',').nth(1) == Some("garage-fisheye")), "{csv}");
+}

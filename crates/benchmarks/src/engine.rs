@@ -73,7 +73,10 @@ impl Measure {
 pub const DEFAULT_BORDER: u32 = 4;
 
 pub struct Task<'a> {
+    /// The benchmark's key of the records (`robotcar`, `hpatches`; `report.json` `dataset`).
     pub dataset: &'a str,
+    /// The data's own name, for progress labels ([`crate::data_used::DataUsed::name`]).
+    pub label: &'a str,
     pub measure: Measure,
     /// Box-NMS sides, each evaluated on its own.
     pub nms: &'a [u32],
@@ -87,11 +90,14 @@ pub struct Task<'a> {
     pub figures: usize,
 }
 
-/// Detection time vs. total time, summed over worker threads.
+/// Detection time vs. total time, summed over the worker threads (so they can exceed the wall
+/// clock), and per method the detection time and the number of images it was spent on.
 #[derive(Default)]
 pub struct Clock {
     detect: Duration,
     total: Duration,
+    /// Method → (detection time, detections: one image at one size and NMS).
+    by_method: BTreeMap<String, (Duration, usize)>,
 }
 
 /// What one [`Task`] produced.
@@ -125,7 +131,7 @@ pub fn evaluate(
             continue;
         }
         for &nms in task.nms {
-            let label = format!("{} {} {} nms={nms}", task.dataset, method.name(), task.measure.name());
+            let label = format!("{} {} {} nms={nms}", task.label, method.name(), task.measure.name());
             progress.start(&label, pairs.len() as u64);
             let per: Vec<Result<PairValues>> = pairs
                 .par_iter()
@@ -139,6 +145,9 @@ pub fn evaluate(
                     let mut c = clock.lock().expect("clock lock");
                     c.detect += t_det;
                     c.total += t0.elapsed();
+                    let m = c.by_method.entry(method.name().to_string()).or_default();
+                    m.0 += t_det;
+                    m.1 += 2;
                     progress.advance();
                     Ok(v)
                 })
@@ -159,7 +168,7 @@ pub fn evaluate(
             for subset in [Subset::Illumination, Subset::Viewpoint] {
                 for p in pairs.iter().filter(|p| p.subset == subset).take(task.figures) {
                     let nms = *task.nms.last().expect("an NMS value");
-                    let fig = figure(method, p, nms, task.k, task.border, task.eps)?;
+                    let fig = figure(method, p, task.measure, nms, task.k, task.border, task.eps)?;
                     let file = format!("matches_{}_{}.png", sanitize(method.name()), sanitize(&p.name));
                     out.figures.push((file, fig));
                 }
@@ -295,37 +304,73 @@ fn aggregate(
     }
 }
 
-/// Mutual nearest-neighbour matches of one pair, green when the truth puts them within ε, red
-/// otherwise, with a legend naming the method, the pair, the counts and the pair's M_c.
-fn figure(method: &Method, p: &EvalPair, nms: u32, k: usize, border: u32, eps: f64) -> Result<RgbImage> {
+/// The matches of one pair that its metric counts, green where the metric calls them correct and
+/// red elsewhere, with a legend naming the method, the pair, the counts and the pair's value: for
+/// M_c the one-directional nearest-neighbour matches of the shared top-k points (green: d < ε, so
+/// green / all = the pair's M_c), for H_c the mutual matches its RANSAC is given (green: d ≤ ε).
+fn figure(
+    method: &Method,
+    p: &EvalPair,
+    measure: Measure,
+    nms: u32,
+    k: usize,
+    border: u32,
+    eps: f64,
+) -> Result<RgbImage> {
     let a = p.detect(method, false, nms, k, border)?;
     let b = p.detect(method, true, nms, k, border)?;
-    let title = (format!("{} on {} (NMS {nms}, top {k})", method.name(), p.name), Rgb([230, 230, 230]));
-    let (Some(da), Some(db)) = (&a.descriptors, &b.descriptors) else {
-        let none = (
-            format!("{} and {} points, no descriptors: nothing to match", a.len(), b.len()),
-            Rgb([230, 230, 230]),
-        );
+    let grey = Rgb([230, 230, 230]);
+    let title = (format!("{} on {} (NMS {nms}, top {k})", method.name(), p.name), grey);
+    if a.descriptors.is_none() || b.descriptors.is_none() {
+        let none = (format!("{} and {} points, no descriptors: nothing to match", a.len(), b.len()), grey);
         return figures::with_caption(&match_figure(&p.image_a, &p.image_b, &[]), &[title, none]);
+    }
+    let m = p.mapping.as_ref();
+    let line = |(ia, ib, ok): (usize, usize, bool)| (a.points[ia], b.points[ib], ok);
+    let (lines, what, value): (Vec<_>, String, String) = match measure {
+        Measure::Homography => {
+            let matches = metrics::homography_matches(&a, &b, m, k)?;
+            let lines: Vec<_> = matches
+                .iter()
+                .map(|&(ia, ib)| {
+                    let (pa, pb) = (a.points[ia], b.points[ib]);
+                    let d = m
+                        .forward([pa[0] as f64, pa[1] as f64])
+                        .map(|f| ((f[0] - pb[0] as f64).powi(2) + (f[1] - pb[1] as f64).powi(2)).sqrt());
+                    line((ia, ib, d.is_some_and(|d| d <= eps)))
+                })
+                .collect();
+            let hc = homography_accuracy(&a, &b, m, k, eps, &RansacParams::opencv(eps))?;
+            let value = match hc.corner_error {
+                Some(e) if hc.correct => format!("corner error {e:.2} px ≤ ε: correct for H_c"),
+                Some(e) => format!("corner error {e:.2} px > ε: wrong for H_c"),
+                None => "no homography estimated: wrong for H_c".into(),
+            };
+            let what = format!("{} mutual nearest-neighbour matches (H_c's RANSAC input)", lines.len());
+            (lines, what, value)
+        }
+        _ => {
+            let scored = metrics::matching_score_matches(&a, &b, m, k)?;
+            let lines: Vec<_> = scored.iter().map(|&(ia, ib, d)| line((ia, ib, d < eps))).collect();
+            let good = lines.iter().filter(|l| l.2).count();
+            let value = match lines.len() {
+                0 => "no M_c (no shared points)".to_string(),
+                n => format!("this pair's M_c = {good}/{n} = {:.3}", good as f64 / n as f64),
+            };
+            let what = format!(
+                "{} matches as M_c counts them (each shared point of A to its nearest in B)",
+                lines.len()
+            );
+            (lines, what, value)
+        }
     };
-    let matches = metrics::matching::mutual_matches(da, db)?;
-    let lines: Vec<([f32; 2], [f32; 2], bool)> = matches
-        .iter()
-        .map(|m| {
-            let (pa, pb) = (a.points[m.a], b.points[m.b]);
-            let ok = p.mapping.forward([pa[0] as f64, pa[1] as f64]).is_some_and(|f| {
-                ((f[0] - pb[0] as f64).powi(2) + (f[1] - pb[1] as f64).powi(2)).sqrt() <= eps
-            });
-            (pa, pb, ok)
-        })
-        .collect();
     let good = lines.iter().filter(|l| l.2).count();
-    let mc = matching_score(&a, &b, p.mapping.as_ref(), k, eps)?.matching_score;
-    let mc = mc.map_or("no M_c (no shared points)".to_string(), |m| format!("this pair's M_c {m:.3}"));
+    let within = if measure == Measure::Homography { "≤" } else { "<" };
     let caption = [
         title,
-        (format!("{} mutual nearest-neighbour matches; {mc}", lines.len()), Rgb([230, 230, 230])),
-        (format!("green: {good} correct (within ε = {eps} px of the truth)"), keypoints::draw::GREEN),
+        (what, grey),
+        (value, grey),
+        (format!("green: {good} correct (d {within} ε = {eps} px from the truth)"), keypoints::draw::GREEN),
         (format!("red: {} wrong", lines.len() - good), keypoints::draw::RED),
     ];
     figures::with_caption(&match_figure(&p.image_a, &p.image_b, &lines), &caption)
@@ -335,16 +380,51 @@ fn sanitize(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
 }
 
-fn timing(clock: &Mutex<Clock>, wall: Duration) -> BTreeMap<String, f64> {
+/// `timing.json`: `wall_s` (the wall clock from the first image loaded to the report), `threads`
+/// (the worker threads), `detection_s` and `evaluation_s` (the methods' detection and the metrics,
+/// each summed over the worker threads), `evaluation_over_detection`, and per method
+/// `detection_ms_per_image.<method>` (its detection time over the images it detected, one image
+/// at one size and NMS each).
+fn timing(clock: &Mutex<Clock>, wall: Duration, threads: usize) -> BTreeMap<String, f64> {
     let c = clock.lock().expect("clock lock");
     let detect = c.detect.as_secs_f64();
     let other = (c.total.as_secs_f64() - detect).max(0.0);
-    BTreeMap::from([
+    let mut t = BTreeMap::from([
         ("wall_s".into(), wall.as_secs_f64()),
+        ("threads".into(), threads as f64),
         ("detection_s".into(), detect),
         ("evaluation_s".into(), other),
         ("evaluation_over_detection".into(), if detect > 0.0 { other / detect } else { f64::NAN }),
-    ])
+    ]);
+    for (method, (d, n)) in &c.by_method {
+        if *n > 0 {
+            t.insert(format!("detection_ms_per_image.{method}"), 1e3 * d.as_secs_f64() / *n as f64);
+        }
+    }
+    t
+}
+
+/// The time lines of `report.md`: what the wall clock covers, and that the detection and metric
+/// times are summed over the worker threads, with each method's time per image.
+fn timing_markdown(t: &BTreeMap<String, f64>) -> String {
+    let per_image: Vec<String> = t
+        .iter()
+        .filter_map(|(k, v)| k.strip_prefix("detection_ms_per_image.").map(|m| format!("{m} {v:.1} ms")))
+        .collect();
+    let threads = t.get("threads").copied().unwrap_or(1.0);
+    format!(
+        "\nTime: {:.1} s wall clock for the whole evaluation (loading the images, making the pairs, \
+         detecting, measuring, drawing the figures) on {threads} worker thread{}. Summed over those \
+         threads (so it can exceed the wall clock): {:.1} s in the methods' detection and {:.1} s in the \
+         metrics ({:.1} % of detection). Detection per image (one image at one size and NMS, averaged \
+         over the images of both tables): {}.\n",
+        t["wall_s"],
+        if threads == 1.0 { "" } else { "s" },
+        t["detection_s"],
+        t["evaluation_s"],
+        100.0 * t["evaluation_over_detection"],
+        if per_image.is_empty() { "–".to_string() } else { per_image.join(", ") }
+    )
 }
 
 /// The clocks of one benchmark run.
@@ -358,13 +438,19 @@ impl Session {
         Session { clock: Mutex::new(Clock::default()), start: Instant::now() }
     }
 
-    /// The report of the run: the outcomes' records and figures, `report.md` with the given tables.
+    /// The report of the run: the outcomes' records and figures, `report.md` opening with
+    /// `opening` (what data, what pairs, what each table measures), then the warning on copies
+    /// among the images, the protocol line and the given tables.
+    #[allow(clippy::too_many_arguments)]
     pub fn report(
         &self,
         command: &str,
         sample: bool,
+        data: crate::data_used::DataUsed,
+        opening: &str,
         config: serde_json::Value,
         parts: Vec<Outcome>,
+        threads: usize,
         tables: fn(&[ResultRecord], &serde_json::Value) -> String,
     ) -> BenchReport {
         let mut results = Vec::new();
@@ -375,18 +461,9 @@ impl Session {
             per_pair.extend(p.per_pair);
             figures.extend(p.figures);
         }
-        let timing = timing(&self.clock, self.start.elapsed());
-        let mut md = format!("# {command}\n\n");
-        if let Some(d) = config.get("data").filter(|d| d.get("name").is_some()) {
-            let manifest =
-                d["manifest_sha256"].as_str().map(|h| format!(", manifest sha256 {h}")).unwrap_or_default();
-            md.push_str(&format!(
-                "Data: {} — {} images in {}{manifest}.\n\n",
-                d["name"].as_str().unwrap_or("?"),
-                d["count"],
-                d["path"].as_str().unwrap_or("?")
-            ));
-        }
+        let timing = timing(&self.clock, self.start.elapsed(), threads);
+        let mut md = format!("# {command} — {}\n\n{opening}\n\n", data.name);
+        md.push_str(&crate::data_used::warning_markdown(&data));
         if sample {
             md.push_str("**Ran on the embedded sample data**, not on the real dataset: the numbers test the pipeline, they are not the paper's.\n\n");
         }
@@ -411,21 +488,19 @@ impl Session {
                 .iter()
                 .map(|(name, v)| {
                     let s = |k: &str| v[k].as_str().unwrap_or("?").to_string();
-                    format!("{name} = {} ({}, {})", s("weights"), s("precision"), s("device"))
+                    let weights = crate::report::shown_path(std::path::Path::new(&s("weights")));
+                    let shipped = v["shipped"].as_str().map(|t| format!("{t}, ")).unwrap_or_default();
+                    format!("{name} = {shipped}{weights} ({}, {})", s("precision"), s("device"))
                 })
                 .collect();
             md.push_str(&format!("\nNetworks: {}.\n", list.join("; ")));
         }
-        md.push_str(&format!(
-            "\nDetection took {:.1} s, the evaluation machinery (loading, warping, NMS, metrics) {:.1} s ({:.1} % of detection).\n",
-            timing["detection_s"],
-            timing["evaluation_s"],
-            100.0 * timing["evaluation_over_detection"]
-        ));
+        md.push_str(&timing_markdown(&timing));
         let report = Report {
             command: command.into(),
             version: env!("CARGO_PKG_VERSION").into(),
             sample_data: sample,
+            data_used: data,
             config,
             results,
             per_pair,
@@ -488,7 +563,10 @@ pub(crate) fn repeatability_table(dataset: &str, label: &str, results: &[ResultR
 /// The embedded sample set, built once into the cache.
 pub(crate) fn sample_paths(seed: u64, progress: &dyn Progress) -> Result<datasets::samples::SamplePaths> {
     let root = datasets::samples::default_root();
-    progress.note(&format!("no dataset given: using the embedded sample data in {}", root.display()));
+    progress.note(&format!(
+        "no dataset given: using the embedded sample data in {}",
+        crate::report::shown_path(&root)
+    ));
     Ok(datasets::samples::ensure(&root, &datasets::samples::SampleConfig::new(seed))?.0)
 }
 

@@ -1,15 +1,17 @@
 //! `bench-hpatches`: repeatability (Table 1) and homography correctness H_c (Table 2) on HPatches or
 //! the embedded sample set in its layout (`docs/conventions.md` §6).
 
+use crate::data_used::DataUsed;
 use crate::engine::{
     col, evaluate, repeatability_table, sample_paths, size_of, EvalPair, Measure, Outcome, Session, Task,
     DEFAULT_BORDER,
 };
 use crate::method::Methods;
 use crate::progress::{Execution, Progress};
-use crate::report::{markdown_table, BenchReport, ResultRecord};
+use crate::report::{markdown_table, shown_path, BenchReport, ResultRecord};
 use anyhow::{Context, Result};
 use datasets::hpatches::{ResizeMode, Sequence};
+use datasets::Subset;
 use std::path::{Path, PathBuf};
 use warp_lut::Homography;
 
@@ -61,6 +63,8 @@ pub struct HpatchesData {
     /// Whether they are the embedded sample data.
     pub sample: bool,
     pub sequences: Vec<Sequence>,
+    /// Sequences in the folder (more than `sequences` with `max_sequences`).
+    pub available: usize,
 }
 
 impl HpatchesData {
@@ -78,6 +82,7 @@ impl HpatchesData {
             None => (sample_paths(seed, progress)?.hpatches, true),
         };
         let mut sequences = datasets::hpatches::load_sequences(&root)?;
+        let available = sequences.len();
         if let Some(m) = max_sequences {
             let mut kept = Vec::new();
             for prefix in ["i_", "v_"] {
@@ -85,7 +90,20 @@ impl HpatchesData {
             }
             sequences = kept;
         }
-        Ok(HpatchesData { root, sample, sequences })
+        Ok(HpatchesData { root, sample, sequences, available })
+    }
+
+    /// The data's own name: `HPatches` for the official release folder, `hpatches-sample` for the
+    /// embedded sample set, else the folder's name.
+    pub fn name(&self) -> String {
+        let folder = self.root.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if self.sample {
+            "hpatches-sample".into()
+        } else if folder == "hpatches-sequences-release" || folder.is_empty() {
+            "HPatches".into()
+        } else {
+            folder
+        }
     }
 }
 
@@ -136,8 +154,10 @@ pub fn bench_hpatches(
     let session = Session::start();
     let pool = exec.pool()?;
     let p = protocol;
+    let name = data.name();
     let rep_task = Task {
         dataset: "hpatches",
+        label: &name,
         measure: Measure::Repeatability,
         nms: &p.rep_nms,
         k: p.rep_k,
@@ -147,16 +167,27 @@ pub fn bench_hpatches(
     };
     let hc_nms = [p.hc_nms];
     let hc_task = Task { measure: Measure::Homography, nms: &hc_nms, k: p.hc_k, ..rep_task };
-    let (rep, hc) = pool.install(|| -> Result<(Outcome, Outcome)> {
+    let (rep, hc, used) = pool.install(|| -> Result<(Outcome, Outcome, DataUsed)> {
         let rep_pairs = hpatches_pairs(&data.sequences, p.rep_size, p.resize)?;
+        let files: Vec<PathBuf> = data
+            .sequences
+            .iter()
+            .flat_map(|s| (1..=datasets::hpatches::IMAGES_PER_SEQUENCE).map(|n| s.image_path(n)))
+            .collect();
+        let used = DataUsed::scan(&name, &data.root, data.available, &files);
+        if let Some(w) = &used.warning {
+            exec.progress.note(&format!("warning: {w}"));
+        }
         let rep = evaluate(methods, &rep_pairs, &rep_task, &session.clock, exec.progress)?;
         drop(rep_pairs);
         let hc_pairs = hpatches_pairs(&data.sequences, p.hc_size, p.resize)?;
         let hc = evaluate(methods, &hc_pairs, &hc_task, &session.clock, exec.progress)?;
-        Ok((rep, hc))
+        Ok((rep, hc, used))
     })?;
+    let opening = hpatches_opening(&used, data);
     let config = serde_json::json!({
         "hpatches": data.root,
+        "data_name": name,
         "sequences": data.sequences.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
         "methods": methods.specs(),
         "networks": methods.networks(),
@@ -167,21 +198,63 @@ pub fn bench_hpatches(
         "repeatability": {"size": p.rep_size, "nms": p.rep_nms, "k": p.rep_k},
         "H_c": {"size": p.hc_size, "nms": p.hc_nms, "k": p.hc_k, "ransac": "OpenCV-style RANSAC, 3 px"},
     });
-    Ok(session.report("bench-hpatches", data.sample, config, vec![rep, hc], hpatches_tables))
+    let threads = pool.current_num_threads();
+    let parts = vec![rep, hc];
+    Ok(session.report("bench-hpatches", data.sample, used, &opening, config, parts, threads, hpatches_tables))
 }
 
-fn hpatches_tables(results: &[ResultRecord], _config: &serde_json::Value) -> String {
+/// The opening of the report: what data (by its own name, the sequences used), what pairs, what
+/// each table measures and where its name comes from.
+fn hpatches_opening(used: &DataUsed, data: &HpatchesData) -> String {
+    let name = &used.name;
+    let of = |subset: Subset| -> Vec<String> {
+        data.sequences.iter().filter(|s| s.subset == subset).map(|s| s.name.clone()).collect()
+    };
+    let (illum, view) = (of(Subset::Illumination), of(Subset::Viewpoint));
+    let list = |names: &[String]| crate::data_used::image_list(names);
+    let sample = if data.sample {
+        " (the embedded sample set in HPatches' layout: photographs under photometric changes for `i_*`, \
+         seen through random homographies for `v_*`)"
+    } else {
+        ""
+    };
+    format!(
+        "**What was measured.** Every pair is image 1 of a sequence of `{name}`{sample} against one of \
+         its images 2 to 6 (five pairs per sequence), with the sequence's homography as the true \
+         correspondence: `i_*` sequences keep the camera still and change the illumination, `v_*` \
+         sequences change the viewpoint of a planar scene. Table 1 measures *repeatability* — how many \
+         of a detector's points it finds again in the other image — and Table 2 *homography \
+         correctness* H_c — on how many pairs its descriptor matches give a homography within ε of the \
+         true one. The tables are numbered as in the FisheyeSuperPoint paper (Konrad et al.), whose \
+         HPatches benchmark this is.\n\n\
+         Images used: {} sequences of the {} in `{name}` ({}), {} images each ({} images): {} illumination \
+         ({}) and {} viewpoint ({}).",
+        data.sequences.len(),
+        used.available,
+        shown_path(&data.root),
+        datasets::hpatches::IMAGES_PER_SEQUENCE,
+        used.images.len(),
+        illum.len(),
+        list(&illum),
+        view.len(),
+        list(&view),
+    )
+}
+
+fn hpatches_tables(results: &[ResultRecord], config: &serde_json::Value) -> String {
     let size = size_of(results, "H_c");
+    let label = config["data_name"].as_str().unwrap_or("HPatches");
     let paper = markdown_table(
         &format!(
-            "Table 2 as the paper reports it — H_c, HPatches viewpoint pairs ({size}, NMS = 8, k = 1000)"
+            "Table 2 in the paper's layout — H_c over the viewpoint pairs, {label} ({size}, NMS = 8, \
+             k = 1000)"
         ),
         results,
         &[col("hpatches", "H_c", "viewpoint", "H_c", 8)],
     );
     let t2 = markdown_table(
         &format!(
-            "Table 2 by subset — homography estimation correctness H_c, HPatches ({size}, NMS = 8, k = 1000)"
+            "Table 2 by subset — homography estimation correctness H_c, {label} ({size}, NMS = 8, k = 1000)"
         ),
         results,
         &[
@@ -191,7 +264,7 @@ fn hpatches_tables(results: &[ResultRecord], _config: &serde_json::Value) -> Str
     );
     format!(
         "{}\n{}\n{paper}\n{t2}\n{}\n",
-        repeatability_table("hpatches", "HPatches", results),
+        repeatability_table("hpatches", label, results),
         crate::report::REPEATABILITY_DEFINITION,
         crate::report::HOMOGRAPHY_DEFINITION
     )
@@ -218,12 +291,46 @@ mod tests {
             &[rec("viewpoint", 0.7, 295), rec("illumination", 0.9, 285)],
             &serde_json::Value::Null,
         );
-        let paper = md
-            .split("### ")
-            .find(|t| t.starts_with("Table 2 as the paper reports it"))
-            .expect("paper layout");
+        let paper =
+            md.split("### ").find(|t| t.starts_with("Table 2 in the paper's layout")).expect("paper layout");
         assert!(paper.contains("| m | **0.700** |") && paper.contains("n = 295 pairs per value."), "{paper}");
         assert!(md.contains("n (pairs per value): illumination 285, viewpoint 295."), "{md}");
         assert!(md.contains("*H_c*"), "{md}");
+    }
+
+    #[test]
+    fn the_opening_names_the_folder_its_sequences_and_the_pairs() {
+        let seq = |name: &str, subset| Sequence {
+            name: name.into(),
+            subset,
+            dir: format!("/data/my-planar/{name}").into(),
+            homographies: [nalgebra::Matrix3::identity(); 5],
+        };
+        let data = |root: &str, sample: bool| HpatchesData {
+            root: root.into(),
+            sample,
+            sequences: vec![seq("i_a", Subset::Illumination), seq("v_b", Subset::Viewpoint)],
+            available: 3,
+        };
+        assert_eq!(data("/d/hpatches-sequences-release", false).name(), "HPatches");
+        assert_eq!(data("/d/hpatches-sequences-release", true).name(), "hpatches-sample");
+        let mine = data("/data/my-planar", false);
+        assert_eq!(mine.name(), "my-planar");
+        let used =
+            DataUsed { name: mine.name(), available: 3, images: vec!["x".into(); 12], ..Default::default() };
+        let text = hpatches_opening(&used, &mine);
+        assert!(
+            text.starts_with("**What was measured.** Every pair is image 1 of a sequence of `my-planar`"),
+            "{text}"
+        );
+        assert!(
+            text.contains("homography as the true correspondence") && text.contains("Konrad et al."),
+            "{text}"
+        );
+        assert!(text.contains("Images used: 2 sequences of the 3 in `my-planar`"), "{text}");
+        assert!(
+            text.contains("6 images each (12 images): 1 illumination (`i_a`) and 1 viewpoint (`v_b`)."),
+            "{text}"
+        );
     }
 }

@@ -9,6 +9,10 @@
 //! - [`report`]: the report model — `report.json` records, `report.md` tables, `pairs.csv`,
 //!   `timing.json`, figures ([`BenchReport::write`]).
 //! - [`Progress`]: how a caller follows the run (the library draws no progress bar).
+//! - [`data_used`]: the data of a report in words — its name, the images used, copies among them.
+//! - [`shipped`]: the networks the project ships (`data/`), which `--methods` names
+//!   `fisheye-superpoint`, `superpoint` and `magicpoint`.
+//! - [`figure3`]: the paper's Figure 3 for one warp (in `eval-robotcar`'s report, and `warp-figure`).
 //!
 //! ```no_run
 //! use benchmarks::{eval_robotcar, Execution, FisheyeSource, Methods, RobotcarData, RobotcarInputs, RobotcarProtocol};
@@ -25,17 +29,21 @@
 //!
 //! The runnable version is `examples/hpatches_sample.rs`.
 
+pub mod data_used;
 pub mod engine;
 mod hpatches;
 mod method;
 mod progress;
 pub mod report;
 mod robotcar;
+pub mod shipped;
+mod warp_figure;
 pub mod zones;
 
 pub use engine::DEFAULT_BORDER;
 pub use hpatches::{bench_hpatches, HpatchesData, HpatchesProtocol};
-pub use method::{Method, Methods, METHODS_HELP};
+pub use method::{Method, Methods, Network, DEFAULT_METHODS, METHODS_HELP};
 pub use progress::{Execution, Progress, Quiet};
-pub use report::BenchReport;
+pub use report::{shown_path, BenchReport};
 pub use robotcar::{eval_robotcar, FisheyeSource, RobotcarData, RobotcarInputs, RobotcarProtocol};
+pub use warp_figure::figure3;

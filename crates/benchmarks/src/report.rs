@@ -9,7 +9,61 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
+
+/// `path` as reports and summary lines print it: absolute, with no `.` or `..` and symbolic links
+/// resolved for the part that exists (a path that does not exist yet keeps its remaining
+/// components as given, `..` folded).
+pub fn canonical_path(path: &Path) -> PathBuf {
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return p;
+    }
+    let absolute = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::env::current_dir().map(|d| d.join(path)).unwrap_or_else(|_| path.to_path_buf())
+    };
+    // fold `.` and `..` lexically, then resolve the longest prefix that exists
+    let mut folded = PathBuf::new();
+    for c in absolute.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                folded.pop();
+            }
+            other => folded.push(other),
+        }
+    }
+    let mut rest = Vec::new();
+    let mut head = folded.as_path();
+    while let Some(parent) = head.parent() {
+        rest.push(head.file_name().map(|n| n.to_os_string()).unwrap_or_default());
+        if let Ok(mut p) = std::fs::canonicalize(parent) {
+            p.extend(rest.iter().rev());
+            return p;
+        }
+        head = parent;
+    }
+    folded
+}
+
+/// [`canonical_path`] as text: the one way a path is printed in a report or a summary line.
+pub fn shown_path(path: &Path) -> String {
+    canonical_path(path).display().to_string()
+}
+
+/// Below this many pairs a mean, a table's ranking or a bootstrap interval is flagged as unreliable.
+pub const SMALL_SAMPLE: usize = 30;
+
+/// The caution printed beside a value, a table or an interval over `n` pairs, when `n` is small.
+pub fn small_sample_caution(n: usize) -> Option<String> {
+    (n < SMALL_SAMPLE).then(|| {
+        format!(
+            "n = {n} < {SMALL_SAMPLE}: intervals are unreliable and differences between methods \
+             may be chance"
+        )
+    })
+}
 
 /// One cell of the paper's tables.
 #[derive(Clone, Debug, Serialize)]
@@ -50,6 +104,8 @@ pub struct Report {
     pub version: String,
     /// True when the run used the embedded sample data rather than a real dataset.
     pub sample_data: bool,
+    /// The data in words: its name, the images used, copies among them.
+    pub data_used: crate::data_used::DataUsed,
     pub config: serde_json::Value,
     pub results: Vec<ResultRecord>,
     pub per_pair: Vec<PairRecord>,
@@ -75,6 +131,9 @@ pub struct Comparison {
     pub k: usize,
     #[serde(flatten)]
     pub difference: metrics::DifferenceInterval,
+    /// [`small_sample_caution`] of the pairs compared; absent at 30 pairs and more.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub caution: Option<String>,
 }
 
 /// Every metric column of `a` that `b` has too, compared pair by pair (pairs matched by name).
@@ -104,6 +163,7 @@ pub fn compare(per_pair: &[PairRecord], a: &str, b: &str) -> Vec<Comparison> {
             let (va, vb): (Vec<_>, Vec<_>) =
                 values.iter().filter(|((k, _), _)| *k == c).map(|(_, v)| (v[0], v[1])).unzip();
             let d = metrics::paired_difference(&va, &vb, COMPARISON_RESAMPLES, 0.95, COMPARISON_SEED)?;
+            let caution = small_sample_caution(d.pairs);
             Some(Comparison {
                 a: a.into(),
                 b: b.into(),
@@ -113,21 +173,34 @@ pub fn compare(per_pair: &[PairRecord], a: &str, b: &str) -> Vec<Comparison> {
                 nms: c.3,
                 k: c.4,
                 difference: d,
+                caution,
             })
         })
         .collect()
 }
 
-/// The comparisons as a Markdown table.
-pub fn comparisons_markdown(comparisons: &[Comparison]) -> String {
+/// The comparisons as Markdown tables, one per pair of methods; `data` names the data in the
+/// table (the records' `dataset` is the benchmark's key). Rows over fewer than [`SMALL_SAMPLE`]
+/// pairs carry the small-sample caution beside their interval, and a line under the table repeats it.
+pub fn comparisons_markdown(comparisons: &[Comparison], data: &str) -> String {
     let mut md = String::new();
     let mut last = None;
+    let mut smallest = None::<usize>;
+    let close = |md: &mut String, smallest: Option<usize>| {
+        if let Some(caution) = smallest.and_then(small_sample_caution) {
+            md.push_str(&format!(
+                "\n**Caution.** {caution}. With so few pairs a bootstrap interval is itself too narrow, \
+                 so \"above 0\" or \"below 0\" is no evidence of a difference.\n"
+            ));
+        }
+    };
     for c in comparisons {
         let pair = (c.a.as_str(), c.b.as_str());
         if last != Some(pair) {
+            close(&mut md, smallest.take());
             md.push_str(&format!(
                 "\n### {} − {} (mean over pairs, 95 % paired bootstrap interval)\n\n\
-                 | dataset | subset | metric | NMS | mean difference | interval | pairs |\n|---|---|---|---|---|---|---|\n",
+                 | data | subset | metric | NMS | mean difference | interval | pairs |\n|---|---|---|---|---|---|---|\n",
                 c.a, c.b
             ));
             last = Some(pair);
@@ -140,11 +213,17 @@ pub fn comparisons_markdown(comparisons: &[Comparison]) -> String {
         } else {
             ""
         };
+        let caution = match &c.caution {
+            Some(_) => format!(" — n = {} < {SMALL_SAMPLE}: unreliable", d.pairs),
+            None => String::new(),
+        };
+        smallest = Some(smallest.map_or(d.pairs, |s| s.min(d.pairs)));
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {:+.4} | [{:+.4}, {:+.4}]{verdict} | {} |\n",
-            c.dataset, c.subset, c.metric, c.nms, d.mean, d.low, d.high, d.pairs
+            "| {data} | {} | {} | {} | {:+.4} | [{:+.4}, {:+.4}]{verdict}{caution} | {} |\n",
+            c.subset, c.metric, c.nms, d.mean, d.low, d.high, d.pairs
         ));
     }
+    close(&mut md, smallest);
     md
 }
 
@@ -246,10 +325,19 @@ fn pair_count_line(columns: &[Column], counts: impl Fn(&Column) -> Vec<usize>) -
         .collect();
     let shown = |r: (usize, usize)| if r.0 == r.1 { r.0.to_string() } else { format!("{}–{}", r.0, r.1) };
     let present: Vec<(usize, usize)> = ranges.iter().flatten().copied().collect();
+    // the caution follows the smallest n of the table (columns without pairs show no value)
+    let caution = present
+        .iter()
+        .map(|r| r.0)
+        .filter(|&n| n > 0)
+        .min()
+        .and_then(small_sample_caution)
+        .map(|c| format!(" **Caution:** {c}."))
+        .unwrap_or_default();
     match present.first() {
         None => String::new(),
         Some(&first) if present.iter().all(|&r| r == first) && first.0 == first.1 => {
-            format!("\nn = {} pair{} per value.\n", first.0, if first.0 == 1 { "" } else { "s" })
+            format!("\nn = {} pair{} per value.{caution}\n", first.0, if first.0 == 1 { "" } else { "s" })
         }
         Some(_) => {
             let parts: Vec<String> = columns
@@ -257,7 +345,7 @@ fn pair_count_line(columns: &[Column], counts: impl Fn(&Column) -> Vec<usize>) -
                 .zip(&ranges)
                 .filter_map(|(c, r)| r.map(|r| format!("{} {}", c.header, shown(r))))
                 .collect();
-            format!("\nn (pairs per value): {}.\n", parts.join(", "))
+            format!("\nn (pairs per value): {}.{caution}\n", parts.join(", "))
         }
     }
 }
@@ -266,15 +354,16 @@ fn fmt_value(v: f64) -> String {
     format!("{v:.3}")
 }
 
-/// `pairs.csv`: one line per pair record.
-pub fn pairs_csv(per_pair: &[PairRecord]) -> String {
+/// `pairs.csv`: one line per pair record, its `dataset` column naming the data (`data`: the
+/// folder's own name, the fisheye set's split, HPatches) rather than the benchmark's key.
+pub fn pairs_csv(per_pair: &[PairRecord], data: &str) -> String {
     let mut s = String::from("method,dataset,subset,pair,metric,nms,k,value\n");
     for p in per_pair {
         let v = p.value.map(|v| format!("{v}")).unwrap_or_default();
         s.push_str(&format!(
             "{},{},{},{},{},{},{},{}\n",
             csv_field(&p.method),
-            csv_field(&p.dataset),
+            csv_field(data),
             p.subset,
             csv_field(&p.pair),
             p.metric,
@@ -299,8 +388,9 @@ pub struct BenchReport {
     pub report: Report,
     /// `report.md`.
     pub markdown: String,
-    /// `timing.json`: seconds spent in the methods' own detection vs. the evaluation machinery (kept
-    /// out of `report.json` so that the same inputs and seed give an identical `report.json`).
+    /// `timing.json`: the wall clock of the run, and the time summed over the worker threads in the
+    /// methods' own detection (in all and per image, by method) and in the metrics (kept out of
+    /// `report.json` so that the same inputs and seed give an identical `report.json`).
     pub timing: BTreeMap<String, f64>,
     /// PNG figures, by file name.
     pub figures: Vec<(String, image::RgbImage)>,
@@ -317,7 +407,7 @@ impl BenchReport {
             );
         }
         let new = compare(&self.report.per_pair, a, b);
-        self.markdown.push_str(&comparisons_markdown(&new));
+        self.markdown.push_str(&comparisons_markdown(&new, &self.report.data_used.name));
         self.report.comparisons.extend(new);
         Ok(())
     }
@@ -349,7 +439,7 @@ fn write_report(
     atomic_file::write_bytes(&dir.join("report.md"), markdown.as_bytes())?;
     atomic_file::write_bytes(&dir.join("timing.json"), &serde_json::to_vec_pretty(timing)?)?;
     atomic_file::write_with(&dir.join("pairs.csv"), |w| {
-        w.write_all(pairs_csv(&report.per_pair).as_bytes()).map_err(Into::into)
+        w.write_all(pairs_csv(&report.per_pair, &report.data_used.name).as_bytes()).map_err(Into::into)
     })?;
     for (name, bytes) in encoded {
         atomic_file::write_bytes(&dir.join(name), &bytes)?;
@@ -392,7 +482,16 @@ mod tests {
         let md = markdown_table("T", &r, &[col("M_c"), col("RMSE")]);
         assert!(md.contains("| a | 0.500 | **1.200** |"), "{md}");
         assert!(md.contains("| b | **0.700** | 1.500 |"), "{md}");
-        assert!(md.trim_end().ends_with("n = 3 pairs per value."), "{md}");
+        assert!(
+            md.trim_end().ends_with(
+                "n = 3 pairs per value. **Caution:** n = 3 < 30: intervals are unreliable and \
+                 differences between methods may be chance."
+            ),
+            "{md}"
+        );
+        let many: Vec<ResultRecord> = r.into_iter().map(|x| ResultRecord { pairs: 30, ..x }).collect();
+        let md = markdown_table("T", &many, &[col("M_c"), col("RMSE")]);
+        assert!(md.trim_end().ends_with("n = 30 pairs per value."), "no caution from 30 pairs: {md}");
     }
 
     #[test]
@@ -410,17 +509,24 @@ mod tests {
     fn missing_cells_are_dashes_and_csv_quotes() {
         let md = markdown_table("T", &[rec("a", "M_c", 0.5)], &[col("M_c"), col("H_c")]);
         assert!(md.contains("| a | **0.500** | – |"), "{md}");
-        let csv = pairs_csv(&[PairRecord {
-            method: "x,y".into(),
-            dataset: "d".into(),
-            subset: "viewpoint".into(),
-            pair: "p".into(),
-            metric: "M_c".into(),
-            nms: 8,
-            k: 300,
-            value: None,
-        }]);
-        assert_eq!(csv.lines().nth(1).unwrap(), "\"x,y\",d,viewpoint,p,M_c,8,300,");
+        let csv = pairs_csv(
+            &[PairRecord {
+                method: "x,y".into(),
+                dataset: "robotcar".into(),
+                subset: "viewpoint".into(),
+                pair: "p".into(),
+                metric: "M_c".into(),
+                nms: 8,
+                k: 300,
+                value: None,
+            }],
+            "my frames",
+        );
+        assert_eq!(
+            csv.lines().nth(1).unwrap(),
+            "\"x,y\",my frames,viewpoint,p,M_c,8,300,",
+            "the data's name"
+        );
     }
 
     fn pair(method: &str, subset: &str, name: &str, value: Option<f64>) -> PairRecord {
@@ -461,8 +567,15 @@ mod tests {
         assert!(v.difference.low >= 0.1 - 1e-12 && v.difference.high <= 0.3 + 1e-12);
         assert_eq!((il.subset.as_str(), il.difference.pairs), ("illumination", 5));
         assert!((il.difference.mean + 0.2).abs() < 1e-12 && il.difference.high < 0.0);
-        let md = comparisons_markdown(&c);
+        let md = comparisons_markdown(&c, "frames");
         assert!(md.contains("a − b") && md.contains("(below 0)"), "{md}");
+        assert!(md.contains("| frames | viewpoint |"), "the data by its name: {md}");
+        // n = 2 and 5 pairs: every interval carries the caution, and the table says why
+        assert!(md.contains("(below 0) — n = 5 < 30: unreliable"), "{md}");
+        assert!(md.contains("n = 2 < 30: intervals are unreliable"), "{md}");
+        assert_eq!(c[0].caution.as_deref(), small_sample_caution(2).as_deref());
+        let json = serde_json::to_value(&c[0]).unwrap();
+        assert!(json["caution"].as_str().unwrap().contains("unreliable"), "{json}");
         assert!(compare(&per_pair, "a", "nobody").is_empty());
     }
 }

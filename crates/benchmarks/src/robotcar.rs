@@ -2,14 +2,16 @@
 //! test pairs made from RobotCar, any fisheye image folder, or the embedded sample set
 //! (`docs/conventions.md` §6, pairs as in §7).
 
+use crate::data_used::DataUsed;
 use crate::engine::{
     col, evaluate, repeatability_table, size_of, EvalPair, Measure, Outcome, Session, Task, DEFAULT_BORDER,
 };
 use crate::method::Methods;
 use crate::progress::Execution;
-use crate::report::{markdown_table, BenchReport, ResultRecord};
+use crate::report::{markdown_table, shown_path, BenchReport, ResultRecord};
 use crate::zones::{FieldAngleZones, FIELD_ANGLE_EDGES_DEG};
 use anyhow::{Context, Result};
+use datasets::mask_source::MaskSource;
 use datasets::pairs::{make_pairs, plan, TestPair};
 use datasets::robotcar::{even_sample, FisheyeFolder};
 use fisheye_camera::SquareFraming;
@@ -61,12 +63,37 @@ impl Default for RobotcarProtocol {
     }
 }
 
+impl RobotcarProtocol {
+    /// The protocol for frames whose square (after the framing) has side `square`: a protocol side
+    /// larger than that would enlarge the frames, so it becomes the largest multiple of 8 that fits
+    /// (the networks' cell size). Returns the protocol and, when a side changed, a sentence saying so.
+    /// Errors when the square is smaller than one 8 px cell.
+    pub fn fitted_to(&self, square: u32) -> Result<(RobotcarProtocol, Option<String>)> {
+        anyhow::ensure!(
+            square >= 8,
+            "the frames' square is {square}×{square} px, smaller than the networks' 8 px cell: nothing to evaluate"
+        );
+        let fit = |side: u32| if side <= square { side } else { square / 8 * 8 };
+        let (rep, mc) = (fit(self.rep_side), fit(self.match_side));
+        if (rep, mc) == (self.rep_side, self.match_side) {
+            return Ok((self.clone(), None));
+        }
+        let note = format!(
+            "the frames' square is {square}×{square} px, smaller than the protocol's \
+             {}²/{}² (repeatability/M_c), so these are measured at {rep}²/{mc}² — the largest squares, \
+             a multiple of 8 px, that do not enlarge the frames; numbers at other sizes are not comparable",
+            self.rep_side, self.match_side
+        );
+        Ok((RobotcarProtocol { rep_side: rep, match_side: mc, ..self.clone() }, Some(note)))
+    }
+}
+
 /// Where the fisheye images come from.
 #[derive(Clone, Debug)]
 pub enum FisheyeSource {
     /// RobotCar raw Bayer PNGs of one camera, the camera fitted to the SDK `models/` folder.
     Robotcar { images: PathBuf, models: PathBuf, camera: String },
-    /// Any folder of fisheye images with a camera file (ours or WoodScape's).
+    /// Any folder of fisheye images with a camera file (any supported calibration format).
     Images { images: PathBuf, camera: PathBuf },
     /// The test split of the fisheye set in the cache (built on first use): the default.
     FisheyeSet,
@@ -85,7 +112,9 @@ pub struct RobotcarInputs {
     /// Keypoint mask of the folder's full-size frames (0 = no keypoints: ego-vehicle, vignette):
     /// every method keeps its top k among the points the mask allows, in both images of a pair,
     /// and a point whose counterpart the mask forbids is not in the pair's shared view.
-    pub mask: Option<PathBuf>,
+    /// `MaskSource::Auto`: the image circle of the folder's first image within the camera's valid
+    /// pixels.
+    pub mask: Option<MaskSource>,
     /// How the frames become the pairs' squares: the paper's centre crop, or padding (the whole
     /// frame; the padding is masked like `mask`).
     pub framing: SquareFraming,
@@ -101,6 +130,8 @@ pub struct RobotcarData {
     pub test_bank: WarpBank,
     /// `inputs.mask`, read and checked against the camera's frame size.
     pub mask: Option<image::GrayImage>,
+    /// For `--mask auto`: the line that says how it was made ([`eval_robotcar`] shows it).
+    pub mask_note: Option<String>,
 }
 
 impl RobotcarData {
@@ -137,14 +168,18 @@ impl RobotcarData {
                 .with_context(|| format!("the test bank overlaps the training bank {}", path.display()))?;
         }
         let folder = folder.with_framing(inputs.framing);
-        let mask = match &inputs.mask {
-            Some(path) => {
+        let (mask, mask_note) = match &inputs.mask {
+            Some(source) => {
                 use fisheye_camera::Camera;
-                Some(datasets::image_file::open_mask(path, folder.camera.size())?)
+                let first = folder.images.first().map(PathBuf::as_path);
+                let loaded =
+                    source.load(Some(folder.camera.size()), first, folder.kind, Some(&folder.camera))?;
+                let note = loaded.note();
+                (Some(loaded.image), note)
             }
-            None => None,
+            None => (None, None),
         };
-        Ok(RobotcarData { inputs: inputs.clone(), folder, images, sample, test_bank, mask })
+        Ok(RobotcarData { inputs: inputs.clone(), folder, images, sample, test_bank, mask, mask_note })
     }
 }
 
@@ -184,11 +219,22 @@ pub fn eval_robotcar(
     exec: &Execution,
 ) -> Result<BenchReport> {
     let session = Session::start();
-    let p = protocol;
+    if let Some(note) = &data.mask_note {
+        exec.progress.note(note);
+    }
+    // Frames smaller than a protocol square are evaluated on the largest square that fits.
+    let frame_square = data.folder.framing.square(fisheye_camera::Camera::size(&data.folder.camera)).1;
+    let (fitted, reduced) = protocol.fitted_to(frame_square)?;
+    if let Some(note) = &reduced {
+        exec.progress.note(note);
+    }
+    let p = &fitted;
     let paths = even_sample(&data.folder.images, p.count);
     let pool = exec.pool()?;
+    let summary = datasets::fisheye_set::DataSummary::of_folder(&data.images)?;
     let rep_task = Task {
         dataset: "robotcar",
+        label: &summary.name,
         measure: Measure::Repeatability,
         nms: &p.rep_nms,
         k: p.rep_k,
@@ -198,20 +244,24 @@ pub fn eval_robotcar(
     };
     let match_nms = [p.match_nms];
     let match_task = Task { measure: Measure::Matching, nms: &match_nms, k: p.match_k, ..rep_task };
-    let (rep, mc) = pool.install(|| -> Result<(Outcome, Outcome)> {
+    let (rep, mc, used) = pool.install(|| -> Result<(Outcome, Outcome, DataUsed)> {
         // one size for both measures is one set of pairs, not the same pairs twice
         let sides: Vec<u32> =
             if p.rep_side == p.match_side { vec![p.rep_side] } else { vec![p.rep_side, p.match_side] };
         let bases = data.folder.load(&paths, &sides)?;
+        let used = DataUsed::scan(&summary.name, &data.images, data.folder.images.len(), &paths);
+        if let Some(w) = &used.warning {
+            exec.progress.note(&format!("warning: {w}"));
+        }
         let plans = plan(bases.len(), &data.test_bank, p.seed)?;
         let pairs = make_pairs(&bases, &sides, &data.folder.camera, data.folder.framing, &plans)?;
         if let Some(dir) = &data.inputs.export_pairs {
             datasets::pairs::export(dir, &pairs)?;
-            exec.progress.note(&format!("exported {} pairs to {}", pairs.len(), dir.display()));
+            exec.progress.note(&format!("exported {} pairs to {}", pairs.len(), shown_path(dir)));
         }
         let warp_figure = pairs.iter().find(|q| q.warp.is_some() && q.size() == [p.rep_side; 2]).map(|q| {
             let warp = warp_lut::FisheyeWarp::new(q.camera.clone(), q.warp.expect("viewpoint pair"))?;
-            let (fig, mean) = warp_lut::figure::figure3(&q.image_a, &warp)?;
+            let (fig, mean) = crate::figure3(&q.image_a, &warp)?;
             exec.progress.note(&format!(
                 "Figure 3 ({}): mean |original − unwarped| inside the mask {mean:.2} grey levels",
                 q.name
@@ -225,11 +275,12 @@ pub fn eval_robotcar(
         if let Some(fig) = warp_figure {
             mc.figures.push(fig?);
         }
-        Ok((rep, mc))
+        Ok((rep, mc, used))
     })?;
+    let opening = robotcar_opening(&used, &summary, data, p);
     let config = serde_json::json!({
         "images": data.images,
-        "data": datasets::fisheye_set::DataSummary::of_folder(&data.images)?,
+        "data": summary,
         "base_images": paths.len(),
         "camera": fisheye_camera::io::camera_to_json(&data.folder.camera, &Default::default())?,
         "camera_fit": data.folder.fit,
@@ -244,15 +295,81 @@ pub fn eval_robotcar(
         "seed": p.seed,
         "repeatability": {"size": [p.rep_side, p.rep_side], "nms": p.rep_nms, "k": p.rep_k},
         "M_c": {"size": [p.match_side, p.match_side], "nms": p.match_nms, "k": p.match_k},
+        "sides_reduced": reduced.as_ref().map(|note| serde_json::json!({
+            "note": note,
+            "frame_square": frame_square,
+            "requested": {"repeatability": protocol.rep_side, "M_c": protocol.match_side},
+        })),
     });
-    Ok(session.report("eval-robotcar", data.sample, config, vec![rep, mc], robotcar_tables))
+    let threads = pool.current_num_threads();
+    let parts = vec![rep, mc];
+    Ok(session.report("eval-robotcar", data.sample, used, &opening, config, parts, threads, robotcar_tables))
+}
+
+/// The opening of the report: what data (by its own name, the images used), what pairs (the
+/// synthetic copies and how they are made), what each table measures and where its name comes from.
+fn robotcar_opening(
+    used: &DataUsed,
+    summary: &datasets::fisheye_set::DataSummary,
+    data: &RobotcarData,
+    p: &RobotcarProtocol,
+) -> String {
+    let name = &used.name;
+    let what = if summary.manifest_sha256.is_some() {
+        " (the project's generated fisheye set: scenes textured with photographs, rendered through a \
+         fisheye camera)"
+    } else if data.folder.fit.is_some() {
+        " (RobotCar raw Bayer frames; the camera model fitted to the SDK's distortion LUT)"
+    } else {
+        ""
+    };
+    let warps = match &data.inputs.test_bank {
+        Some(path) => {
+            format!("one of the {} warps of the test bank {}", data.test_bank.len(), shown_path(path))
+        }
+        None => {
+            let w = WarpSampling::default();
+            format!(
+                "one of {} warps drawn from seed {}: rotations of {}° to {}° about each axis and \
+                 translations of {} to {} (unit sphere) along each",
+                data.test_bank.len(),
+                p.seed,
+                w.rotation_deg[0],
+                w.rotation_deg[1],
+                w.translation[0],
+                w.translation[1]
+            )
+        }
+    };
+    let (g0, g1) = datasets::pairs::GAMMA_RANGE;
+    let manifest =
+        summary.manifest_sha256.as_ref().map(|h| format!("; manifest sha256 {h}")).unwrap_or_default();
+    format!(
+        "**What was measured.** Every pair is one image of `{name}`{what} against a synthetic copy of \
+         itself, so the true position of every pixel is known: each image gives an *illumination* pair \
+         (the copy under a random gamma curve, γ drawn from U[{g0}, {g1}]; nothing moves) and a \
+         *viewpoint* pair (the copy seen by the camera after a random 6-DoF motion, {warps}, \
+         re-projected through the fisheye camera model). Table 1 measures *repeatability* — how many of \
+         a detector's points it finds again in the copy — and Table 2 *matching*: M_c, the share of \
+         descriptor matches that land within ε of the true point, and RMSE, how far they land. The \
+         tables are numbered as in the FisheyeSuperPoint paper (Konrad et al.), whose fisheye benchmark \
+         this is; the paper ran it on RobotCar frames, hence the command's name.\n\n\
+         Images used: {} of the {} in `{name}` ({}{manifest}): {}.",
+        used.images.len(),
+        used.available,
+        shown_path(&data.images),
+        crate::data_used::image_list(&used.images)
+    )
 }
 
 fn robotcar_tables(results: &[ResultRecord], config: &serde_json::Value) -> String {
     let size = size_of(results, "M_c");
     let label = crate::engine::fisheye_data_label(config);
     let paper = markdown_table(
-        &format!("Table 2 as the paper reports it — viewpoint pairs, {label} ({size}, NMS = 8, k = 300)"),
+        &format!(
+            "Table 2 in the paper's layout — M_c and RMSE (px) over the viewpoint pairs, {label} ({size}, \
+             NMS = 8, k = 300)"
+        ),
         results,
         &[col("robotcar", "M_c", "viewpoint", "M_c", 8), col("robotcar", "RMSE", "viewpoint", "RMSE", 8)],
     );
@@ -270,8 +387,10 @@ fn robotcar_tables(results: &[ResultRecord], config: &serde_json::Value) -> Stri
             col("robotcar", "inlier RMSE viewp.", "viewpoint", "RMSE_inliers", 8),
         ],
     );
+    let reduced =
+        config["sides_reduced"]["note"].as_str().map(|n| format!("**Note.** {n}\n\n")).unwrap_or_default();
     format!(
-        "{}\n{}\n{}\n{paper}\n{t2}\n{}\n",
+        "{reduced}{}\n{}\n{}\n{paper}\n{t2}\n{}\n",
         repeatability_table("robotcar", &label, results),
         field_angle_table(&label, results),
         crate::report::REPEATABILITY_DEFINITION,
@@ -315,6 +434,20 @@ mod tests {
     }
 
     #[test]
+    fn small_frames_get_the_largest_square_of_eight_that_fits() {
+        let p = RobotcarProtocol::default();
+        assert_eq!(p.fitted_to(966).unwrap(), (p.clone(), None));
+        let (q, note) = p.fitted_to(480).unwrap();
+        assert_eq!((q.rep_side, q.match_side), (256, 480));
+        assert!(note.unwrap().contains("480²"));
+        let (q, _) = p.fitted_to(250).unwrap();
+        assert_eq!((q.rep_side, q.match_side), (248, 248));
+        assert!(p.fitted_to(5).unwrap_err().to_string().contains("8 px cell"));
+        let md = robotcar_tables(&[], &serde_json::json!({"sides_reduced": {"note": "measured at 248²"}}));
+        assert!(md.starts_with("**Note.** measured at 248²"), "{md}");
+    }
+
+    #[test]
     fn table_2_is_laid_out_as_the_paper_with_n_and_definitions() {
         let r = vec![
             rec("viewpoint", "M_c", 0.6, 300),
@@ -324,10 +457,8 @@ mod tests {
         ];
         let md = robotcar_tables(&r, &serde_json::json!({"data": {"name": "woodscape"}, "camera_fit": null}));
         assert!(md.contains("Table 1 — detector repeatability, fisheye pairs of woodscape"), "{md}");
-        let paper = md
-            .split("### ")
-            .find(|t| t.starts_with("Table 2 as the paper reports it"))
-            .expect("paper layout");
+        let paper =
+            md.split("### ").find(|t| t.starts_with("Table 2 in the paper's layout")).expect("paper layout");
         assert!(
             paper.contains("| method | M_c | RMSE |") && paper.contains("| m | **0.600** | **70.000** |"),
             "{paper}"
@@ -336,5 +467,85 @@ mod tests {
         assert!(md.contains("inlier RMSE viewp.") && md.contains("outliers included"), "{md}");
         assert!(md.contains("*Repeatability*") && md.contains("*M_c*"), "{md}");
         assert!(md.contains("| method | θ < 30° NMS=4 | θ < 30° NMS=8 | 30–60° NMS=4 |"), "{md}");
+    }
+
+    /// A user's own folder, one frame copied: the report opens with the folder's name, the images
+    /// used and a warning on the copy, cautions at n = 4, and names the data in pairs.csv.
+    #[test]
+    fn a_users_folder_is_named_listed_and_its_copies_flagged() {
+        let tmp = tempfile::tempdir().unwrap();
+        let images = tmp.path().join("my-frames");
+        std::fs::create_dir_all(&images).unwrap();
+        for k in 0..3u32 {
+            let img = image::GrayImage::from_fn(96, 64, |x, y| {
+                image::Luma([(((x / 7 + y / 6 + k) % 2) * 170 + 40 + 3 * k) as u8])
+            });
+            img.save(images.join(format!("{k}.png"))).unwrap();
+        }
+        std::fs::copy(images.join("0.png"), images.join("3.png")).unwrap();
+        let camera = tmp.path().join("camera.json");
+        std::fs::write(
+            &camera,
+            r#"{"model": "radial_poly", "coefficients": [40.0, 0.0, -2.0, 0.0], "principal_point": [47.5, 31.5],
+                "aspect_ratio": 1.0, "size": [96, 64]}"#,
+        )
+        .unwrap();
+        let bank = tmp.path().join("identity_bank.json");
+        std::fs::write(
+            &bank,
+            r#"{"seed": 0, "warps": [{"rotation_deg": [0, 0, 0], "translation": [0, 0, 0]}]}"#,
+        )
+        .unwrap();
+        let inputs = RobotcarInputs {
+            source: FisheyeSource::Images { images: images.clone(), camera },
+            test_bank: Some(bank),
+            train_bank: None,
+            export_pairs: None,
+            mask: None,
+            framing: Default::default(),
+        };
+        let protocol = RobotcarProtocol { rep_side: 64, match_side: 64, figures: 1, ..Default::default() };
+        let data = RobotcarData::open(&inputs, &protocol).unwrap();
+        let methods = Methods::parse(&["harris".into(), "sift".into()], Default::default()).unwrap();
+        let mut report = eval_robotcar(&protocol, &methods, &data, &Execution::default()).unwrap();
+        report.add_comparison("harris", "sift").unwrap();
+        let md = &report.markdown;
+        assert!(md.starts_with("# eval-robotcar — my-frames\n\n**What was measured.** Every pair is one image of `my-frames`"), "{md}");
+        assert!(
+            md.contains("synthetic copy") && md.contains("γ drawn from U[0.1, 2]") && md.contains("6-DoF"),
+            "{md}"
+        );
+        assert!(md.contains("FisheyeSuperPoint paper (Konrad et al.)"), "the paper's names explained: {md}");
+        assert!(md.contains("Images used: 4 of the 4 in `my-frames`"), "{md}");
+        assert!(md.contains("): `0.png`, `1.png`, `2.png`, `3.png`."), "{md}");
+        assert!(
+            md.contains(
+                "**Warning — duplicate images.** 1 of the 4 images used is a copy of another: \
+                         0.png = 3.png (identical file contents)."
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains("n = 4 pairs per value. **Caution:** n = 4 < 30: intervals are unreliable"),
+            "{md}"
+        );
+        assert!(md.contains("| my-frames | viewpoint | repeatability |"), "comparisons name the data: {md}");
+        assert!(md.contains("— n = 4 < 30: unreliable |"), "{md}");
+        assert!(md.contains("wall clock") && md.contains("Summed over those threads"), "{md}");
+        assert!(md.contains("Detection per image") && md.contains("harris ") && md.contains(" ms"), "{md}");
+        let json = serde_json::to_value(&report.report).unwrap();
+        let used = &json["data_used"];
+        assert_eq!(used["name"], "my-frames");
+        assert_eq!(used["images"], serde_json::json!(["0.png", "1.png", "2.png", "3.png"]));
+        assert_eq!(used["duplicates"][0]["identical"], "file contents");
+        assert!(used["warning"].as_str().unwrap().contains("0.png = 3.png"), "{used}");
+        assert!(report.report.results.iter().all(|r| r.dataset == "robotcar"), "the JSON key stays");
+        let csv = crate::report::pairs_csv(&report.report.per_pair, &report.report.data_used.name);
+        assert!(csv.lines().skip(1).all(|l| l.split(',').nth(1) == Some("my-frames")), "{csv}");
+        assert!(report.timing["threads"] >= 1.0 && report.timing.contains_key("detection_ms_per_image.sift"));
+        assert!(
+            report.figures.iter().any(|(f, _)| f.starts_with("matches_sift_")),
+            "the M_c figure is drawn"
+        );
     }
 }

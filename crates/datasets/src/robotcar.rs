@@ -268,7 +268,7 @@ impl FisheyeFolder {
         })
     }
 
-    /// Any folder of fisheye images (jpg/png) with a camera file (ours or WoodScape's).
+    /// Any folder of fisheye images (jpg/png) with a camera file (any supported calibration format).
     pub fn plain(images_dir: &Path, camera_file: &Path) -> Result<Self> {
         let images = list_keyed_images(images_dir)?;
         let camera = fisheye_camera::io::load_camera(camera_file)?;

@@ -5,6 +5,7 @@ use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use anyhow::{ensure, Result};
 use clap::{Args, ValueEnum};
+use datasets::mask_source::MaskSource;
 use datasets::robotcar::{list_keyed_images, ImageKind};
 use fisheye_camera::SquareFraming;
 use pipeline::adapt::{adapt_images, AdaptJob, Shard};
@@ -22,13 +23,15 @@ pub struct FolderOptions {
     /// out for validation.
     #[arg(long, default_value_t = 1, value_parser = crate::number::count)]
     pub every: usize,
-    /// Camera file of the full-size images (our JSON or WoodScape's); needed for fisheye mode.
+    /// Camera file of the full-size images (any supported calibration format, docs/formats.md §1); needed for fisheye mode.
     #[arg(long)]
     pub camera: Option<PathBuf>,
     /// Keypoint mask of the full-size images (same size; 0 = no keypoints: ego-vehicle, vignette,
     /// the black frame around the image circle): labels are kept only where it allows them.
+    /// `auto`: the lit image circle of the first image (within --camera's valid pixels when given),
+    /// eroded by 4 px (see make-mask).
     #[arg(long)]
-    pub mask: Option<PathBuf>,
+    pub mask: Option<MaskSource>,
     /// How frames become the square images the networks see: `square` centre-crops (the paper: the
     /// ends of the longer side are lost), `none` keeps the whole frame, padded to a square with
     /// black where no keypoint is ever kept.

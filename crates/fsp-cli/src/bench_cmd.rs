@@ -11,12 +11,13 @@ use benchmarks::{
     RobotcarInputs, RobotcarProtocol, METHODS_HELP,
 };
 use clap::Args;
+use datasets::mask_source::MaskSource;
 use std::path::PathBuf;
 
 /// Options shared by both benchmarks.
 #[derive(Args, Clone)]
 pub struct CommonArgs {
-    #[arg(long, value_delimiter = ',', default_value = "fast,harris,shi,sift,orb", help = METHODS_HELP)]
+    #[arg(long, value_delimiter = ',', default_value = benchmarks::DEFAULT_METHODS, help = METHODS_HELP)]
     pub methods: Vec<String>,
     /// Correct distance ε in pixels (repeatability and H_c: d ≤ ε; M_c: d < ε).
     #[arg(long, default_value_t = metrics::DEFAULT_EPS, value_parser = crate::number::positive_f64)]
@@ -130,7 +131,7 @@ pub struct EvalRobotcarArgs {
     #[arg(long)]
     pub models: Option<PathBuf>,
     /// With --robotcar: the camera name (mono_left, mono_right, mono_rear). With --images: the camera file
-    /// (our JSON or a WoodScape calibration JSON).
+    /// (any supported calibration format, auto-detected: docs/formats.md §1; FILE#cam1 picks one camera).
     #[arg(long)]
     pub camera: Option<String>,
     /// Any folder of fisheye images (jpg/png) taken with --camera FILE; images are made square
@@ -151,8 +152,10 @@ pub struct EvalRobotcarArgs {
     pub export_pairs: Option<PathBuf>,
     /// Keypoint mask of the full-size frames (same size; 0 = no keypoints: ego-vehicle, vignette):
     /// every method keeps its top k among the points it allows, in both images of each pair.
+    /// `auto`: the lit image circle of the first image within the camera's valid pixels, eroded by
+    /// 4 px (see make-mask).
     #[arg(long)]
-    pub mask: Option<PathBuf>,
+    pub mask: Option<MaskSource>,
     /// How frames become the pairs' squares: `square` centre-crops (the paper), `none` keeps the
     /// whole frame, padded to a square; the padding is masked like --mask.
     #[arg(long, value_enum, default_value_t = Crop::Square)]
@@ -234,7 +237,7 @@ fn publish(mut report: BenchReport, c: &CommonArgs) -> Result<()> {
     report.write(out)?;
     if !c.quiet {
         print!("{}", report.markdown);
-        eprintln!("report written to {}", out.display());
+        eprintln!("report written to {}", benchmarks::shown_path(out));
     }
     Ok(())
 }

@@ -66,14 +66,12 @@ pub fn demo(args: DemoArgs) -> Result<()> {
 }
 
 fn print_summary(out: &Path, fw: &Path, hw: &Path, robotcar: &Path, hpatches: &Path, secs: f64) {
-    println!("demo finished in {secs:.0} s; everything is under {}:", out.display());
-    println!("  FisheyeSuperPoint weights   {}", fw.display());
-    println!("  SuperPoint baseline weights {}", hw.display());
-    println!(
-        "  training runs (logs, loss curves, checkpoints)  {}",
-        out.join("{fisheye,homographic}").display()
-    );
-    println!("  RobotCar-layout report  {}", robotcar.join("report.md").display());
-    println!("  HPatches-layout report  {}", hpatches.join("report.md").display());
-    println!("  summary                 {}", out.join("demo.json").display());
+    let shown = benchmarks::shown_path;
+    println!("demo finished in {secs:.0} s; everything is under {}:", shown(out));
+    println!("  FisheyeSuperPoint weights   {}", shown(fw));
+    println!("  SuperPoint baseline weights {}", shown(hw));
+    println!("  training runs (logs, loss curves, checkpoints)  {}/{{fisheye,homographic}}", shown(out));
+    println!("  RobotCar-layout report  {}", shown(&robotcar.join("report.md")));
+    println!("  HPatches-layout report  {}", shown(&hpatches.join("report.md")));
+    println!("  summary                 {}", shown(&out.join("demo.json")));
 }

@@ -31,7 +31,7 @@ pub struct MakeFisheyeSetArgs {
     /// Write the training and validation pictures as raw RGGB Bayer PNGs in RobotCar's layout too.
     #[arg(long)]
     pub bayer: bool,
-    /// The rendering camera (ours or a WoodScape calibration) [default: the RobotCar-layout sample camera].
+    /// The rendering camera (any supported calibration format) [default: the RobotCar-layout sample camera].
     #[arg(long)]
     pub camera: Option<PathBuf>,
     /// Seed of the scenes, poses, exposures and procedural textures.

@@ -8,12 +8,14 @@ mod camera_cmd;
 mod compute_args;
 mod demo_cmd;
 mod fisheye_set_cmd;
+mod mask_cmd;
 mod net_cmd;
 mod number;
 mod progress;
 mod samples_cmd;
 mod shapes_cmd;
 mod size;
+mod stdout;
 mod train_cmd;
 mod warp_cmd;
 
@@ -33,8 +35,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Print size, principal point, theta_max, field of view and validity of a camera file.
+    /// Print the model, parameters, size, principal point, theta_max, field of view and validity of a camera file.
     CameraInfo(camera_cmd::CameraInfoArgs),
+    /// Write a camera file in another format (OpenCV, Kalibr, Basalt, …) where the model fits it exactly.
+    ConvertCamera(camera_cmd::ConvertCameraArgs),
     /// Fit the radial-polynomial model to a RobotCar SDK distortion LUT.
     FitCamera(camera_cmd::FitCameraArgs),
     /// Sample disjoint train/test warp banks and write their LUT files.
@@ -43,6 +47,8 @@ enum Cmd {
     WarpImage(warp_cmd::WarpImageArgs),
     /// Write the paper's Figure 3: original, warped, unwarped, |difference|.
     WarpFigure(warp_cmd::WarpFigureArgs),
+    /// Write the keypoint mask of a frame's image circle (the lit disc, eroded) for --mask.
+    MakeMask(mask_cmd::MakeMaskArgs),
     /// Detect keypoints and descriptors with SuperPoint weights.
     Detect(net_cmd::DetectArgs),
     /// Draw mutual-nearest-neighbour matches between two images.
@@ -87,10 +93,12 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.cmd {
         Cmd::CameraInfo(a) => camera_cmd::camera_info(a),
+        Cmd::ConvertCamera(a) => camera_cmd::convert_camera(a),
         Cmd::FitCamera(a) => camera_cmd::fit_camera(a),
         Cmd::MakeLuts(a) => warp_cmd::make_luts(a),
         Cmd::WarpImage(a) => warp_cmd::warp_image(a),
         Cmd::WarpFigure(a) => warp_cmd::warp_figure(a),
+        Cmd::MakeMask(a) => mask_cmd::make_mask(a),
         Cmd::Detect(a) => net_cmd::detect(a),
         Cmd::Match(a) => net_cmd::match_images(a),
         Cmd::Shapes(a) => shapes_cmd::shapes(a),
@@ -193,6 +201,25 @@ mod tests {
         assert!(parse_error(&["detect", "--image", "a.png", "--out", "o", "--top-k", "5"]).is_none());
         assert!(parse_error(&["detect", "--image", "a.png", "--out", "o", "--k", "5"]).is_none());
         assert!(parse_error(&["completions", "tcsh"]).is_some());
+    }
+
+    #[test]
+    fn every_command_with_a_mask_takes_auto() {
+        for args in [
+            &["detect", "--image", "a.png", "--out", "o", "--mask", "auto"][..],
+            &["match", "--image", "a.png", "--image", "b.png", "--out", "m", "--mask", "auto"],
+            &["adapt", "--weights", "w", "--images", "d", "--out", "o", "--mask", "auto"],
+            &["train", "--out", "r", "--mask", "auto"],
+            &["eval-robotcar", "--out", "o", "--mask", "auto"],
+            &["make-mask", "--image", "a.png", "--out", "m.png", "--erode", "0"],
+        ] {
+            assert_eq!(parse_error(args), None, "{args:?}");
+        }
+        let e = parse_error(&["detect", "--image", "a.png", "--out", "o", "--mask", ""]).unwrap();
+        assert!(e.contains("auto"), "{e}");
+        assert!(
+            parse_error(&["make-mask", "--image", "a.png", "--out", "m.png", "--erode", "9999"]).is_some()
+        );
     }
 
     #[test]

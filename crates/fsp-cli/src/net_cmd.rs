@@ -9,6 +9,7 @@ use crate::progress::Bars;
 use crate::size::parse_wxh_8;
 use anyhow::Result;
 use clap::Args;
+use datasets::mask_source::MaskSource;
 use pipeline::detect::{detect_images, DetectJob, DetectorOptions};
 use pipeline::matching::{match_images as run_match, MatchJob};
 use std::path::PathBuf;
@@ -50,9 +51,10 @@ pub struct NetOptions {
     crop: bool,
     /// Keypoint mask: an image of the input frames' size whose 0 pixels (ego-vehicle, vignette, the
     /// black frame around the image circle) never yield keypoints; the top-k are chosen among the
-    /// allowed points.
+    /// allowed points. `auto`: the lit image circle of the first image, eroded by 4 px (see
+    /// make-mask).
     #[arg(long)]
-    mask: Option<PathBuf>,
+    mask: Option<MaskSource>,
     /// Images per network forward pass when several are given (consecutive images of one size
     /// share a pass; 1 turns batching off).
     #[arg(long, default_value_t = 8, value_parser = crate::number::count)]
@@ -165,14 +167,34 @@ pub struct MatchArgs {
     /// distance to the second-nearest point of B (e.g. 0.8). Default: no ratio test.
     #[arg(long, value_parser = crate::number::probability_f32)]
     ratio: Option<f32>,
-    /// Geometric verification by RANSAC: none, homography (planar scenes, pure rotation) or
-    /// fundamental (general scenes; on fisheye pixels only approximate — allow a larger --ransac-px).
+    /// Geometric verification by RANSAC: none, homography (planar scenes, pure rotation),
+    /// fundamental (general scenes; on fisheye pixels only approximate — allow a larger --ransac-px)
+    /// or essential (the bearings of --camera: exact for any lens; writes E, R and t). Every verified
+    /// pair gets a verdict: supported when it has at least 15 inliers, an inlier ratio ≥ 0.25 and an
+    /// NFA ≤ 0.01 (docs/conventions.md §9).
     #[arg(long, default_value = "none", value_parser = |s: &str| s.parse::<metrics::verify::Verify>())]
     verify: metrics::verify::Verify,
-    /// RANSAC inlier threshold in pixels (reprojection error for a homography, Sampson distance for
-    /// a fundamental matrix).
-    #[arg(long, default_value_t = 3.0, value_parser = crate::number::positive_f64)]
-    ransac_px: f64,
+    /// RANSAC inlier threshold in pixels for --verify homography (reprojection error) and
+    /// fundamental (Sampson distance) [default: 3].
+    #[arg(long, value_parser = crate::number::positive_f64)]
+    ransac_px: Option<f64>,
+    /// RANSAC inlier threshold in degrees for --verify essential: the angle between a bearing and
+    /// the epipolar plane of its match, the larger of the two views' [default: 0.5].
+    #[arg(long, value_parser = crate::number::angle_deg)]
+    ransac_deg: Option<f64>,
+    /// Camera file of the images (any format camera-info reads), of the input images' size:
+    /// keypoints also become bearings (`bearings_a`, `bearings_b` in OUT.npz). Needed by
+    /// --verify essential.
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Camera file of image B when it differs from A's (two images only).
+    #[arg(long)]
+    camera_b: Option<PathBuf>,
+    /// Require every verified pair to support its geometry, with N as the verdict's minimum number
+    /// of inliers: an unsupported pair makes the command exit with status 1 — after every output is
+    /// written — naming the pair and why.
+    #[arg(long, value_parser = crate::number::count)]
+    min_inliers: Option<usize>,
     /// Draw at most this many match lines in OUT.png (evenly spread over the matches; all are
     /// written to OUT.json and OUT.npz).
     #[arg(long, default_value_t = 300)]
@@ -181,6 +203,7 @@ pub struct MatchArgs {
 
 impl MatchArgs {
     fn job(&self) -> MatchJob {
+        let default = metrics::verify::VerdictRule::default();
         MatchJob {
             images: self.image.clone(),
             detector: self.net.detector(),
@@ -188,35 +211,78 @@ impl MatchArgs {
             mutual: self.mutual,
             ratio: self.ratio,
             verify: self.verify,
-            ransac_px: self.ransac_px,
+            ransac_px: self.ransac_px.unwrap_or(3.0),
+            ransac_deg: self.ransac_deg.unwrap_or(0.5),
+            camera: self.camera.clone(),
+            camera_b: self.camera_b.clone(),
+            verdict: metrics::verify::VerdictRule {
+                min_inliers: self.min_inliers.unwrap_or(default.min_inliers),
+                ..default
+            },
+            require_supported: self.min_inliers.is_some(),
             max_lines: self.max_lines,
         }
+    }
+
+    /// Flags that would be ignored are refused: a threshold without the model it belongs to.
+    fn check(&self) -> Result<()> {
+        use metrics::verify::Verify;
+        let v = self.verify;
+        let given = |flag: &str, model: &str| {
+            anyhow::anyhow!(
+                "{flag} is the threshold of --verify {model}; with --verify {} it would be ignored",
+                v.as_str()
+            )
+        };
+        if self.ransac_px.is_some() && !matches!(v, Verify::Homography | Verify::Fundamental) {
+            return Err(given("--ransac-px", "homography|fundamental"));
+        }
+        if self.ransac_deg.is_some() && v != Verify::Essential {
+            return Err(given("--ransac-deg", "essential"));
+        }
+        anyhow::ensure!(
+            self.min_inliers.is_none() || v != Verify::None,
+            "--min-inliers judges a geometric check: give --verify homography|fundamental|essential"
+        );
+        Ok(())
     }
 }
 
 pub fn match_images(args: MatchArgs) -> Result<()> {
+    args.check()?;
     let done = run_match(&args.job(), &Bars::images(args.net.quiet))?;
     if !args.net.quiet {
         let rows = &done.pairs;
         match rows.as_slice() {
-            [r] => eprintln!(
-                "{} / {} keypoints, {} matches, {} inliers ({}) → {}.{{json,npz,png}}",
-                r.keypoints[0],
-                r.keypoints[1],
-                r.matches,
-                r.inliers,
-                done.precision,
-                args.out.display()
-            ),
-            _ => eprintln!(
-                "{} frames, {} pairs, {} matches, {} inliers ({}) → {}",
-                done.frames,
-                rows.len(),
-                rows.iter().map(|r| r.matches).sum::<usize>(),
-                rows.iter().map(|r| r.inliers).sum::<usize>(),
-                done.precision,
-                args.out.display()
-            ),
+            [r] => {
+                eprintln!(
+                    "{} / {} keypoints, {} matches, {} inliers ({}) → {}.{{json,npz,png}}",
+                    r.keypoints[0],
+                    r.keypoints[1],
+                    r.matches,
+                    r.inliers,
+                    done.precision,
+                    args.out.display()
+                );
+                if let Some(v) = &r.verdict {
+                    eprintln!("{v}");
+                }
+            }
+            _ => {
+                let judged = rows.iter().filter(|r| r.supported.is_some()).count();
+                let supported = rows.iter().filter(|r| r.supported == Some(true)).count();
+                let verdicts =
+                    if judged > 0 { format!(", {supported} of {judged} supported") } else { String::new() };
+                eprintln!(
+                    "{} frames, {} pairs, {} matches, {} inliers{verdicts} ({}) → {}",
+                    done.frames,
+                    rows.len(),
+                    rows.iter().map(|r| r.matches).sum::<usize>(),
+                    rows.iter().map(|r| r.inliers).sum::<usize>(),
+                    done.precision,
+                    args.out.display()
+                );
+            }
         }
     }
     Ok(())
@@ -295,7 +361,48 @@ mod tests {
         assert_eq!((m.ransac_px, m.max_lines), (2.5, 7));
         let o = m.detector;
         assert_eq!((o.k, o.size, o.batch, o.crop), (5, Some([640, 480]), 1, true));
-        assert_eq!(o.mask, Some(PathBuf::from("mask.png")));
+        assert_eq!(o.mask, Some(MaskSource::File("mask.png".into())));
+        let auto =
+            Detect::try_parse_from(["detect", "--image", "a.png", "--out", "o", "--mask", "auto"]).unwrap();
+        assert_eq!(auto.args.job().detector.mask, Some(MaskSource::Auto));
         assert_eq!(o.compute.device, DeviceChoice::Cpu);
+    }
+
+    #[test]
+    fn match_thresholds_belong_to_their_model_and_the_verdict_can_be_required() {
+        let parse = |extra: &[&str]| {
+            let mut args = vec!["match", "--image", "a.png", "--image", "b.png", "--out", "m"];
+            args.extend_from_slice(extra);
+            Match::try_parse_from(args).map(|m| m.args)
+        };
+        let err = |extra: &[&str]| parse(extra).unwrap().check().unwrap_err().to_string();
+        assert!(err(&["--ransac-px", "2"]).contains("--ransac-px is the threshold of --verify homography"));
+        assert!(err(&["--ransac-deg", "1"]).contains("--verify none it would be ignored"));
+        assert!(err(&["--verify", "homography", "--ransac-deg", "1"]).contains("--ransac-deg"));
+        assert!(err(&["--verify", "essential", "--ransac-px", "2"]).contains("--ransac-px"));
+        assert!(err(&["--min-inliers", "20"]).contains("--verify"));
+        assert!(parse(&["--verify", "essential", "--ransac-deg", "90"]).is_err(), "(0, 89]");
+        let m = parse(&[
+            "--verify",
+            "essential",
+            "--camera",
+            "c.json",
+            "--ransac-deg",
+            "0.3",
+            "--min-inliers",
+            "40",
+        ])
+        .unwrap();
+        m.check().unwrap();
+        let j = m.job();
+        assert_eq!(
+            (j.verify, j.ransac_deg, j.camera),
+            (metrics::verify::Verify::Essential, 0.3, Some("c.json".into()))
+        );
+        assert_eq!((j.verdict.min_inliers, j.require_supported, j.camera_b), (40, true, None));
+        // defaults: 3 px, 0.5°, the default rule, nothing required
+        let j = parse(&["--verify", "fundamental"]).unwrap().job();
+        assert_eq!((j.ransac_px, j.ransac_deg, j.require_supported), (3.0, 0.5, false));
+        assert_eq!(j.verdict, metrics::verify::VerdictRule::default());
     }
 }

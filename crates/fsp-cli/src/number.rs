@@ -28,6 +28,11 @@ pub fn non_negative_f64(s: &str) -> Result<f64, String> {
     parse_in(s, 0.0..=f64::MAX, false, "a finite number ≥ 0")
 }
 
+/// An angle in degrees in (0, 89] (angular RANSAC thresholds such as `--ransac-deg`).
+pub fn angle_deg(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.0..=89.0, true, "an angle in degrees in (0, 89]")
+}
+
 /// A probability in [0, 1] (detection thresholds).
 pub fn probability_f32(s: &str) -> Result<f32, String> {
     parse_in(s, 0.0..=1.0, false, "a probability in [0, 1]")

@@ -12,7 +12,7 @@ use warp_lut::{remap_u8, FisheyeWarp, PixelMapBuf, WarpBank, WarpSampling};
 
 #[derive(Args)]
 pub struct MakeLutsArgs {
-    /// Camera file: the project's camera JSON (docs/formats.md §1) or a WoodScape calibration JSON (auto-detected).
+    /// Camera file of any supported calibration format, auto-detected (docs/formats.md §1).
     #[arg(long)]
     pub camera: PathBuf,
     /// Side N of the square images the LUTs are for (16 to 2048): the camera is centre-cropped to a
@@ -85,7 +85,7 @@ pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
 /// The options shared by warp-image and warp-figure.
 #[derive(Args)]
 pub struct WarpInputArgs {
-    /// Camera file of the input image as given (the project's camera JSON or a WoodScape calibration).
+    /// Camera file of the input image as given (any supported calibration format, docs/formats.md §1).
     #[arg(long)]
     pub camera: PathBuf,
     /// Warp bank JSON (docs/formats.md §4), e.g. the train_bank.json or test_bank.json of make-luts.
@@ -180,7 +180,7 @@ pub struct WarpFigureArgs {
 
 pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
-    let (figure, mean) = warp_lut::figure::figure3(&grey, &warp)?;
+    let (figure, mean) = benchmarks::figure3(&grey, &warp)?;
     atomic_file::write_bytes(&args.out, &figures::png_bytes(&figure)?)?;
     if !args.input.quiet {
         println!(

@@ -5,6 +5,7 @@
 use adaptation::{adapt, AdaptationConfig, LutMapSource, MapSource, OwnedMapSource};
 use anyhow::{ensure, Context, Result};
 use benchmarks::Progress;
+use datasets::mask_source::MaskSource;
 use datasets::robotcar::{read_grey, square_images, ImageKind};
 use fisheye_camera::{FisheyeCamera, SquareFraming};
 use keypoints::feature_file::{feature_path, is_complete, write_labels};
@@ -56,7 +57,9 @@ pub struct AdaptJob {
     pub out: PathBuf,
     /// Keypoint mask of the full-size frames (0 = no keypoints: ego-vehicle, vignette); labels are
     /// kept only where it allows them, at the label size (`datasets::robotcar::square_mask`).
-    pub mask: Option<PathBuf>,
+    /// `MaskSource::Auto`: the image circle of the first image of `images` (every shard the same),
+    /// within the camera's valid pixels when there is a camera.
+    pub mask: Option<MaskSource>,
     /// How the frames become squares: centre-cropped (the paper), or padded (nothing lost; no
     /// labels on the padding).
     pub framing: SquareFraming,
@@ -173,12 +176,18 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         view_weight: p.view_weight,
         ..Default::default()
     };
+    // the camera: for fisheye mode, and for an automatic mask when one is given
+    let camera = match (&job.camera, job.mode, &job.mask) {
+        (Some(path), WarpMode::Fisheye, _) | (Some(path), _, Some(MaskSource::Auto)) => {
+            Some(fisheye_camera::io::load_camera(path)?)
+        }
+        _ => None,
+    };
     let fisheye = match job.mode {
         WarpMode::Fisheye => {
-            let cam_path = job.camera.as_ref().context("--mode fisheye needs --camera")?;
-            let camera = fisheye_camera::io::load_camera(cam_path)?;
+            let camera = camera.as_ref().context("--mode fisheye needs --camera")?;
             Some(fisheye_luts(
-                &camera,
+                camera,
                 job.framing,
                 job.bank.as_deref(),
                 job.luts.as_deref(),
@@ -195,11 +204,14 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         (None, SquareFraming::Crop) => None,
         (user, framing) => {
             let full = match user {
-                Some(path) => Some(
-                    datasets::image_file::open(path)
-                        .with_context(|| format!("reading the keypoint mask {}", path.display()))?
-                        .to_luma8(),
-                ),
+                Some(source) => {
+                    let cam = camera.as_ref().map(|c| c as &dyn fisheye_camera::Camera);
+                    let loaded = source.load(None, job.images.first().map(PathBuf::as_path), kind, cam)?;
+                    if let Some(note) = loaded.note() {
+                        progress.note(&note);
+                    }
+                    Some(loaded)
+                }
                 None => None,
             };
             // the first image's size: the frame of padded images, and checked against a mask up front
@@ -208,19 +220,20 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
                 None => None,
             };
             let frame = match (&full, first) {
-                (Some(m), _) => [m.width(), m.height()],
+                (Some(m), _) => [m.image.width(), m.image.height()],
                 (None, Some((_, (w, h)))) => [w, h],
                 (None, None) => [job.size, job.size],
             };
-            let what = match user {
-                Some(path) => format!("keypoint mask {}", path.display()),
+            let what = match &full {
+                Some(m) => format!("keypoint mask {}", m.name),
                 None => "padded frames: the first image".to_string(),
             };
             if let Some((path, (w, h))) = first {
                 check_frame_size(&what, frame, path, [w, h])?;
             }
-            let small = datasets::robotcar::square_mask(full.as_ref(), frame, framing, job.size)?
-                .expect("a mask or padding");
+            let small =
+                datasets::robotcar::square_mask(full.as_ref().map(|m| &m.image), frame, framing, job.size)?
+                    .expect("a mask or padding");
             Some((what, frame, KeypointMask::new(small)))
         }
     };
@@ -394,7 +407,7 @@ mod tests {
             kind: ImageKind::Plain,
             camera: None,
             out: dir.path().join(out),
-            mask,
+            mask: mask.map(MaskSource::File),
             mode: WarpMode::Homographic,
             size: 64,
             bank: None,
@@ -439,6 +452,20 @@ mod tests {
             serde_json::from_slice(&std::fs::read(dir.path().join("pad").join(ADAPTATION_RECORD)).unwrap())
                 .unwrap();
         assert_eq!(record["framing"], "pad");
+        // --mask auto on a frame without a dark border (lit corners): the full frame, so the labels
+        // of no mask, and the record says "auto"
+        adapt_images(&AdaptJob { mask: Some(MaskSource::Auto), ..job(None, "auto") }, &benchmarks::Quiet)
+            .unwrap();
+        assert_eq!(labels("auto").points, plain.points);
+        let record: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("auto").join(ADAPTATION_RECORD)).unwrap())
+                .unwrap();
+        assert_eq!(record["mask"], "auto");
+        let record: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(dir.path().join("masked").join(ADAPTATION_RECORD)).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(record["mask"], mask.to_str().unwrap(), "a file is recorded by its path, as before");
         let small = dir.path().join("small.png");
         image::GrayImage::new(40, 40).save(&small).unwrap();
         let e = format!("{:#}", adapt_images(&job(Some(small), "bad"), &benchmarks::Quiet).unwrap_err());

@@ -116,7 +116,8 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
             format!("fisheye-superpoint-demo={}", fw.display()),
             format!("superpoint-demo={}", hw.display()),
         ])
-        .chain(shipped.iter().map(|(name, w)| format!("{name}={}", w.display())))
+        // the shipped networks by their method names: the same resolver as `--methods`
+        .chain(shipped.iter().map(|(name, _)| name.to_string()))
         .collect();
     let exec = Execution { jobs: None, progress };
 
@@ -194,6 +195,6 @@ fn add_comparisons(report: &mut BenchReport, shipped: &[(&str, PathBuf)]) -> Res
 
 fn publish(report: &BenchReport, dir: &Path, progress: &dyn Progress) -> Result<()> {
     report.write(dir)?;
-    progress.note(&format!("report written to {}", dir.display()));
+    progress.note(&format!("report written to {}", benchmarks::shown_path(dir)));
     Ok(())
 }

@@ -8,6 +8,8 @@
 
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
+use datasets::mask_source::MaskSource;
+use datasets::robotcar::ImageKind;
 use image::{DynamicImage, GrayImage, Rgb, RgbImage};
 use keypoints::draw::ring;
 use keypoints::npz::{NpyArray, NpyData};
@@ -45,8 +47,8 @@ pub struct DetectorOptions {
     pub crop: bool,
     /// Keypoint mask: an image of the input frames' size whose 0 pixels (ego-vehicle, vignette, the
     /// black frame around the image circle) never yield keypoints; the top-k are chosen among the
-    /// allowed points.
-    pub mask: Option<PathBuf>,
+    /// allowed points. `MaskSource::Auto`: the image circle of the first image.
+    pub mask: Option<MaskSource>,
     /// Images per network forward pass when several are given (consecutive images of one size
     /// share a pass; 1 turns batching off).
     pub batch: usize,
@@ -101,7 +103,7 @@ fn decode_one(
     input: &Input,
     dense: DenseResult,
     o: &DetectorOptions,
-    mask: Option<&(PathBuf, KeypointMask)>,
+    mask: Option<&(String, KeypointMask)>,
 ) -> Result<(Detections, DenseResult)> {
     let mut det = d.decode(&dense, o.nms, if mask.is_some() { usize::MAX } else { o.k })?;
     let sx = input.grey.width() as f32 / input.net_input.width() as f32;
@@ -109,12 +111,11 @@ fn decode_one(
     for p in &mut det.points {
         *p = [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5];
     }
-    if let Some((path, m)) = mask {
+    if let Some((name, m)) = mask {
         let size = [input.grey.width(), input.grey.height()];
         ensure!(
             m.size() == size,
-            "keypoint mask {} is {}×{}, the image is {}×{}",
-            path.display(),
+            "keypoint mask {name} is {}×{}, the image is {}×{}",
             m.size()[0],
             m.size()[1],
             size[0],
@@ -125,12 +126,19 @@ fn decode_one(
     Ok((det, dense))
 }
 
-/// `mask`, read once.
-fn load_mask(o: &DetectorOptions) -> Result<Option<(PathBuf, KeypointMask)>> {
-    let Some(path) = &o.mask else { return Ok(None) };
-    let img = datasets::image_file::open(path)
-        .with_context(|| format!("reading the keypoint mask {}", path.display()))?;
-    Ok(Some((path.clone(), KeypointMask::new(img.to_luma8()))))
+/// `mask`, read once (an automatic one from `first`, the first image, saying so through `progress`),
+/// with its name for messages.
+fn load_mask(
+    o: &DetectorOptions,
+    first: Option<&Path>,
+    progress: &dyn Progress,
+) -> Result<Option<(String, KeypointMask)>> {
+    let Some(source) = &o.mask else { return Ok(None) };
+    let mask = source.load(None, first, ImageKind::Plain, None)?;
+    if let Some(note) = mask.note() {
+        progress.note(&note);
+    }
+    Ok(Some((mask.name, KeypointMask::new(mask.image))))
 }
 
 /// One image of a run: where it came from, its pixels, and what the network found.
@@ -188,11 +196,11 @@ pub(crate) fn detect_all(
     label: &str,
     mut each: impl FnMut(Detected) -> Result<()>,
 ) -> Result<()> {
+    let mask = load_mask(o, paths.first().map(PathBuf::as_path), progress)?;
     let shown = paths.len() >= 2;
     if shown {
         progress.start(label, paths.len() as u64);
     }
-    let mask = load_mask(o)?;
     for chunk in paths.chunks(o.batch.max(1)) {
         let inputs: Vec<(PathBuf, Input)> =
             chunk.iter().map(|p| Ok((p.clone(), load_image(p, o.size)?))).collect::<Result<_>>()?;

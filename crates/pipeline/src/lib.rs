@@ -10,7 +10,7 @@
 //!   matches, RANSAC verification, one JSON, npz and figure per pair, `sequence.csv`.
 //! - [`demo`]: the demo sequence — both training modes on the sample data, then both benchmarks
 //!   with the shipped models beside them.
-//! - [`shipped`]: where the networks the project ships are (`data/`).
+//! - [`shipped`]: where the networks the project ships are (`data/`; re-exported from `benchmarks`).
 //!
 //! This is the one crate that knows both `adaptation` and `training`; neither of them knows the
 //! other.
@@ -45,5 +45,7 @@ pub mod adapt;
 pub mod demo;
 pub mod detect;
 pub mod matching;
-pub mod shipped;
+/// Where the networks the project ships are: `benchmarks::shipped`, the one resolver that
+/// `detect`, `match` and both benchmarks' `--methods` share.
+pub use benchmarks::shipped;
 pub mod train;

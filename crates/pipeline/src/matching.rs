@@ -1,15 +1,22 @@
 //! Matching on image files (`fsp match`): two images, or a sequence of frames whose consecutive
 //! frames are matched, each frame detected once ([`crate::detect`]'s batched detection), with
-//! descriptor matching, optional RANSAC verification and one JSON, npz and figure per pair.
+//! descriptor matching, optional RANSAC verification with a verdict, and one JSON, npz and figure
+//! per pair.
 //!
-//! Keypoints are always reported in the pixels of the input image (`docs/conventions.md` §1).
+//! Keypoints are always reported in the pixels of the input image (`docs/conventions.md` §1). With a
+//! camera they also become bearings (`Camera::unproject`), and `Verify::Essential` fits an essential
+//! matrix to them (`metrics::two_view`); every verified pair gets a verdict
+//! (`metrics::verify::VerdictRule`, `docs/conventions.md` §9).
 
 use crate::detect::{detect_all, ensure_distinct_stems, expand_images, stem, with_ext, write_png};
 use crate::detect::{Detected, DetectorOptions};
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
+use fisheye_camera::{Camera, FisheyeCamera};
 use image::Rgb;
 use keypoints::npz::{NpyArray, NpyData};
+use metrics::two_view::Degeneracy;
+use metrics::verify::{FittedModel, Verdict, VerdictRule, Verification, Verify};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use superpoint_net::{Precision, SuperPointDetector};
@@ -35,12 +42,26 @@ pub struct MatchJob {
     /// Lowe's ratio test: keep a match only when its descriptor distance is below R times the
     /// distance to the second-nearest point of B (e.g. 0.8). `None`: no ratio test.
     pub ratio: Option<f32>,
-    /// Geometric verification by RANSAC: none, homography (planar scenes, pure rotation) or
-    /// fundamental (general scenes; on fisheye pixels only approximate — allow a larger `ransac_px`).
-    pub verify: metrics::verify::Verify,
+    /// Geometric verification by RANSAC: none, homography (planar scenes, pure rotation),
+    /// fundamental (general scenes; on fisheye pixels only approximate — allow a larger `ransac_px`)
+    /// or essential (on the bearings of `camera`: exact for any lens).
+    pub verify: Verify,
     /// RANSAC inlier threshold in pixels (reprojection error for a homography, Sampson distance for
     /// a fundamental matrix).
     pub ransac_px: f64,
+    /// RANSAC inlier threshold in degrees for the essential matrix: the angle between a bearing
+    /// and the epipolar plane of its match (the larger of the two views').
+    pub ransac_deg: f64,
+    /// The camera of image A (any camera file `fisheye_camera::load_camera` reads), of the input
+    /// images' size: keypoints also become bearings (written to OUT.npz), and `Verify::Essential`
+    /// uses them. Required by `Verify::Essential`.
+    pub camera: Option<PathBuf>,
+    /// The camera of image B when it differs from A's (two images only).
+    pub camera_b: Option<PathBuf>,
+    /// When a verified pair supports its geometry (inliers, ratio, NFA).
+    pub verdict: VerdictRule,
+    /// Fail when a verified pair is unsupported — after writing every output, naming the pairs.
+    pub require_supported: bool,
     /// Draw at most this many match lines in OUT.png (evenly spread over the matches; all are
     /// written to OUT.json and OUT.npz).
     pub max_lines: usize,
@@ -50,7 +71,7 @@ pub struct MatchJob {
 type MatchRow = (usize, usize, f32, bool, [f32; 2], [f32; 2]);
 
 #[derive(Serialize)]
-struct MatchJson {
+struct MatchJson<'a> {
     images: [String; 2],
     weights: String,
     precision: Precision,
@@ -59,9 +80,66 @@ struct MatchJson {
     mutual: bool,
     ratio: Option<f32>,
     verify: &'static str,
-    ransac_px: f64,
+    ransac_px: Option<f64>,
+    ransac_deg: Option<f64>,
+    cameras: Option<[String; 2]>,
     inliers: usize,
+    model: Option<ModelJson>,
+    verdict: Option<&'a Verdict>,
     matches: Vec<MatchRow>,
+}
+
+/// The fitted model in `match`'s JSON.
+#[derive(Serialize)]
+struct ModelJson {
+    /// homography, fundamental or essential
+    kind: &'static str,
+    /// H (pixels A → B), F (`x_bᵀ F x_a = 0`, pixels) or E (`b_bᵀ E b_a = 0`, bearings), row-major.
+    matrix: [[f64; 3]; 3],
+    threshold: f64,
+    threshold_unit: &'static str,
+    /// Essential: `X_b = R·X_a + t`.
+    rotation: Option<[[f64; 3]; 3]>,
+    /// Essential: unit direction; null for a pure rotation.
+    translation: Option<[f64; 3]>,
+    /// Essential: none, pure_rotation or planar.
+    degeneracy: Option<Degeneracy>,
+    /// Essential: share of the inliers triangulated in front of both cameras.
+    in_front: Option<f64>,
+    /// Essential: shares of the inliers a rotation and a homography explain.
+    rotation_share: Option<f64>,
+    homography_share: Option<f64>,
+}
+
+impl ModelJson {
+    fn new(v: &Verification) -> Option<ModelJson> {
+        let m = v.model.as_ref()?;
+        let kind = v.verify.as_str();
+        let base = ModelJson {
+            kind,
+            matrix: m.matrix(),
+            threshold: v.threshold,
+            threshold_unit: v.verify.unit().unwrap_or(""),
+            rotation: None,
+            translation: None,
+            degeneracy: None,
+            in_front: None,
+            rotation_share: None,
+            homography_share: None,
+        };
+        Some(match m {
+            FittedModel::Essential(p) => ModelJson {
+                rotation: Some(metrics::verify::rows(&p.rotation)),
+                translation: p.translation.map(|t| [t[0], t[1], t[2]]),
+                degeneracy: Some(p.degeneracy),
+                in_front: p.in_front,
+                rotation_share: Some(p.rotation_share),
+                homography_share: Some(p.homography_share),
+                ..base
+            },
+            _ => base,
+        })
+    }
 }
 
 /// What one matched pair amounted to.
@@ -71,6 +149,10 @@ pub struct PairSummary {
     pub keypoints: [usize; 2],
     pub matches: usize,
     pub inliers: usize,
+    /// The verdict (`None` without verification): supported or not.
+    pub supported: Option<bool>,
+    /// The verdict's reason.
+    pub verdict: Option<String>,
     /// The pair's output prefix (PREFIX.{json,npz,png}).
     pub output: PathBuf,
 }
@@ -92,7 +174,10 @@ pub struct MatchSummary {
 /// Match `job.images` — two images, or consecutive frames of a sequence — and write each pair's
 /// outputs (and a sequence's `sequence.csv`). Every destination is checked before the first image
 /// is read; `progress` gets one phase `match` over the frames.
+///
+/// With `job.require_supported`, a run with an unsupported pair fails after writing everything.
 pub fn match_images(job: &MatchJob, progress: &dyn Progress) -> Result<MatchSummary> {
+    check_verification(job)?;
     let paths = expand_images(&job.images)?;
     ensure!(
         paths.len() >= 2,
@@ -100,6 +185,24 @@ pub fn match_images(job: &MatchJob, progress: &dyn Progress) -> Result<MatchSumm
         paths.len()
     );
     let sequence = paths.len() > 2 || job.images.iter().any(|p| p.is_dir());
+    ensure!(
+        !(sequence && job.camera_b.is_some()),
+        "a sequence of frames has one camera: give --camera only (--camera-b is for two images)"
+    );
+    let load = |p: &Path| fisheye_camera::load_camera(p).with_context(|| format!("camera {}", p.display()));
+    let cameras = match (&job.camera, &job.camera_b) {
+        (Some(a), b) => {
+            let ca = load(a)?;
+            let cb = match b {
+                Some(b) => load(b)?,
+                None => ca.clone(),
+            };
+            let names = [a.display().to_string(), b.as_ref().unwrap_or(a).display().to_string()];
+            Some(Cameras { models: [ca, cb], names })
+        }
+        (None, Some(_)) => bail!("--camera-b needs --camera (the camera of image A)"),
+        (None, None) => None,
+    };
     let d = job.detector.build_detector()?;
     let weights = job.detector.weights()?;
     ensure!(
@@ -127,28 +230,140 @@ pub fn match_images(job: &MatchJob, progress: &dyn Progress) -> Result<MatchSumm
     let (mut prev, mut rows): (Option<Detected>, Vec<PairSummary>) = (None, Vec::new());
     detect_all(&d, &paths, &job.detector, progress, "match", |cur| {
         if let Some(p) = prev.take() {
-            rows.push(match_pair(&d, job, &weights, &p, &cur, &prefixes[rows.len()])?);
+            rows.push(match_pair(&d, job, &weights, cameras.as_ref(), &p, &cur, &prefixes[rows.len()])?);
         }
         prev = Some(cur);
         Ok(())
     })?;
     if sequence {
-        let mut csv = String::from("image_a,image_b,keypoints_a,keypoints_b,matches,inliers,output\n");
+        let mut csv =
+            String::from("image_a,image_b,keypoints_a,keypoints_b,matches,inliers,output,supported\n");
         for r in &rows {
             csv.push_str(&format!(
-                "{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{}\n",
                 r.images[0].display(),
                 r.images[1].display(),
                 r.keypoints[0],
                 r.keypoints[1],
                 r.matches,
                 r.inliers,
-                r.output.display()
+                r.output.display(),
+                r.supported.map_or(String::new(), |s| s.to_string())
             ));
         }
         atomic_file::write_bytes(&csv_path, csv.as_bytes())?;
     }
+    if job.require_supported {
+        let bad: Vec<String> = rows
+            .iter()
+            .filter(|r| r.supported == Some(false))
+            .map(|r| {
+                format!(
+                    "{} – {}: {}",
+                    r.images[0].display(),
+                    r.images[1].display(),
+                    r.verdict.as_deref().unwrap_or("unsupported")
+                )
+            })
+            .collect();
+        ensure!(
+            bad.is_empty(),
+            "{} of {} pairs do not support their geometry (--verify {}: at least {} inliers, ratio ≥ {}, \
+             NFA ≤ {}); every output is written:\n  {}",
+            bad.len(),
+            rows.len(),
+            job.verify.as_str(),
+            job.verdict.min_inliers,
+            job.verdict.min_ratio,
+            job.verdict.max_nfa,
+            bad.join("\n  ")
+        );
+    }
     Ok(MatchSummary { frames: paths.len(), sequence, pairs: rows, precision: d.precision() })
+}
+
+/// The cameras of A and B, and their files' names.
+struct Cameras {
+    models: [FisheyeCamera; 2],
+    names: [String; 2],
+}
+
+/// The verification settings are consistent: thresholds in range, a camera for the essential
+/// matrix, a verification to judge when support is required.
+fn check_verification(job: &MatchJob) -> Result<()> {
+    ensure!(
+        job.ransac_px.is_finite() && job.ransac_px > 0.0,
+        "the RANSAC threshold {} px must be a positive number",
+        job.ransac_px
+    );
+    ensure!(
+        job.ransac_deg.is_finite() && job.ransac_deg > 0.0 && job.ransac_deg < 90.0,
+        "the RANSAC threshold {}° must be in (0°, 90°)",
+        job.ransac_deg
+    );
+    ensure!(
+        job.verify != Verify::Essential || job.camera.is_some(),
+        "--verify essential works on bearings: give the camera (--camera CAM, and --camera-b for a second one)"
+    );
+    ensure!(
+        !job.require_supported || job.verify != Verify::None,
+        "a required verdict (--min-inliers) needs a geometric check (--verify homography|fundamental|essential)"
+    );
+    let r = &job.verdict;
+    ensure!(
+        r.min_ratio.is_finite()
+            && (0.0..=1.0).contains(&r.min_ratio)
+            && r.max_nfa.is_finite()
+            && r.max_nfa > 0.0,
+        "verdict rule {r:?}: the ratio must be in [0, 1] and the NFA bound positive"
+    );
+    Ok(())
+}
+
+/// Grey levels a keypoint's 9×9 window must span for its matches to count as evidence in the
+/// verdict (`docs/conventions.md` §9): flat regions — a black frame, the black surround of a
+/// fisheye's image circle — carry none, whatever the network finds there.
+pub const MIN_TEXTURE_RANGE: u8 = 4;
+
+/// For each point: whether the grey levels of the 9×9 window around its pixel (clipped to the
+/// image) span at least [`MIN_TEXTURE_RANGE`].
+fn on_texture(img: &image::GrayImage, points: &[[f32; 2]]) -> Vec<bool> {
+    let (w, h) = img.dimensions();
+    points
+        .iter()
+        .map(|p| {
+            let (cx, cy) = ((p[0] + 0.5).floor() as i64, (p[1] + 0.5).floor() as i64);
+            let (mut lo, mut hi) = (u8::MAX, u8::MIN);
+            for y in (cy - 4).max(0)..=(cy + 4).min(h as i64 - 1) {
+                for x in (cx - 4).max(0)..=(cx + 4).min(w as i64 - 1) {
+                    let v = img.get_pixel(x as u32, y as u32)[0];
+                    (lo, hi) = (lo.min(v), hi.max(v));
+                }
+            }
+            hi >= lo && hi - lo >= MIN_TEXTURE_RANGE
+        })
+        .collect()
+}
+
+/// Bearings of `points` (`None` outside the camera's valid field), after checking that the camera
+/// is of the image's size.
+fn bearings(
+    camera: &FisheyeCamera,
+    name: &str,
+    points: &[[f32; 2]],
+    image: &Path,
+    size: [u32; 2],
+) -> Result<Vec<Option<[f64; 3]>>> {
+    ensure!(
+        camera.size() == size,
+        "camera {name} is for {}×{} images, {} is {}×{}",
+        camera.size()[0],
+        camera.size()[1],
+        image.display(),
+        size[0],
+        size[1]
+    );
+    Ok(points.iter().map(|p| camera.unproject([p[0] as f64, p[1] as f64])).collect())
 }
 
 /// Match `a` to `b` under `job`'s rule and verification and write PREFIX.{json,npz,png}; every
@@ -157,6 +372,7 @@ fn match_pair(
     d: &SuperPointDetector,
     job: &MatchJob,
     weights: &Path,
+    cameras: Option<&Cameras>,
     a: &Detected,
     b: &Detected,
     prefix: &Path,
@@ -165,8 +381,34 @@ fn match_pair(
     let (Some(qa), Some(qb)) = (&da.descriptors, &db.descriptors) else { bail!("no descriptors") };
     let rule = metrics::matching::MatchRule { mutual: job.mutual, ratio: job.ratio };
     let matches = metrics::matching::match_descriptors(qa, qb, &rule)?;
-    let inliers = metrics::verify::inlier_mask(&da.points, &db.points, &matches, job.verify, job.ransac_px);
-    let n_in = inliers.iter().filter(|&&x| x).count();
+    let size = |i: &image::GrayImage| -> [u32; 2] { i.dimensions().into() };
+    let rays = match cameras {
+        Some(c) => Some([
+            bearings(&c.models[0], &c.names[0], &da.points, &a.path, size(&ia.grey))?,
+            bearings(&c.models[1], &c.names[1], &db.points, &b.path, size(&ib.grey))?,
+        ]),
+        None => None,
+    };
+    // a match is evidence only when both keypoints lie on image texture
+    let (ta, tb) = (on_texture(&ia.grey, &da.points), on_texture(&ib.grey, &db.points));
+    let evidence: Vec<bool> = matches.iter().map(|m| ta[m.a] && tb[m.b]).collect();
+    let verification = match (&rays, job.verify) {
+        (Some([ra, rb]), Verify::Essential) => {
+            metrics::verify::verify_bearings(ra, rb, &matches, job.ransac_deg, &job.verdict, Some(&evidence))
+        }
+        _ => metrics::verify::verify_pixels(
+            &da.points,
+            &db.points,
+            &matches,
+            job.verify,
+            job.ransac_px,
+            &job.verdict,
+            Some(&evidence),
+        ),
+    };
+    let inliers = &verification.inliers;
+    let n_in = verification.inlier_count();
+    let verdict = verification.verdict.as_ref();
     // everything is computed before the first file is written
     let name = stem(weights);
     let json = MatchJson {
@@ -178,11 +420,15 @@ fn match_pair(
         mutual: job.mutual,
         ratio: job.ratio,
         verify: job.verify.as_str(),
-        ransac_px: job.ransac_px,
+        ransac_px: matches!(job.verify, Verify::Homography | Verify::Fundamental).then_some(job.ransac_px),
+        ransac_deg: (job.verify == Verify::Essential).then_some(job.ransac_deg),
+        cameras: cameras.map(|c| c.names.clone()),
         inliers: n_in,
+        model: ModelJson::new(&verification),
+        verdict,
         matches: matches
             .iter()
-            .zip(&inliers)
+            .zip(inliers)
             .map(|(m, &ok)| (m.a, m.b, m.distance, ok, da.points[m.a], db.points[m.b]))
             .collect(),
     };
@@ -207,10 +453,35 @@ fn match_pair(
             NpyArray::new(vec![matches.len()], NpyData::U8(inliers.iter().map(|&x| x as u8).collect()))?,
         ),
     ];
+    let mut arrays = arrays;
+    let mat =
+        |m: [[f64; 3]; 3]| NpyArray::new(vec![3, 3], NpyData::F64(m.iter().flatten().copied().collect()));
+    if job.verify != Verify::None {
+        arrays.push(("threshold", NpyArray::new(vec![], NpyData::F64(vec![verification.threshold]))?));
+        arrays.push((
+            "supported",
+            NpyArray::new(vec![], NpyData::U8(vec![verdict.is_some_and(|v| v.supported) as u8]))?,
+        ));
+    }
+    if let Some(m) = &verification.model {
+        arrays.push(("model", mat(m.matrix())?));
+        if let FittedModel::Essential(p) = m {
+            arrays.push(("rotation", mat(metrics::verify::rows(&p.rotation))?));
+            if let Some(t) = p.translation {
+                arrays.push(("translation", NpyArray::new(vec![3], NpyData::F64(vec![t[0], t[1], t[2]]))?));
+            }
+        }
+    }
+    if let Some([ra, rb]) = &rays {
+        for (name, r) in [("bearings_a", ra), ("bearings_b", rb)] {
+            let flat = r.iter().flat_map(|v| v.unwrap_or([f64::NAN; 3])).collect();
+            arrays.push((name, NpyArray::new(vec![r.len(), 3], NpyData::F64(flat))?));
+        }
+    }
     let step = matches.len().div_ceil(job.max_lines.max(1)).max(1);
     let drawn: Vec<([f32; 2], [f32; 2], bool)> = matches
         .iter()
-        .zip(&inliers)
+        .zip(inliers)
         .step_by(step)
         .take(job.max_lines)
         .map(|(m, &ok)| (da.points[m.a], db.points[m.b], ok))
@@ -219,7 +490,8 @@ fn match_pair(
     let ratio_text = job.ratio.map(|r| format!(", ratio < {r}")).unwrap_or_default();
     let mutual_text = if job.mutual { "mutual" } else { "one-way" };
     let verify_text = match job.verify {
-        metrics::verify::Verify::None => "no geometric check".to_string(),
+        Verify::None => "no geometric check".to_string(),
+        Verify::Essential => format!("essential RANSAC {}°", job.ransac_deg),
         v => format!("{} RANSAC {} px", v.as_str(), job.ransac_px),
     };
     let share = if matches.is_empty() { 0.0 } else { 100.0 * n_in as f64 / matches.len() as f64 };
@@ -244,6 +516,11 @@ fn match_pair(
             keypoints::draw::RED,
         ),
     ];
+    let mut caption = caption;
+    if let Some(v) = verdict {
+        caption
+            .push((v.reason.clone(), if v.supported { keypoints::draw::GREEN } else { Rgb([240, 170, 40]) }));
+    }
     let figure = figures::with_caption(&figure, &caption)?;
     let (json_path, npz_path, png_path) =
         (with_ext(prefix, "json"), with_ext(prefix, "npz"), with_ext(prefix, "png"));
@@ -256,6 +533,8 @@ fn match_pair(
         keypoints: [da.len(), db.len()],
         matches: matches.len(),
         inliers: n_in,
+        supported: verdict.map(|v| v.supported),
+        verdict: verdict.map(|v| v.reason.clone()),
         output: prefix.to_path_buf(),
     })
 }
@@ -345,7 +624,10 @@ mod tests {
             .save(&mask_path)
             .unwrap();
         let masked = |mask: &Path, out: &str| DetectJob {
-            detector: DetectorOptions { mask: Some(mask.to_path_buf()), ..options(weights.clone(), None) },
+            detector: DetectorOptions {
+                mask: Some(datasets::mask_source::MaskSource::File(mask.to_path_buf())),
+                ..options(weights.clone(), None)
+            },
             images: vec![img_path.clone()],
             out: dir.path().join(out),
             dense: false,
@@ -370,6 +652,11 @@ mod tests {
             ratio: None,
             verify,
             ransac_px: 3.0,
+            ransac_deg: 0.5,
+            camera: None,
+            camera_b: None,
+            verdict: Default::default(),
+            require_supported: false,
             max_lines: 300,
         };
         // an image matched with itself: every keypoint with itself, all inliers of the identity
@@ -474,5 +761,134 @@ mod tests {
         );
         assert!(e.contains("share the name"), "{e}");
         assert!(!clash.exists());
+    }
+
+    /// A texture of random grey rectangles and discs on a ramp, `size × size`.
+    fn texture(seed: u64, size: u32) -> GrayImage {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut img = GrayImage::from_fn(size, size, |x, y| image::Luma([((x + 2 * y) % 200) as u8 + 20]));
+        let s = size as i64;
+        for _ in 0..220 {
+            let (cx, cy, r) = (rng.random_range(0..s), rng.random_range(0..s), rng.random_range(3..18i64));
+            let v: u8 = rng.random();
+            let disc = rng.random_bool(0.4);
+            for y in (cy - r).max(0)..(cy + r).min(s) {
+                for x in (cx - r).max(0)..(cx + r).min(s) {
+                    if !disc || (x - cx).pow(2) + (y - cy).pow(2) <= r * r {
+                        img.put_pixel(x as u32, y as u32, image::Luma([v]));
+                    }
+                }
+            }
+        }
+        img
+    }
+
+    /// The brief's verdicts through the library: an image and its fisheye warp (a real two-view
+    /// geometry: the scene on A's unit sphere, B = (R, t)) support an essential matrix close to the
+    /// warp's; two unrelated images and two black frames do not, and a required verdict fails
+    /// after the outputs are written.
+    #[test]
+    fn verdicts_of_a_related_pair_an_unrelated_pair_and_black_frames() {
+        use metrics::verify::Verify;
+        use warp_lut::{FisheyeWarp, PixelMapBuf, WarpParams};
+        let dir = tempfile::tempdir().unwrap();
+        let weights = PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/fisheye-superpoint/fisheye-superpoint.safetensors"
+        ));
+        let side = 256;
+        let camera =
+            fisheye_camera::FisheyeCamera::new(&[80.0, -2.0], [127.5, 127.5], 1.0, [side, side]).unwrap();
+        let cam_path = dir.path().join("cam.json");
+        fisheye_camera::io::write_camera_json(&cam_path, &camera, &serde_json::Map::new()).unwrap();
+        let params = WarpParams { rotation_deg: [4.0, -7.0, 3.0], translation: [0.12, 0.02, 0.05] };
+        let warp = FisheyeWarp::new(camera.clone(), params).unwrap();
+        let a = texture(1, side);
+        let b = warp_lut::remap_u8(&a, PixelMapBuf::warp_map(&warp).view());
+        let path = |name: &str| dir.path().join(name);
+        a.save(path("a.png")).unwrap();
+        b.save(path("b.png")).unwrap();
+        texture(2, side).save(path("other.png")).unwrap();
+        GrayImage::new(side, side).save(path("black1.png")).unwrap();
+        GrayImage::new(side, side).save(path("black2.png")).unwrap();
+        let job = |x: &str, y: &str, verify: Verify, out: &str| MatchJob {
+            detector: DetectorOptions { k: 500, threshold: 0.001, ..options(weights.clone(), None) },
+            images: vec![path(x), path(y)],
+            out: path(out),
+            mutual: true,
+            ratio: None,
+            verify,
+            ransac_px: 3.0,
+            ransac_deg: 0.5,
+            camera: Some(cam_path.clone()),
+            camera_b: None,
+            verdict: Default::default(),
+            require_supported: false,
+            max_lines: 300,
+        };
+        let read = |out: &str| -> serde_json::Value {
+            serde_json::from_slice(&std::fs::read(path(&format!("{out}.json"))).unwrap()).unwrap()
+        };
+        // related: supported, R close to the warp's
+        let done = match_images(&job("a.png", "b.png", Verify::Essential, "ab"), &Quiet).unwrap();
+        let pair = &done.pairs[0];
+        assert_eq!(pair.supported, Some(true), "{pair:?}");
+        let json = read("ab");
+        assert_eq!(json["verdict"]["supported"], true);
+        assert_eq!(json["model"]["kind"], "essential");
+        assert_eq!(json["model"]["degeneracy"], "none", "{}", json["model"]);
+        let r: Vec<Vec<f64>> = serde_json::from_value(json["model"]["rotation"].clone()).unwrap();
+        let truth = params.rotation_matrix();
+        let c = ((0..3).map(|i| (0..3).map(|j| r[i][j] * truth[i][j]).sum::<f64>()).sum::<f64>() - 1.0) / 2.0;
+        let angle = c.clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(angle < 1.0, "rotation {angle}° from the warp's: {}", json["model"]);
+        let t: Vec<f64> = serde_json::from_value(json["model"]["translation"].clone()).unwrap();
+        let tw = params.translation;
+        let dot = (0..3).map(|i| t[i] * tw[i]).sum::<f64>() / tw.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let t_angle = dot.clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(t_angle < 10.0, "translation {t_angle}° from the warp's: {}", json["model"]);
+        let arrays = keypoints::npz::read_npz(&path("ab.npz")).unwrap();
+        let get = |n: &str| &arrays.iter().find(|(k, _)| k == n).unwrap_or_else(|| panic!("{n}")).1;
+        assert_eq!(get("model").shape, vec![3, 3]);
+        assert_eq!(get("rotation").shape, vec![3, 3]);
+        assert_eq!(get("translation").shape, vec![3]);
+        assert_eq!(get("bearings_a").shape, vec![json["keypoints"][0].as_u64().unwrap() as usize, 3]);
+        assert!(get("threshold").shape.is_empty());
+        // unrelated: unsupported by every model
+        for verify in [Verify::Essential, Verify::Fundamental, Verify::Homography] {
+            let done = match_images(&job("a.png", "other.png", verify, "unrelated"), &Quiet).unwrap();
+            let pair = &done.pairs[0];
+            assert_eq!(pair.supported, Some(false), "{verify:?}: {pair:?}");
+            assert_eq!(read("unrelated")["verdict"]["supported"], false);
+        }
+        // black frames: the network still finds "keypoints" and identical frames match them with
+        // the identity, but on flat regions they are no evidence: unsupported — and a required
+        // verdict fails, after writing the outputs
+        let black = job("black1.png", "black2.png", Verify::Essential, "black");
+        let done = match_images(&black, &Quiet).unwrap();
+        let pair = &done.pairs[0];
+        assert_eq!(pair.supported, Some(false), "{pair:?}");
+        assert!(
+            pair.verdict.as_ref().unwrap().contains("flat image regions") || pair.matches == 0,
+            "{pair:?}"
+        );
+        std::fs::remove_file(path("black.json")).unwrap();
+        let e = format!(
+            "{:#}",
+            match_images(&MatchJob { require_supported: true, ..black.clone() }, &Quiet).unwrap_err()
+        );
+        assert!(e.contains("1 of 1 pairs do not support") && e.contains("black1.png"), "{e}");
+        assert!(path("black.json").is_file() && path("black.npz").is_file() && path("black.png").is_file());
+        // essential without a camera, a camera of another size
+        let e = match_images(&MatchJob { camera: None, ..black.clone() }, &Quiet).unwrap_err().to_string();
+        assert!(e.contains("--camera"), "{e}");
+        let small = fisheye_camera::FisheyeCamera::new(&[40.0], [63.5, 63.5], 1.0, [128, 128]).unwrap();
+        fisheye_camera::io::write_camera_json(&path("small.json"), &small, &serde_json::Map::new()).unwrap();
+        let e = format!(
+            "{:#}",
+            match_images(&MatchJob { camera: Some(path("small.json")), ..black }, &Quiet).unwrap_err()
+        );
+        assert!(e.contains("128×128") && e.contains("256×256"), "{e}");
     }
 }

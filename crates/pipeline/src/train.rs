@@ -13,6 +13,7 @@
 use crate::adapt::{adapt_images, AdaptJob, AdaptTiming, Shard};
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
+use datasets::mask_source::MaskSource;
 use datasets::robotcar::{even_sample, list_keyed_images, load_base_images, ImageKind};
 use datasets::{fisheye_set, samples};
 use fisheye_camera::{FisheyeCamera, SquareFraming};
@@ -81,8 +82,9 @@ pub struct ImageFolder {
     pub every: usize,
     /// Camera file of the full-size images (needed for fisheye mode).
     pub camera: Option<PathBuf>,
-    /// Keypoint mask of the full-size images: no training label where it is 0.
-    pub mask: Option<PathBuf>,
+    /// Keypoint mask of the full-size images: no training label where it is 0. `MaskSource::Auto`:
+    /// the image circle of the first training image (within the camera's valid pixels).
+    pub mask: Option<MaskSource>,
     /// How the frames become the training squares (centre crop, or padding without labels).
     pub framing: SquareFraming,
 }
@@ -380,7 +382,14 @@ impl Run<'_> {
                 let frame = fisheye_camera::Camera::size(cam);
                 let bases = load_base_images(&paths, data.kind, &[sp.size], Some(frame), framing)?;
                 let user_mask = match &self.req.folder.mask {
-                    Some(path) => Some(datasets::image_file::open_mask(path, frame)?),
+                    Some(source) => {
+                        let first = data.train.first().map(PathBuf::as_path);
+                        let loaded = source.load(Some(frame), first, data.kind, Some(cam))?;
+                        if let Some(note) = loaded.note() {
+                            self.progress.note(&note);
+                        }
+                        Some(loaded.image)
+                    }
                     None => None,
                 };
                 let mask = datasets::robotcar::square_mask(user_mask.as_ref(), frame, framing, sp.size)?;

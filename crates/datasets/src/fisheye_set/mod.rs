@@ -92,7 +92,7 @@ pub struct FisheyeSetConfig {
     pub train: SplitConfig,
     pub validation: SplitConfig,
     pub test: SplitConfig,
-    /// A camera file (ours or WoodScape's); `None`: the RobotCar-layout sample camera
+    /// A camera file (any supported calibration format); `None`: the RobotCar-layout sample camera
     /// ([`robotcar_set::sample_camera`]) with its dark surround beyond 98°.
     pub camera: Option<PathBuf>,
     pub photos: PhotoConfig,

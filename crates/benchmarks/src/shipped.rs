@@ -1,6 +1,8 @@
 //! The networks this project trained and ships in `data/`: where each one is and the name reports
 //! give it. `FSP_DATA_DIR` points at another copy of the `data/` folder (an installed binary);
-//! otherwise the folder of the source tree the binary was built from is used.
+//! otherwise the folder of the source tree the binary was built from is used. The one resolver of
+//! the shipped weights: `detect`'s and `match`'s default, and the method names `fisheye-superpoint`,
+//! `superpoint` and `magicpoint` of both benchmarks' `--methods`.
 
 use anyhow::{ensure, Result};
 use std::path::PathBuf;
@@ -32,12 +34,26 @@ impl ShippedModel {
         }
     }
 
-    /// The method name reports give it (`--methods NAME=WEIGHTS`).
+    /// The method name reports give it, and that `--methods` takes for it.
     pub fn method_name(self) -> &'static str {
         match self {
             ShippedModel::MagicPoint => "magicpoint",
             ShippedModel::FisheyeSuperPoint => "fisheye-superpoint",
             ShippedModel::SuperPointHomographic => "superpoint",
+        }
+    }
+
+    /// The shipped network a method name means (`fisheye-superpoint`, `superpoint`, `magicpoint`).
+    pub fn from_method_name(name: &str) -> Option<ShippedModel> {
+        Self::ALL.into_iter().find(|m| m.method_name() == name)
+    }
+
+    /// What it is, in a few words, for reports.
+    pub fn title(self) -> &'static str {
+        match self {
+            ShippedModel::MagicPoint => "the shipped MagicPoint (synthetic shapes, detector only)",
+            ShippedModel::FisheyeSuperPoint => "the shipped FisheyeSuperPoint (fisheye adaptation)",
+            ShippedModel::SuperPointHomographic => "the shipped SuperPoint (homographic adaptation)",
         }
     }
 
@@ -49,9 +65,11 @@ impl ShippedModel {
         }
     }
 
-    /// Where its weights are expected (they may be missing).
+    /// Where its weights are expected (they may be missing), canonical when they exist.
     pub fn path(self) -> PathBuf {
-        Self::data_dir().join(self.folder()).join(format!("{}.safetensors", self.folder()))
+        crate::report::canonical_path(
+            &Self::data_dir().join(self.folder()).join(format!("{}.safetensors", self.folder())),
+        )
     }
 
     /// Its weights, or one error naming the expected file and how to get one.
@@ -62,7 +80,7 @@ impl ShippedModel {
             "the shipped {} weights are not at {} (set {DATA_DIR_ENV} to the project's data folder, \
              pass --weights, or train them: cargo xtask train --preset cpu)",
             self.method_name(),
-            p.display()
+            crate::report::shown_path(&p)
         );
         Ok(p)
     }
@@ -82,8 +100,11 @@ mod tests {
     fn the_committed_magicpoint_is_found_and_missing_models_name_their_file() {
         let mp = ShippedModel::MagicPoint.require().unwrap();
         assert!(mp.ends_with("data/magicpoint/magicpoint.safetensors"), "{}", mp.display());
+        assert!(!mp.components().any(|c| c == std::path::Component::ParentDir), "{}", mp.display());
         for m in ShippedModel::ALL {
-            assert!(m.path().starts_with(ShippedModel::data_dir()));
+            assert_eq!(ShippedModel::from_method_name(m.method_name()), Some(m));
+            let data = crate::report::canonical_path(&ShippedModel::data_dir());
+            assert!(m.path().starts_with(data));
             assert_eq!(m.available().is_some(), m.require().is_ok());
             if let Err(e) = m.require() {
                 let e = e.to_string();
