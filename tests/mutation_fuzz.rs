@@ -92,6 +92,55 @@ fn every_loader_survives_truncations_and_byte_flips() {
     .unwrap();
     total += fuzz("WoodScape JSON", &ws, |p| fisheye_camera::io::load_camera(p).map(drop), 60, 120).0;
 
+    // every other calibration format, each written by the project's own writer from a camera of
+    // the models that format holds
+    use fisheye_camera::io::{write_camera_as, CameraFormat};
+    use fisheye_camera::{CameraModel, FisheyeCamera};
+    let kb = FisheyeCamera::from_model(
+        CameraModel::KannalaBrandt {
+            focal: [30.2, 32.1],
+            principal_point: [31.6, 33.1],
+            skew: 0.0,
+            k: [-0.0437, 0.0217, -0.0264, 0.0084],
+        },
+        [64, 48],
+    )
+    .unwrap();
+    let ds = FisheyeCamera::from_model(
+        CameraModel::DoubleSphere {
+            focal: [12.3, 12.2],
+            principal_point: [31.9, 23.6],
+            xi: -0.022,
+            alpha: 0.56,
+        },
+        [64, 48],
+    )
+    .unwrap();
+    let ocam = FisheyeCamera::from_model(
+        CameraModel::ocam_from_file(
+            vec![-47.1, 0.0, 7.4e-3, -3.8e-5, 5.8e-7],
+            vec![77.2, 50.5, 0.7, 4.5, 5.5],
+            [31.4, 31.8],
+            [1.0003, -0.0003, -0.0009],
+        ),
+        [64, 64],
+    )
+    .unwrap();
+    for (format, cam, file) in [
+        (CameraFormat::OpenCv, &kb, "opencv.yaml"),
+        (CameraFormat::OpenCv, &kb, "opencv.json"),
+        (CameraFormat::Kalibr, &ds, "camchain.yaml"),
+        (CameraFormat::Basalt, &ds, "basalt.json"),
+        (CameraFormat::Camodocal, &kb, "camodocal.yaml"),
+        (CameraFormat::OCamCalib, &ocam, "calib_results.txt"),
+        (CameraFormat::Project, &ocam, "ocam.json"),
+    ] {
+        let path = dir.join(file);
+        write_camera_as(&path, cam, format).unwrap();
+        let name = format!("{} ({file})", format.title());
+        total += fuzz(&name, &path, |p| fisheye_camera::io::load_camera(p).map(drop), 40, 80).0;
+    }
+
     // RobotCar SDK models: intrinsics text and distortion LUT
     let models = dir.join("models");
     std::fs::create_dir(&models).unwrap();
