@@ -39,6 +39,8 @@ enum Kernel {
         poly: RadialPoly,
         pixel_poly: bool,
         f: [f64; 2],
+        /// `1/fx` (1 for `radial_poly`, so its `x` stays exact).
+        inv_fx: f64,
         c: [f64; 2],
         skew: f64,
     },
@@ -97,8 +99,14 @@ impl FisheyeCamera {
         }
         let model = CameraModel::RadialPoly { coefficients: coeffs.to_vec(), principal_point, aspect_ratio };
         Self::check_frame(&model, size)?;
-        let kernel =
-            Kernel::Radial { poly, pixel_poly: true, f: [1.0, aspect_ratio], c: principal_point, skew: 0.0 };
+        let kernel = Kernel::Radial {
+            poly,
+            pixel_poly: true,
+            f: [1.0, aspect_ratio],
+            inv_fx: 1.0,
+            c: principal_point,
+            skew: 0.0,
+        };
         Ok(FisheyeCamera { model, kernel: kernel.into(), size })
     }
 
@@ -317,7 +325,14 @@ impl Kernel {
                     1.01 * corner_radius,
                 )
                 .context("the distortion polynomial θ(1 + k1θ² + … + k4θ⁸)")?;
-                Kernel::Radial { poly, pixel_poly: false, f: *focal, c: *principal_point, skew: *skew }
+                Kernel::Radial {
+                    poly,
+                    pixel_poly: false,
+                    f: *focal,
+                    inv_fx: 1.0 / focal[0],
+                    c: *principal_point,
+                    skew: *skew,
+                }
             }
             CameraModel::OCam { cam2world, world2cam, centre, affine } => {
                 Kernel::OCam(OCamKernel::new(cam2world, world2cam, *centre, *affine)?)
@@ -449,7 +464,7 @@ impl FisheyeCamera {
     #[inline(always)]
     pub fn project_lane(&self, p: [f64; 3]) -> [f64; 2] {
         match &*self.kernel {
-            Kernel::Radial { poly, pixel_poly, f, c, skew } => {
+            Kernel::Radial { poly, pixel_poly, f, c, skew, .. } => {
                 let [x, y, z] = p;
                 let chi = (x * x + y * y).sqrt();
                 let [cx, cy] = *c;
@@ -564,9 +579,9 @@ impl Camera for FisheyeCamera {
     #[inline]
     fn unproject(&self, px: [f64; 2]) -> Option<[f64; 3]> {
         match &*self.kernel {
-            Kernel::Radial { poly, f, c, skew, .. } => {
+            Kernel::Radial { poly, f, inv_fx, c, skew, .. } => {
                 let y = (px[1] - c[1]) / f[1];
-                let x = (px[0] - c[0]) / f[0] - skew * y;
+                let x = (px[0] - c[0]) * inv_fx - skew * y;
                 Self::radial_ray(poly, x, y)
             }
             Kernel::OCam(k) => {
@@ -640,7 +655,7 @@ impl FisheyeCamera {
         use rayon::prelude::*;
         let [w, h] = self.size;
         assert_eq!(out.len(), w as usize * h as usize, "grid output is not W·H long");
-        let Kernel::Radial { poly, f, c: [cx, cy], skew, .. } = &*self.kernel else {
+        let Kernel::Radial { poly, f, inv_fx, c: [cx, cy], skew, .. } = &*self.kernel else {
             out.par_chunks_mut(w as usize).enumerate().for_each(|(row, dst)| {
                 for (col, o) in dst.iter_mut().enumerate() {
                     *o = conv(self.unproject([col as f64, row as f64]).unwrap_or([f64::NAN; 3]));
@@ -651,7 +666,7 @@ impl FisheyeCamera {
         out.par_chunks_mut(w as usize).enumerate().for_each(|(row, dst)| {
             let y = (row as f64 - cy) / f[1];
             let mut theta = [0.0; GRID_CHUNK];
-            let norm_x = |col: usize| (col as f64 - cx) / f[0] - skew * y;
+            let norm_x = |col: usize| (col as f64 - cx) * inv_fx - skew * y;
             for (c0, run) in dst.chunks_mut(GRID_CHUNK).enumerate().map(|(i, r)| (i * GRID_CHUNK, r)) {
                 for (i, t) in theta[..run.len()].iter_mut().enumerate() {
                     let x = norm_x(c0 + i);
