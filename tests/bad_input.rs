@@ -209,3 +209,136 @@ fn labels_made_at_another_size_are_refused_by_train_with_both_sizes_named() {
     assert!(e.contains("128") && e.contains("256") && e.contains(".npz") && !e.contains("panicked"), "{e}");
     assert!(!out.join("superpoint").join("superpoint.safetensors").exists());
 }
+
+/// The run folder of `train --resume` must be a run: a path that does not exist, an empty folder,
+/// a folder of other files and a benchmark report are refused, naming what was found, and nothing
+/// is written into them.
+#[test]
+fn train_resume_refuses_a_folder_that_is_not_a_run() {
+    let d = tempfile::tempdir().unwrap();
+    let missing = d.path().join("missing");
+    let empty = d.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let other = d.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::write(other.join("notes.txt"), "not a run").unwrap();
+    let report = d.path().join("report");
+    std::fs::create_dir(&report).unwrap();
+    std::fs::write(report.join("report.json"), "{}").unwrap();
+    std::fs::write(report.join("report.md"), "# report\n").unwrap();
+    let listing = |p: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(p)
+            .map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect())
+            .unwrap_or_default();
+        v.sort();
+        v
+    };
+    let cases = [
+        (&missing, "does not exist"),
+        (&empty, "is empty"),
+        (&other, "notes.txt"),
+        (&report, "benchmark report"),
+    ];
+    for (run, want) in cases {
+        let before = listing(run);
+        let o = fsp(&[
+            "train",
+            "--mode",
+            "homographic",
+            "--preset",
+            "demo",
+            "--resume",
+            "--quiet",
+            "--out",
+            run.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert!(!o.status.success(), "{}: --resume was accepted: {e}", run.display());
+        assert!(
+            e.contains(want) && e.contains("--resume") && !e.contains("panicked"),
+            "{}: {e}",
+            run.display()
+        );
+        assert_eq!(listing(run), before, "{}: written into by a refused --resume", run.display());
+    }
+    assert!(!missing.exists(), "the missing run folder was made");
+}
+
+/// A camera file `camera-info` reads.
+fn camera(d: &Path) -> String {
+    common::write_frame_camera(d);
+    d.join("cam.json").to_str().unwrap().to_string()
+}
+
+#[test]
+fn output_to_a_closed_pipe_or_a_full_disk_ends_without_a_panic() {
+    let d = tempfile::tempdir().unwrap();
+    let cam = camera(d.path());
+    let bin = env!("CARGO_BIN_EXE_fsp-e2e");
+    // a pipe whose reader is gone before the command writes: status 141, nothing on stderr
+    for args in [&["camera-info", "--camera", cam.as_str()][..], &["completions", "zsh"], &["--help"]] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let o = Command::new(bin).args(args).stdout(writer).output().unwrap();
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(141), "{args:?} to a closed pipe: {e}");
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+    }
+    // a full disk: one error line, status 1
+    for args in [&["camera-info", "--camera", cam.as_str()][..], &["completions", "zsh"], &["--help"]] {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let o = Command::new(bin).args(args).stdout(full).output().unwrap();
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?} to a full disk: {e}");
+        assert!(!e.contains("panicked") && e.trim().lines().count() == 1, "{args:?}: {e}");
+        assert!(e.contains("standard output"), "{args:?}: {e}");
+    }
+    // help and version still exit 0, a refused command line 2
+    let o = fsp(&["--version"]);
+    assert!(o.status.success() && !o.stdout.is_empty());
+    let o = fsp(&["camera-info", "--help"]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("--camera"));
+    assert_eq!(fsp(&["camera-info", "--no-such-flag"]).status.code(), Some(2));
+    assert_eq!(fsp(&[]).status.code(), Some(2));
+}
+
+#[test]
+fn a_folder_with_an_undecodable_image_sorted_last_writes_nothing() {
+    let d = tempfile::tempdir().unwrap();
+    let frames = d.path().join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    for (k, name) in ["a.png", "b.png"].iter().enumerate() {
+        let img = image::GrayImage::from_fn(96, 64, |x, y| {
+            image::Luma([((x * (7 + k as u32) + y * 13) % 251) as u8])
+        });
+        img.save(frames.join(name)).unwrap();
+    }
+    let good = std::fs::read(frames.join("a.png")).unwrap();
+    std::fs::write(frames.join("z.png"), &good[..good.len() / 2]).unwrap();
+    let weights = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/magicpoint/magicpoint.safetensors");
+    let shipped =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../data/fisheye-superpoint/fisheye-superpoint.safetensors");
+    let frames = frames.to_str().unwrap();
+    let out = d.path().join("det");
+    let viz = d.path().join("viz");
+    let o = fsp(&[
+        "detect",
+        "--weights",
+        weights,
+        "--image",
+        frames,
+        "--out",
+        out.to_str().unwrap(),
+        "--viz",
+        viz.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let e = stderr(&o);
+    assert!(!o.status.success() && e.contains("z.png") && !e.contains("panicked"), "{e}");
+    assert!(!out.exists() && !viz.exists(), "detect left an output folder behind");
+    let m = d.path().join("m");
+    let o = fsp(&["match", "--weights", shipped, "--image", frames, "--out", m.to_str().unwrap(), "--quiet"]);
+    let e = stderr(&o);
+    assert!(!o.status.success() && e.contains("z.png") && !e.contains("panicked"), "{e}");
+    assert!(!m.exists(), "match left its output folder behind");
+}

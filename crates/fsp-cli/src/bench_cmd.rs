@@ -236,7 +236,7 @@ fn publish(mut report: BenchReport, c: &CommonArgs) -> Result<()> {
     let out = &c.out;
     report.write(out)?;
     if !c.quiet {
-        print!("{}", report.markdown);
+        crate::stdout::print(&report.markdown)?;
         eprintln!("report written to {}", benchmarks::shown_path(out));
     }
     Ok(())

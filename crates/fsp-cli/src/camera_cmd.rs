@@ -1,5 +1,6 @@
 //! camera-info, convert-camera, fit-camera.
 
+use crate::stdout::outln;
 use anyhow::{Context, Result};
 use clap::Args;
 use fisheye_camera::io::{load_camera_as, robotcar, write_camera_as, write_camera_json, CameraFormat};
@@ -109,8 +110,8 @@ fn check_same_projection(a: &FisheyeCamera, b: &FisheyeCamera) -> Result<()> {
     Ok(())
 }
 
-fn print_camera(cam: &FisheyeCamera) {
-    print!("{}", describe_camera(cam));
+fn print_camera(cam: &FisheyeCamera) -> Result<()> {
+    crate::stdout::print(&describe_camera(cam))
 }
 
 /// The camera's lines of `camera-info` (and of `fit-camera`'s report).
@@ -181,37 +182,37 @@ pub fn fit_camera(args: FitCameraArgs) -> Result<()> {
     let model = robotcar::read_models(&args.models, &args.camera, args.size)?;
     let (cam, report) = fit_lut(&model)?;
     if !args.quiet {
-        println!("fit of `{}` ({} LUT entries):", report.camera, report.entries_used);
-        println!("  residual:        RMS {:.3e} px, max {:.3e} px", report.rms_px, report.max_px);
-        println!(
+        outln!("fit of `{}` ({} LUT entries):", report.camera, report.entries_used)?;
+        outln!("  residual:        RMS {:.3e} px, max {:.3e} px", report.rms_px, report.max_px)?;
+        outln!(
             "  theta covered:   [{:.4}, {:.4}] rad ([{:.2}, {:.2}] deg)",
             report.theta_range_rad[0],
             report.theta_range_rad[1],
             report.theta_range_deg[0],
             report.theta_range_deg[1]
-        );
+        )?;
         let pt = |p: [f64; 2]| format!("({:.4}, {:.4})", p[0], p[1]);
-        println!(
+        outln!(
             "  distorted pp:    {} -> {} (moved {:.4} px)",
             pt(report.distorted_principal_point_initial),
             pt(report.distorted_principal_point),
             report.distorted_principal_point_shift_px
-        );
-        println!(
+        )?;
+        outln!(
             "  undistorted pp:  {} -> {} (moved {:.4} px)",
             pt(report.undistorted_principal_point_initial),
             pt(report.undistorted_principal_point),
             report.undistorted_principal_point_shift_px
-        );
-        println!("  iterations:      {}", report.iterations);
-        print_camera(&cam);
+        )?;
+        outln!("  iterations:      {}", report.iterations)?;
+        print_camera(&cam)?;
     }
     let mut extra = Map::new();
     extra.insert("source".into(), json!(format!("RobotCar SDK LUT fit of {}", args.camera)));
     extra.insert("fit_report".into(), serde_json::to_value(&report)?);
     write_camera_json(&args.out, &cam, &extra).with_context(|| format!("writing {}", args.out.display()))?;
     if !args.quiet {
-        println!("wrote {}", args.out.display());
+        outln!("wrote {}", args.out.display())?;
     }
     Ok(())
 }

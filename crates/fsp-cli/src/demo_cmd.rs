@@ -4,6 +4,7 @@
 
 use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
+use crate::stdout::outln;
 use anyhow::Result;
 use clap::Args;
 use pipeline::demo::DemoConfig;
@@ -51,8 +52,8 @@ pub fn demo(args: DemoArgs) -> Result<()> {
         command: std::env::args().collect(),
     };
     let done = pipeline::demo::demo(&cfg, &Bars::default())?;
-    print!("{}", done.robotcar.1.markdown);
-    print!("{}", done.hpatches.1.markdown);
+    crate::stdout::print(&done.robotcar.1.markdown)?;
+    crate::stdout::print(&done.hpatches.1.markdown)?;
     let (robotcar, hpatches) = (&done.robotcar.0, &done.hpatches.0);
     print_summary(
         &args.out,
@@ -61,17 +62,24 @@ pub fn demo(args: DemoArgs) -> Result<()> {
         robotcar,
         hpatches,
         done.seconds,
-    );
-    Ok(())
+    )
 }
 
-fn print_summary(out: &Path, fw: &Path, hw: &Path, robotcar: &Path, hpatches: &Path, secs: f64) {
+fn print_summary(
+    out: &Path,
+    fw: &Path,
+    hw: &Path,
+    robotcar: &Path,
+    hpatches: &Path,
+    secs: f64,
+) -> Result<()> {
     let shown = benchmarks::shown_path;
-    println!("demo finished in {secs:.0} s; everything is under {}:", shown(out));
-    println!("  FisheyeSuperPoint weights   {}", shown(fw));
-    println!("  SuperPoint baseline weights {}", shown(hw));
-    println!("  training runs (logs, loss curves, checkpoints)  {}/{{fisheye,homographic}}", shown(out));
-    println!("  RobotCar-layout report  {}", shown(&robotcar.join("report.md")));
-    println!("  HPatches-layout report  {}", shown(&hpatches.join("report.md")));
-    println!("  summary                 {}", shown(&out.join("demo.json")));
+    outln!("demo finished in {secs:.0} s; everything is under {}:", shown(out))?;
+    outln!("  FisheyeSuperPoint weights   {}", shown(fw))?;
+    outln!("  SuperPoint baseline weights {}", shown(hw))?;
+    outln!("  training runs (logs, loss curves, checkpoints)  {}/{{fisheye,homographic}}", shown(out))?;
+    outln!("  RobotCar-layout report  {}", shown(&robotcar.join("report.md")))?;
+    outln!("  HPatches-layout report  {}", shown(&hpatches.join("report.md")))?;
+    outln!("  summary                 {}", shown(&out.join("demo.json")))?;
+    Ok(())
 }

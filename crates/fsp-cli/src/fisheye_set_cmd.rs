@@ -1,5 +1,6 @@
 //! make-fisheye-set: build the fisheye training set (train / validation / test) into the cache.
 
+use crate::stdout::outln;
 use anyhow::Result;
 use clap::Args;
 use datasets::fisheye_set::{self, photos::PhotoConfig, FisheyeSetConfig, Split};
@@ -75,7 +76,7 @@ pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
         return Ok(());
     }
     let what = if outcome == Outcome::Built { "built" } else { "already up to date" };
-    println!("fisheye set {what} in {} ({:.1} s)", paths.root.display(), start.elapsed().as_secs_f64());
+    outln!("fisheye set {what} in {} ({:.1} s)", paths.root.display(), start.elapsed().as_secs_f64())?;
     for s in Split::ALL {
         let p = paths.split(s);
         let sum = p.summary()?;
@@ -90,12 +91,12 @@ pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
             ),
             None => format!("--images {} --camera {}", p.images.display(), p.camera.display()),
         };
-        println!(
+        outln!(
             "  {:<10} {} pictures  {flags}  (manifest sha256 {})",
             s.as_str(),
             sum.count,
             sum.manifest_sha256.unwrap_or_default()
-        );
+        )?;
     }
     Ok(())
 }

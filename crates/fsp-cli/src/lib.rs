@@ -82,15 +82,47 @@ struct CompletionsArgs {
 }
 
 /// The completion script of `shell` for the whole command line.
-fn completions(args: CompletionsArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
+fn completion_script(args: &CompletionsArgs) -> String {
     let mut cmd = <Cli as clap::CommandFactory>::command();
-    clap_complete::generate(args.shell, &mut cmd, "fsp", out);
-    Ok(())
+    let mut out = Vec::new();
+    clap_complete::generate(args.shell, &mut cmd, "fsp", &mut out);
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Parse the process's arguments; `--help` and `--version` are printed through [`stdout::print`]
+/// (a closed or full standard output is then a clean exit, not a panic) and end the program with
+/// status 0, a refused command line is printed to standard error and ends it with status 2.
+fn parse() -> Result<Cli, ExitCode> {
+    let e = match Cli::try_parse() {
+        Ok(cli) => return Ok(cli),
+        Err(e) => e,
+    };
+    let code = ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+    if e.use_stderr() {
+        // clap ignores a failing write to standard error itself
+        let _ = e.print();
+        return Err(code);
+    }
+    let text = if std::io::IsTerminal::is_terminal(&std::io::stdout()) {
+        e.render().ansi().to_string()
+    } else {
+        e.render().to_string()
+    };
+    match stdout::print(&text) {
+        Ok(()) => Err(code),
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            Err(ExitCode::FAILURE)
+        }
+    }
 }
 
 /// Parse the process's arguments, run the command, and turn its result into the exit code.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match parse() {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     let result = match cli.cmd {
         Cmd::CameraInfo(a) => camera_cmd::camera_info(a),
         Cmd::ConvertCamera(a) => camera_cmd::convert_camera(a),
@@ -110,7 +142,7 @@ pub fn main() -> ExitCode {
         Cmd::Train(a) => train_cmd::train(a),
         Cmd::PlotRun(a) => train_cmd::plot_run(a),
         Cmd::Demo(a) => demo_cmd::demo(a),
-        Cmd::Completions(a) => completions(a, &mut std::io::stdout()),
+        Cmd::Completions(a) => stdout::print(&completion_script(&a)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -192,9 +224,7 @@ mod tests {
 
     #[test]
     fn completions_cover_every_command_and_top_k_replaces_k() {
-        let mut out = Vec::new();
-        completions(CompletionsArgs { shell: clap_complete::Shell::Bash }, &mut out).unwrap();
-        let script = String::from_utf8(out).unwrap();
+        let script = completion_script(&CompletionsArgs { shell: clap_complete::Shell::Bash });
         for c in ["eval-robotcar", "bench-hpatches", "detect", "train", "completions", "--top-k"] {
             assert!(script.contains(c), "{c} missing from the bash completions");
         }

@@ -1,6 +1,7 @@
 //! make-mask: the keypoint mask of a fisheye frame's image circle (`warp_lut::image_circle`), written
 //! as the 0 / 255 grey PNG that every `--mask` reads.
 
+use crate::stdout::outln;
 use anyhow::{Context, Result};
 use clap::Args;
 use fisheye_camera::Camera;
@@ -42,7 +43,7 @@ pub fn make_mask(args: MakeMaskArgs) -> Result<()> {
         .with_context(|| format!("finding the image circle of {}", args.image.display()))?;
     datasets::pairs::write_png(&args.out, &found.mask.to_image())?;
     if !args.quiet {
-        println!("{} → {}", found.summary(), args.out.display());
+        outln!("{} → {}", found.summary(), args.out.display())?;
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! make-samples: build the embedded HPatches- and RobotCar-layout sample sets.
 
+use crate::stdout::outln;
 use anyhow::Result;
 use clap::Args;
 use datasets::samples::{self, Outcome, SampleConfig, Sources};
@@ -54,14 +55,14 @@ pub fn make_samples(args: MakeSamplesArgs) -> Result<()> {
         return Ok(());
     }
     let sources = samples::sample_sources(&paths.root).unwrap_or_else(|| "unknown".into());
-    println!("sample data {what} in {} (seed {}, pictures: {sources})", paths.root.display(), args.seed);
-    println!("  HPatches layout:  --hpatches {}", paths.hpatches.display());
-    println!(
+    outln!("sample data {what} in {} (seed {}, pictures: {sources})", paths.root.display(), args.seed)?;
+    outln!("  HPatches layout:  --hpatches {}", paths.hpatches.display())?;
+    outln!(
         "  RobotCar layout:  --robotcar {} --models {} --camera {}",
         paths.robotcar_images.display(),
         paths.robotcar_models.display(),
         paths.robotcar_camera
-    );
-    println!("  rendering camera: {}", paths.camera.display());
+    )?;
+    outln!("  rendering camera: {}", paths.camera.display())?;
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `fsp shapes`: write a synthetic-shapes dataset (PNGs, one npz of keypoints per image, a preview
 //! grid and an index).
 
+use crate::stdout::outln;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -77,14 +78,14 @@ pub fn shapes(args: ShapesArgs) -> Result<()> {
     let index = write_dataset(&cfg, args.seed, args.count, &args.out, args.preview)?;
     let points: usize = index.images.iter().map(|e| e.keypoints).sum();
     if !args.quiet {
-        println!(
+        outln!(
             "wrote {} images ({}×{}, {} keypoints) to {}",
             index.count,
             cfg.width,
             cfg.height,
             points,
             args.out.display()
-        );
+        )?;
     }
     Ok(())
 }

@@ -20,3 +20,11 @@ pub fn print(text: &str) -> Result<()> {
         Err(e) => Err(e).context("writing to standard output"),
     }
 }
+
+/// `println!` through [`print`]: formats one line and writes it, giving the write's `Result`.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::stdout::print(&format!("{}\n", format_args!($($arg)*)))
+    };
+}
+pub(crate) use outln;

@@ -5,6 +5,7 @@
 use crate::adapt_cmd::{FolderOptions, Mode};
 use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
+use crate::stdout::outln;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 use pipeline::train::{pipeline_config, ImageFolder, Stage, TrainRequest};
@@ -157,7 +158,7 @@ pub struct PlotRunArgs {
 pub fn plot_run(args: PlotRunArgs) -> Result<()> {
     let png = training::replot(&args.run)?;
     if !args.quiet {
-        println!("wrote {}", png.display());
+        outln!("wrote {}", png.display())?;
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! make-luts, warp-image, warp-figure: random Euclidean fisheye warps (`docs/conventions.md` §4).
 
+use crate::stdout::outln;
 use anyhow::{ensure, Context, Result};
 use clap::Args;
 use datasets::pairs::write_png;
@@ -71,13 +72,13 @@ pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
         );
     })?;
     if !args.quiet {
-        println!(
+        outln!(
             "wrote {} (train {} warps, test {} warps, seed {})",
             args.out.display(),
             set.train.len(),
             set.test.len(),
             args.seed
-        );
+        )?;
     }
     Ok(())
 }
@@ -162,7 +163,7 @@ pub fn warp_image(args: WarpImageArgs) -> Result<()> {
     let warped = remap_u8(&grey, PixelMapBuf::warp_map(&warp).view());
     write_png(&args.out, &warped)?;
     if !args.input.quiet {
-        println!("wrote {} ({}×{})", args.out.display(), warped.width(), warped.height());
+        outln!("wrote {} ({}×{})", args.out.display(), warped.width(), warped.height())?;
     }
     Ok(())
 }
@@ -183,10 +184,10 @@ pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
     let (figure, mean) = benchmarks::figure3(&grey, &warp)?;
     atomic_file::write_bytes(&args.out, &figures::png_bytes(&figure)?)?;
     if !args.input.quiet {
-        println!(
+        outln!(
             "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
             args.out.display()
-        );
+        )?;
     }
     Ok(())
 }

@@ -65,8 +65,9 @@ fn request(
             Some(cfg.compute.precision),
         )?,
         folder: ImageFolder { every: 1, demo_set: true, ..Default::default() },
+        // a stage the interrupted demo had not started yet begins afresh
+        resume: cfg.resume && out.join("run.json").is_file(),
         out,
-        resume: cfg.resume,
         device: cfg.compute.device,
         magicpoint,
         weights: None,

@@ -181,6 +181,55 @@ pub fn ensure_distinct_stems(paths: &[PathBuf]) -> Result<()> {
     Ok(())
 }
 
+/// Decode every image of `paths` (`datasets::image_file::open`) before the first output is
+/// written, so a folder run with one unreadable image — a truncated file sorted last — fails
+/// naming it and leaves nothing behind instead of the outputs of the images before it.
+pub(crate) fn check_images(paths: &[PathBuf]) -> Result<()> {
+    for p in paths {
+        datasets::image_file::open(p)?;
+    }
+    Ok(())
+}
+
+/// Output folders a run made: removed with everything in them when the run fails (the guard is
+/// dropped without [`NewFolders::keep`]), so a failed run never leaves an empty or partial folder
+/// it created. Folders that existed before are left alone.
+#[derive(Default)]
+pub(crate) struct NewFolders {
+    made: Vec<PathBuf>,
+}
+
+impl NewFolders {
+    /// Create `dir` (and its missing parents), remembering the topmost folder this made.
+    pub(crate) fn create(&mut self, dir: &Path) -> Result<()> {
+        let mut top = None;
+        let mut p = Some(dir);
+        while let Some(d) = p {
+            if d.as_os_str().is_empty() || d.exists() {
+                break;
+            }
+            top = Some(d.to_path_buf());
+            p = d.parent();
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("creating output folder {}", dir.display()))?;
+        self.made.extend(top);
+        Ok(())
+    }
+
+    /// The run succeeded: keep what it made.
+    pub(crate) fn keep(mut self) {
+        self.made.clear();
+    }
+}
+
+impl Drop for NewFolders {
+    fn drop(&mut self) {
+        for d in self.made.iter().rev() {
+            let _ = std::fs::remove_dir_all(d);
+        }
+    }
+}
+
 pub(crate) fn stem(p: &Path) -> String {
     p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
@@ -299,16 +348,19 @@ pub struct DetectSummary {
 }
 
 /// Detect on `job.images` and write each image's JSON, npz and (with `viz`) figure. Every
-/// destination is checked before the first image is read; `progress` gets one phase `detect` over
+/// destination is checked, and every image of a folder run decoded, before the first output is
+/// written; a failed folder run removes the output folders it made; `progress` gets one phase `detect` over
 /// the images (none for a single image).
 pub fn detect_images(job: &DetectJob, progress: &dyn Progress) -> Result<DetectSummary> {
     let paths = expand_images(&job.images)?;
     let single = job.images.len() == 1 && !job.images[0].is_dir();
     let d = job.detector.build_detector()?;
     let weights = job.detector.weights()?;
-    // every destination is checked before the first image is read
+    // every destination and every image is checked before the first output is written
+    let mut made = NewFolders::default();
     if !single {
         ensure_distinct_stems(&paths)?;
+        check_images(&paths)?;
     }
     let outputs: Vec<DetectOutputs> = if single {
         vec![DetectOutputs {
@@ -318,8 +370,7 @@ pub fn detect_images(job: &DetectJob, progress: &dyn Progress) -> Result<DetectS
         }]
     } else {
         for dir in std::iter::once(&job.out).chain(job.viz.as_ref()) {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("creating output folder {}", dir.display()))?;
+            made.create(dir)?;
         }
         paths
             .iter()
@@ -342,6 +393,7 @@ pub fn detect_images(job: &DetectJob, progress: &dyn Progress) -> Result<DetectS
         index += 1;
         Ok(())
     })?;
+    made.keep();
     Ok(DetectSummary { single, outputs, keypoints: total, precision: d.precision() })
 }
 
@@ -418,6 +470,28 @@ pub(crate) fn write_png(path: &Path, img: &RgbImage) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_failed_run_removes_the_folders_it_made_and_keeps_the_others() {
+        let d = tempfile::tempdir().unwrap();
+        let old = d.path().join("old");
+        std::fs::create_dir(&old).unwrap();
+        std::fs::write(old.join("kept.json"), "{}").unwrap();
+        let new = d.path().join("new").join("deeper");
+        {
+            let mut made = NewFolders::default();
+            made.create(&old).unwrap();
+            made.create(&new).unwrap();
+            std::fs::write(new.join("partial.json"), "{}").unwrap();
+            // dropped without `keep`: the run failed
+        }
+        assert!(old.join("kept.json").exists(), "a folder that existed before was touched");
+        assert!(!d.path().join("new").exists(), "the folders the run made were left behind");
+        let mut made = NewFolders::default();
+        made.create(&new).unwrap();
+        made.keep();
+        assert!(new.is_dir());
+    }
 
     #[test]
     fn output_names() {

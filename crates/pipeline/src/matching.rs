@@ -8,7 +8,10 @@
 //! matrix to them (`metrics::two_view`); every verified pair gets a verdict
 //! (`metrics::verify::VerdictRule`, `docs/conventions.md` §9).
 
-use crate::detect::{detect_all, ensure_distinct_stems, expand_images, stem, with_ext, write_png};
+use crate::detect::NewFolders;
+use crate::detect::{
+    check_images, detect_all, ensure_distinct_stems, expand_images, stem, with_ext, write_png,
+};
 use crate::detect::{Detected, DetectorOptions};
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
@@ -172,8 +175,9 @@ pub struct MatchSummary {
 }
 
 /// Match `job.images` — two images, or consecutive frames of a sequence — and write each pair's
-/// outputs (and a sequence's `sequence.csv`). Every destination is checked before the first image
-/// is read; `progress` gets one phase `match` over the frames.
+/// outputs (and a sequence's `sequence.csv`). Every destination is checked, and every image
+/// decoded, before the first output is written; a failed sequence removes the output folder it
+/// made; `progress` gets one phase `match` over the frames.
 ///
 /// With `job.require_supported`, a run with an unsupported pair fails after writing everything.
 pub fn match_images(job: &MatchJob, progress: &dyn Progress) -> Result<MatchSummary> {
@@ -210,10 +214,12 @@ pub fn match_images(job: &MatchJob, progress: &dyn Progress) -> Result<MatchSumm
         "{} has no descriptor head (MagicPoint): cannot match",
         weights.display()
     );
+    // every image is decoded before the first output is written
+    check_images(&paths)?;
+    let mut made = NewFolders::default();
     let prefixes: Vec<PathBuf> = if sequence {
         ensure_distinct_stems(&paths)?;
-        std::fs::create_dir_all(&job.out)
-            .with_context(|| format!("creating output folder {}", job.out.display()))?;
+        made.create(&job.out)?;
         paths.windows(2).map(|w| job.out.join(format!("{}--{}", stem(&w[0]), stem(&w[1])))).collect()
     } else {
         vec![job.out.clone()]
@@ -253,6 +259,8 @@ pub fn match_images(job: &MatchJob, progress: &dyn Progress) -> Result<MatchSumm
         }
         atomic_file::write_bytes(&csv_path, csv.as_bytes())?;
     }
+    // everything is written: an unsupported pair below fails the run but keeps its outputs
+    made.keep();
     if job.require_supported {
         let bad: Vec<String> = rows
             .iter()

@@ -207,35 +207,8 @@ impl Run<'_> {
         let (req, cfg, out) = (self.req, self.cfg, &self.req.out);
         let cfg_path = out.join("config.json");
         let cfg_json = serde_json::to_vec_pretty(cfg)?;
-        if req.resume {
-            if let Ok(text) = std::fs::read_to_string(&cfg_path) {
-                let mut old: PipelineConfig =
-                    serde_json::from_str(&text).with_context(|| format!("parsing {}", cfg_path.display()))?;
-                // only the step budgets (and the SuperPoint learning rate of steps not yet taken)
-                // may change on resume; every stage checks its own identity, and the schedule, too
-                old.magicpoint.steps = cfg.magicpoint.steps;
-                old.detector.steps = cfg.detector.steps;
-                old.superpoint.steps = cfg.superpoint.steps;
-                old.superpoint.lr_schedule = cfg.superpoint.lr_schedule.clone();
-                ensure!(
-                    &old == cfg,
-                    "{}: the configuration differs from the run's; use a new --out",
-                    out.display()
-                );
-            }
-            // the labels and the trained squares depend on the framing: it may not change either
-            if let Ok(text) = std::fs::read_to_string(out.join("run.json")) {
-                let old: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-                let was = old["data"]["framing"].as_str().unwrap_or("crop").to_string();
-                let now = serde_json::to_value(req.folder.framing)?;
-                ensure!(
-                    now.as_str() == Some(was.as_str()),
-                    "{}: the run framed its images with --crop {}; resume it with the same",
-                    out.display(),
-                    crop_flag(&was)
-                );
-            }
-        } else if cfg_path.exists() {
+        // a resumed run was checked by `check_resume` before anything was built
+        if !req.resume && cfg_path.exists() {
             bail!("{} already holds a training run; pass --resume to continue it", out.display());
         }
         atomic_file::write_bytes(&cfg_path, &cfg_json)?;
@@ -453,6 +426,73 @@ impl Run<'_> {
     }
 }
 
+/// `--resume` takes only a training run of a compatible configuration: a folder holding the
+/// `run.json` and `config.json` this module writes, whose configuration equals the request's except
+/// for the step budgets (and the learning rate of steps not yet taken) and whose images were framed
+/// the same way. Anything else — a path that does not exist, an empty folder, a folder of other
+/// files, a benchmark report — is refused, naming what was found, before anything is written.
+fn check_resume(req: &TrainRequest) -> Result<()> {
+    let (out, cfg) = (&req.out, &req.config);
+    let start_fresh = "start without --resume";
+    if !out.exists() {
+        bail!("{} does not exist: no training run to resume; {start_fresh}", out.display());
+    }
+    ensure!(out.is_dir(), "{} is a file, not a training run; --out takes a run folder", out.display());
+    let run_json = out.join("run.json");
+    if !run_json.is_file() {
+        let mut names: Vec<String> = std::fs::read_dir(out)
+            .with_context(|| format!("reading {}", out.display()))?
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .collect();
+        names.sort();
+        if names.is_empty() {
+            bail!("{} is empty: not a training run (no run.json); {start_fresh}", out.display());
+        }
+        let what = if names.iter().any(|n| n == "report.json") {
+            "a benchmark report (report.json)".to_string()
+        } else {
+            let shown: Vec<&str> = names.iter().take(3).map(String::as_str).collect();
+            let more = if names.len() > 3 { format!(" and {} more", names.len() - 3) } else { String::new() };
+            format!("{}{more}", shown.join(", "))
+        };
+        bail!(
+            "{} holds {what} but no run.json: not a training run; {start_fresh} and a new --out",
+            out.display()
+        );
+    }
+    let text =
+        std::fs::read_to_string(&run_json).with_context(|| format!("reading {}", run_json.display()))?;
+    let run: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a training run's run.json", run_json.display()))?;
+    ensure!(
+        run.get("fsp_version").is_some() && run.get("stage").is_some(),
+        "{}: not a training run's run.json (no fsp_version or stage)",
+        run_json.display()
+    );
+    let cfg_path = out.join("config.json");
+    let text = std::fs::read_to_string(&cfg_path)
+        .with_context(|| format!("{}: the run has no configuration; use a new --out", cfg_path.display()))?;
+    let mut old: PipelineConfig =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", cfg_path.display()))?;
+    // only the step budgets (and the SuperPoint learning rate of steps not yet taken) may change
+    // on resume; every stage checks its own identity, and the schedule, too
+    old.magicpoint.steps = cfg.magicpoint.steps;
+    old.detector.steps = cfg.detector.steps;
+    old.superpoint.steps = cfg.superpoint.steps;
+    old.superpoint.lr_schedule = cfg.superpoint.lr_schedule.clone();
+    ensure!(&old == cfg, "{}: the configuration differs from the run's; use a new --out", out.display());
+    // the labels and the trained squares depend on the framing: it may not change either
+    let was = run["data"]["framing"].as_str().unwrap_or("crop").to_string();
+    let now = serde_json::to_value(req.folder.framing)?;
+    ensure!(
+        now.as_str() == Some(was.as_str()),
+        "{}: the run framed its images with --crop {}; resume it with the same",
+        out.display(),
+        crop_flag(&was)
+    );
+    Ok(())
+}
+
 /// The files a stage starts from exist: checked before the run directory or any data is made.
 fn check_stage_inputs(req: &TrainRequest) -> Result<()> {
     let file = |flag: &str, p: &Path| {
@@ -489,6 +529,9 @@ fn check_stage_inputs(req: &TrainRequest) -> Result<()> {
 pub fn train(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainOutcome> {
     let (cfg, out) = (&req.config, &req.out);
     check_stage_inputs(req)?;
+    if req.resume {
+        check_resume(req)?;
+    }
     let run = Run { req, cfg, progress };
     if req.stage == Stage::Magicpoint {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
