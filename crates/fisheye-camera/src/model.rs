@@ -22,7 +22,11 @@ pub const MAX_PARAM: f64 = 1e7;
 
 /// The parameters of a camera model, in this project's conventions: pixels with integer pixel centres
 /// (`docs/conventions.md` §1), camera frame x right, y down, z forward, angles in radians.
-#[derive(Clone, Debug, PartialEq)]
+///
+/// Serialises untagged, as the fields of the project's camera file in their documented order
+/// (`docs/formats.md` §1; the file adds `model` and `size`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(untagged)]
 pub enum CameraModel {
     /// The radial polynomial of WoodScape and the paper (and the RobotCar fit):
     /// `ρ = k1 θ + k2 θ² + … + kn θⁿ` in pixels, pixel `(cx + ρ X/χ, cy + a ρ Y/χ)`.
@@ -57,7 +61,8 @@ pub enum CameraModel {
         /// `a0…an` of the direct polynomial (cam2world), sensor units (≈ pixels).
         cam2world: Vec<f64>,
         /// OCamCalib's inverse polynomial (world2cam) in `t = θ − π/2`: only a starting guess for the
-        /// exact projection (empty when unknown).
+        /// exact projection (empty when unknown, and then not written).
+        #[serde(skip_serializing_if = "Vec::is_empty")]
         world2cam: Vec<f64>,
         /// `[cx, cy]` = (column, row) of the distortion centre, pixels.
         centre: [f64; 2],

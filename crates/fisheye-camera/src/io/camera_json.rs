@@ -27,52 +27,12 @@ pub const MODEL_NAME: &str = "radial_poly";
 #[derive(Serialize)]
 struct CameraFile<'a> {
     model: &'static str,
+    /// The model's fields, in the documented order (`CameraModel` serialises untagged).
     #[serde(flatten)]
-    fields: ModelFields<'a>,
+    fields: &'a CameraModel,
     size: [u32; 2],
     #[serde(flatten)]
     extra: &'a Map<String, Value>,
-}
-
-/// Each model's fields, in the documented order.
-#[derive(Serialize)]
-#[serde(untagged)]
-enum ModelFields<'a> {
-    RadialPoly {
-        coefficients: &'a [f64],
-        principal_point: [f64; 2],
-        aspect_ratio: f64,
-    },
-    KannalaBrandt {
-        focal: [f64; 2],
-        principal_point: [f64; 2],
-        skew: f64,
-        k: [f64; 4],
-    },
-    OCam {
-        cam2world: &'a [f64],
-        #[serde(skip_serializing_if = "<[f64]>::is_empty")]
-        world2cam: &'a [f64],
-        centre: [f64; 2],
-        affine: [[f64; 2]; 2],
-    },
-    DoubleSphere {
-        focal: [f64; 2],
-        principal_point: [f64; 2],
-        xi: f64,
-        alpha: f64,
-    },
-    Unified {
-        focal: [f64; 2],
-        principal_point: [f64; 2],
-        xi: f64,
-    },
-    ExtendedUnified {
-        focal: [f64; 2],
-        principal_point: [f64; 2],
-        alpha: f64,
-        beta: f64,
-    },
 }
 
 /// The names a model's file uses (besides `model` and `size`), which extra fields must not reuse.
@@ -96,40 +56,7 @@ fn camera_file<'a>(cam: &'a FisheyeCamera, extra: &'a Map<String, Value>) -> Res
     {
         bail!("extra camera-file field `{k}` would overwrite a field of the format");
     }
-    let fields = match model {
-        CameraModel::RadialPoly { coefficients, principal_point, aspect_ratio } => ModelFields::RadialPoly {
-            coefficients,
-            principal_point: *principal_point,
-            aspect_ratio: *aspect_ratio,
-        },
-        CameraModel::KannalaBrandt { focal, principal_point, skew, k } => ModelFields::KannalaBrandt {
-            focal: *focal,
-            principal_point: *principal_point,
-            skew: *skew,
-            k: *k,
-        },
-        CameraModel::OCam { cam2world, world2cam, centre, affine } => {
-            ModelFields::OCam { cam2world, world2cam, centre: *centre, affine: *affine }
-        }
-        CameraModel::DoubleSphere { focal, principal_point, xi, alpha } => ModelFields::DoubleSphere {
-            focal: *focal,
-            principal_point: *principal_point,
-            xi: *xi,
-            alpha: *alpha,
-        },
-        CameraModel::Unified { focal, principal_point, xi } => {
-            ModelFields::Unified { focal: *focal, principal_point: *principal_point, xi: *xi }
-        }
-        CameraModel::ExtendedUnified { focal, principal_point, alpha, beta } => {
-            ModelFields::ExtendedUnified {
-                focal: *focal,
-                principal_point: *principal_point,
-                alpha: *alpha,
-                beta: *beta,
-            }
-        }
-    };
-    Ok(CameraFile { model: model.name(), fields, size: crate::Camera::size(cam), extra })
+    Ok(CameraFile { model: model.name(), fields: model, size: crate::Camera::size(cam), extra })
 }
 
 /// The camera as a `docs/formats.md` §1 JSON object, followed by `extra` fields (which must not reuse
