@@ -268,6 +268,35 @@ impl FisheyeCamera {
     }
 }
 
+impl FisheyeCamera {
+    /// `Ok` when `other` is the same camera of the same image in effect: the same size, and every
+    /// pixel of a 33×33 grid over the image (corners included) either invalid in both or
+    /// unprojecting to rays within 1e-9 rad of each other. What a camera file converted to another
+    /// format must satisfy; the error names the first pixel that differs.
+    pub fn check_same_rays(&self, other: &FisheyeCamera) -> Result<()> {
+        anyhow::ensure!(self.size == other.size, "size {:?} became {:?}", self.size, other.size);
+        let [w, h] = self.size;
+        for j in 0..=32 {
+            for i in 0..=32 {
+                let px = [(w - 1) as f64 * i as f64 / 32.0, (h - 1) as f64 * j as f64 / 32.0];
+                match (self.unproject(px), other.unproject(px)) {
+                    (Some(p), Some(q)) => {
+                        // the angle between the rays, accurate near 0 (acos is not)
+                        let c =
+                            [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
+                        let dot = p[0] * q[0] + p[1] * q[1] + p[2] * q[2];
+                        let angle = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt().atan2(dot);
+                        anyhow::ensure!(angle <= 1e-9, "pixel {px:?}: rays {angle:.3e} rad apart");
+                    }
+                    (None, None) => {}
+                    _ => bail!("pixel {px:?} is valid in one camera only"),
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// How a `W × H` frame becomes the square image every detector, warp and metric works on
 /// (`docs/conventions.md` §8).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]

@@ -3,7 +3,7 @@
 use crate::stdout::outln;
 use anyhow::{Context, Result};
 use clap::Args;
-use fisheye_camera::io::{load_camera_as, robotcar, write_camera_as, write_camera_json, CameraFormat};
+use fisheye_camera::io::{convert_camera_file, load_camera_as, robotcar, write_camera_json, CameraFormat};
 use fisheye_camera::{fit_lut, Camera, FisheyeCamera};
 use serde_json::{json, Map};
 use std::path::{Path, PathBuf};
@@ -60,19 +60,7 @@ pub struct ConvertCameraArgs {
 
 /// Read a camera file and write the same camera in another format, exactly or not at all.
 pub fn convert_camera(args: ConvertCameraArgs) -> Result<()> {
-    let (cam, from) = load_camera_as(&args.camera, args.camera_format)?;
-    write_camera_as(&args.out, &cam, args.to)?;
-    // What was written must read back as the same camera: checked, not assumed (and removed if not).
-    let check =
-        load_camera_as(&args.out, Some(args.to)).and_then(|(back, _)| check_same_projection(&cam, &back));
-    if let Err(e) = check {
-        let _ = std::fs::remove_file(&args.out);
-        return Err(e.context(format!(
-            "{} did not read back as the camera of {}, so it was removed",
-            args.out.display(),
-            args.camera.display()
-        )));
-    }
+    let (cam, from) = convert_camera_file(&args.camera, args.camera_format, &args.out, args.to)?;
     if !args.quiet {
         crate::stdout::print(&format!(
             "{} ({}, {}) → {} ({})\n",
@@ -82,30 +70,6 @@ pub fn convert_camera(args: ConvertCameraArgs) -> Result<()> {
             args.out.display(),
             args.to.title()
         ))?;
-    }
-    Ok(())
-}
-
-/// Two cameras of one image agree when every valid pixel of a grid unprojects to the same ray
-/// (1e-9 rad) in both.
-fn check_same_projection(a: &FisheyeCamera, b: &FisheyeCamera) -> Result<()> {
-    anyhow::ensure!(a.size() == b.size(), "size {:?} became {:?}", a.size(), b.size());
-    let [w, h] = a.size();
-    for j in 0..=32 {
-        for i in 0..=32 {
-            let px = [(w - 1) as f64 * i as f64 / 32.0, (h - 1) as f64 * j as f64 / 32.0];
-            match (a.unproject(px), b.unproject(px)) {
-                (Some(p), Some(q)) => {
-                    // the angle between the rays, accurate near 0 (acos is not)
-                    let c = [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
-                    let dot = p[0] * q[0] + p[1] * q[1] + p[2] * q[2];
-                    let angle = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt().atan2(dot);
-                    anyhow::ensure!(angle <= 1e-9, "pixel {px:?}: rays {angle:.3e} rad apart");
-                }
-                (None, None) => {}
-                _ => anyhow::bail!("pixel {px:?} is valid in one camera only"),
-            }
-        }
     }
     Ok(())
 }
@@ -317,7 +281,7 @@ mod tests {
             convert_camera(args(to, out)).unwrap();
             let (back, format) = load_camera_as(&d.path().join(out), None).unwrap();
             assert_eq!((back.model().name(), format), ("kannala_brandt", to));
-            check_same_projection(&kb, &back).unwrap();
+            kb.check_same_rays(&back).unwrap();
         }
         // A Kannala–Brandt camera has no OCamCalib form: refused, naming why, nothing written.
         let e = format!("{:#}", convert_camera(args(CameraFormat::OCamCalib, "x.txt")).unwrap_err());
@@ -325,7 +289,7 @@ mod tests {
         assert!(!d.path().join("x.txt").exists());
         // Two different cameras are told apart.
         let other = kb.resized([961, 640]).unwrap().cropped([1, 0], [960, 640]).unwrap();
-        assert!(check_same_projection(&kb, &other).is_err());
+        assert!(kb.check_same_rays(&other).is_err());
     }
 
     #[test]

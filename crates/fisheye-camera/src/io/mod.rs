@@ -371,3 +371,27 @@ pub fn write_camera_as(path: &Path, cam: &FisheyeCamera, format: CameraFormat) -
     })?;
     atomic_file::write_bytes(path, text.as_bytes())
 }
+
+/// Read the camera of `src` (as `src_format`, or detected) and write it to `dst` in `dst_format`,
+/// then read `dst` back and check it is the same camera ([`FisheyeCamera::check_same_rays`]): a
+/// file that does not read back as its source is removed and the error says why. Returns the
+/// camera and the format `src` was read as.
+pub fn convert_camera_file(
+    src: &Path,
+    src_format: Option<CameraFormat>,
+    dst: &Path,
+    dst_format: CameraFormat,
+) -> Result<(FisheyeCamera, CameraFormat)> {
+    let (cam, from) = load_camera_as(src, src_format)?;
+    write_camera_as(dst, &cam, dst_format)?;
+    let check = load_camera_as(dst, Some(dst_format)).and_then(|(back, _)| cam.check_same_rays(&back));
+    if let Err(e) = check {
+        let _ = std::fs::remove_file(dst);
+        return Err(e.context(format!(
+            "{} did not read back as the camera of {}, so it was removed",
+            dst.display(),
+            src.display()
+        )));
+    }
+    Ok((cam, from))
+}
