@@ -28,7 +28,7 @@ mod test_mapping;
 pub mod two_view;
 pub mod verify;
 
-pub use bootstrap::{paired_difference, DifferenceInterval};
+pub use bootstrap::{clustered_difference, paired_difference, DifferenceInterval};
 pub use homography_accuracy::{
     corners, homography_accuracy, homography_accuracy_rate, homography_matches, HomographyPair,
 };
