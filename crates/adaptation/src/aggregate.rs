@@ -1,49 +1,87 @@
 //! The adaptation loop: warp, detect in batches, mask, unwarp, aggregate, NMS.
 
 use crate::sources::{select_indices, MapPair, MapSource};
-use anyhow::{bail, ensure, Result};
+use crate::ViewWeight;
+use anyhow::{bail, ensure, Context, Result};
 use keypoints::{select_from_score_map, Detections};
 use serde::{Deserialize, Serialize};
-use warp_lut::{remap_f32, GrayF32, Mask, ViewWeight};
+use warp_lut::{remap_f32, GrayF32, HomographyConfig, Mask};
 
-/// Adaptation settings. Defaults follow SuperPoint/rpautrat label export (N = 100, erosion 3 px,
-/// threshold 0.015, NMS 4, no top-k).
+/// Adaptation settings — the one adaptation configuration: the pipeline's `adaptation` section
+/// (`config.json` of a training run) is this, beside the compute precision of the detector.
+/// Defaults follow SuperPoint/rpautrat label export (N = 100, erosion 3 px, threshold 0.015, NMS 4,
+/// no top-k, rpautrat's export homographies). Every field is optional in JSON; unknown fields are
+/// refused by the configuration that holds this one.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct AdaptationConfig {
     /// Number of mappings per image, the identity included.
     pub num: usize,
-    /// Radius (px) by which each mapping's validity masks are eroded before aggregation.
-    pub erosion_radius: u32,
     /// Images per detector call.
     pub batch: usize,
-    /// Pixels seen by fewer than this many mappings are set to 0 (`0` disables the filter).
-    pub min_count: u32,
     /// Aggregated probabilities below this are no keypoint.
     pub threshold: f32,
     /// Box-NMS side (px) for the pseudo ground truth.
     pub nms: u32,
+    /// Seed of the per-image choice of mappings from a larger bank, and of the homographies of
+    /// homographic adaptation.
+    pub seed: u64,
+    /// Homographic adaptation: the random homographies (default: rpautrat's label-export settings,
+    /// [`rpautrat_export_homographies`]). Fisheye adaptation takes its warps from a bank instead.
+    pub homography: HomographyConfig,
+    /// How much each mapping's detections count where it saw a pixel (`equal`, the paper's, or
+    /// `resolution`: by how much of a view a pixel covers, at most 1; `docs/conventions.md` §7).
+    pub view_weight: ViewWeight,
+    /// Radius (px) by which each mapping's validity masks are eroded before aggregation.
+    pub erosion_radius: u32,
+    /// Pixels seen by fewer than this many mappings are set to 0 (`0` disables the filter).
+    pub min_count: u32,
     /// Keep at most this many keypoints (`0`: all).
     pub top_k: usize,
-    /// Seed of the per-image choice of mappings from a larger bank.
-    pub seed: u64,
-    /// How much each mapping's detections count where it saw a pixel.
-    pub view_weight: ViewWeight,
 }
 
 impl Default for AdaptationConfig {
     fn default() -> Self {
         AdaptationConfig {
             num: 100,
-            erosion_radius: 3,
-            batch: 8,
-            min_count: 0,
+            batch: 10,
             threshold: 0.015,
             nms: 4,
-            top_k: 0,
             seed: 0,
+            homography: rpautrat_export_homographies(),
             view_weight: ViewWeight::Equal,
+            erosion_radius: 3,
+            min_count: 0,
+            top_k: 0,
         }
+    }
+}
+
+impl AdaptationConfig {
+    /// Ranges: at least one mapping and one image per batch, a finite threshold, valid homographies.
+    pub fn validate(&self) -> Result<()> {
+        ensure!(self.num >= 1 && self.batch >= 1, "num and batch must be ≥ 1");
+        ensure!(self.threshold.is_finite(), "threshold = {} must be finite", self.threshold);
+        self.homography.validate().context("homography")
+    }
+}
+
+/// rpautrat `magic-point_coco_export.yaml` `homography_adaptation.homographies`: translation,
+/// rotation, scaling and perspective on, scaling amplitude 0.2, perspective amplitudes 0.2 / 0.2,
+/// patch ratio 0.85, artifacts allowed; the sampler's other parameters (5 scales, 25 angles within
+/// ±π/2, no translation overflow) at their defaults, as there.
+pub fn rpautrat_export_homographies() -> HomographyConfig {
+    HomographyConfig {
+        perspective: true,
+        scaling: true,
+        rotation: true,
+        translation: true,
+        scaling_amplitude: 0.2,
+        perspective_amplitude_x: 0.2,
+        perspective_amplitude_y: 0.2,
+        patch_ratio: 0.85,
+        allow_artifacts: true,
+        ..HomographyConfig::default()
     }
 }
 

@@ -38,8 +38,8 @@
 
 mod aggregate;
 mod sources;
+mod view_weight;
 
-pub use aggregate::{adapt, AdaptationConfig, AdaptationResult};
+pub use aggregate::{adapt, rpautrat_export_homographies, AdaptationConfig, AdaptationResult};
 pub use sources::{LutMapSource, MapPair, MapSource, OwnedMapSource};
-/// The weighting of the views in the average (defined beside the area scale it is computed from).
-pub use warp_lut::ViewWeight;
+pub use view_weight::ViewWeight;

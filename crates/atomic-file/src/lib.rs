@@ -1,6 +1,7 @@
 //! Atomic output: a file is written to a temporary sibling (`.<name>.tmp-<pid>-<n>`), flushed, synced
 //! and renamed over the destination, so readers never see a half-written file and a failure leaves
-//! the old file (or nothing) in place.
+//! the old file (or nothing) in place. Whole folders the same way ([`replace_dir`]: built as a
+//! temporary sibling, swapped in when complete), and PNG images ([`write_png`], the one PNG encoder).
 //!
 //! ```
 //! # fn main() -> anyhow::Result<()> {
@@ -17,12 +18,24 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+mod folder;
+mod png;
+
+pub use folder::{replace_dir, replace_dir_unless};
+pub use png::{png_bytes, write_png};
+
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
-fn temp_path(dest: &Path) -> PathBuf {
+/// The sibling `.<name>.<tag>-<pid>-<n>` of `dest`: unique within the process (`n` counts), and
+/// naming the process, so [`remove_stale_temps`] can tell a dead writer's leftovers.
+fn sibling(dest: &Path, tag: &str) -> PathBuf {
     let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    dest.with_file_name(format!(".{name}.tmp-{}-{n}", std::process::id()))
+    dest.with_file_name(format!(".{name}.{tag}-{}-{n}", std::process::id()))
+}
+
+fn temp_path(dest: &Path) -> PathBuf {
+    sibling(dest, "tmp")
 }
 
 /// Write `dest` atomically with a writer callback. On any error the temporary file is removed and
@@ -31,8 +44,9 @@ pub fn write_with<F>(dest: &Path, f: F) -> Result<()>
 where
     F: FnOnce(&mut BufWriter<File>) -> Result<()>,
 {
+    check_destination(dest)?;
     if let Some(dir) = dest.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating directory {}", dir.display()))?;
+        create_folder(dir)?;
     }
     let tmp = temp_path(dest);
     let result = (|| -> Result<()> {
@@ -59,6 +73,14 @@ where
 /// outputs check them all first, so a bad one fails the command before the others are written.
 pub fn check_destination(dest: &Path) -> Result<()> {
     anyhow::ensure!(!dest.is_dir(), "cannot write {}: it is a folder", dest.display());
+    // `x/`, `x/.`, `..`, `/`: a path whose last part can only name a folder
+    let text = dest.as_os_str().to_string_lossy();
+    let last = text.rsplit(std::path::MAIN_SEPARATOR).next().unwrap_or_default();
+    anyhow::ensure!(
+        !matches!(last, "" | "." | ".."),
+        "cannot write {}: the path names a folder, not a file",
+        dest.display()
+    );
     let mut dir = dest.parent();
     while let Some(d) = dir.filter(|d| !d.as_os_str().is_empty()) {
         if d.exists() {
@@ -73,6 +95,26 @@ pub fn check_destination(dest: &Path) -> Result<()> {
         dir = d.parent();
     }
     Ok(())
+}
+
+/// Create the folder `dir` and its missing parents. Errors name the folder and, when a file stands
+/// where a folder is needed, that file ("x is a file, not a folder") rather than the bare system
+/// error.
+pub fn create_folder(dir: &Path) -> Result<()> {
+    let mut p = Some(dir);
+    while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
+        if let Ok(meta) = std::fs::metadata(d) {
+            anyhow::ensure!(
+                meta.is_dir(),
+                "cannot create the folder {}: {} is a file, not a folder",
+                dir.display(),
+                d.display()
+            );
+            break;
+        }
+        p = d.parent();
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating the folder {}", dir.display()))
 }
 
 /// Remove the temporary files that killed writers left in `dir` (`.<name>.tmp-<pid>-<n>` of a process
@@ -145,6 +187,26 @@ mod tests {
         std::fs::write(d.path().join("f"), b"").unwrap();
         let e = format!("{:#}", check_destination(&d.path().join("f/a.json")).unwrap_err());
         assert!(e.contains("is a file"), "{e}");
+        // a path that can only be a folder is refused by the writer itself, naming it
+        for p in [d.path().join("new/"), d.path().join("."), d.path().join("sub/..")] {
+            let e = format!("{:#}", write_bytes(&p, b"x").unwrap_err());
+            assert!(e.contains(&p.display().to_string()) && e.contains("folder"), "{e}");
+        }
+        let e = format!("{:#}", write_bytes(&d.path().join("f/a.json"), b"x").unwrap_err());
+        assert!(e.contains("f is a file, not a folder"), "{e}");
+    }
+
+    #[test]
+    fn folders_are_created_and_a_file_in_the_way_is_named() {
+        let d = tempfile::tempdir().unwrap();
+        create_folder(&d.path().join("a/b/c")).unwrap();
+        assert!(d.path().join("a/b/c").is_dir());
+        create_folder(&d.path().join("a/b")).unwrap();
+        std::fs::write(d.path().join("file"), b"").unwrap();
+        for p in [d.path().join("file"), d.path().join("file/sub/deeper")] {
+            let e = format!("{:#}", create_folder(&p).unwrap_err());
+            assert!(e.contains("file is a file, not a folder") && !e.contains("os error"), "{e}");
+        }
     }
 
     #[test]

@@ -18,10 +18,3 @@ mod warp;
 pub use chart::{training_curves, Series};
 pub use panels::{caption_line_height, colour_bar, heat_map, titled_row, with_caption, MASKED_OUT};
 pub use warp::{warp_figure, WarpPanels};
-
-/// `img` encoded as PNG.
-pub fn png_bytes(img: &image::RgbImage) -> anyhow::Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
-    Ok(bytes)
-}

@@ -5,7 +5,7 @@ use figures::{training_curves, warp_figure, Series, WarpPanels};
 use image::{GrayImage, Luma, RgbImage};
 
 fn decode(img: &RgbImage, name: &str) -> RgbImage {
-    let bytes = figures::png_bytes(img).unwrap();
+    let bytes = atomic_file::png_bytes(img).unwrap();
     if let Some(dir) = std::env::var_os("FIGURES_OUT") {
         std::fs::write(std::path::Path::new(&dir).join(name), &bytes).unwrap();
     }

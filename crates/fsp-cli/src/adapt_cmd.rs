@@ -9,9 +9,8 @@ use datasets::mask_source::MaskSource;
 use datasets::robotcar::{list_keyed_images, ImageKind};
 use fisheye_camera::SquareFraming;
 use pipeline::adapt::{adapt_images, AdaptJob, Shard};
+use pipeline::config::{AdaptStageConfig, AdaptationConfig, WarpMode};
 use std::path::PathBuf;
-use training::pipeline::AdaptStageConfig;
-use training::superpoint::WarpMode;
 
 /// How to read a folder of training images (shared by `adapt` and `train`).
 #[derive(Args, Clone, Debug, Default)]
@@ -114,13 +113,13 @@ pub struct AdaptArgs {
     #[arg(long, default_value = "0/1")]
     pub shard: String,
     /// Images per forward pass.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = crate::number::count)]
     pub batch: usize,
     /// Aggregated probability threshold of a label keypoint.
-    #[arg(long, default_value_t = 0.015, value_parser = crate::number::probability_f32)]
+    #[arg(long, default_value_t = 0.015, value_parser = crate::number::threshold_f32)]
     pub threshold: f32,
     /// Box-NMS side (px) of the labels.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = crate::number::nms_side)]
     pub nms: u32,
     /// Seed of the homographies and of the bank subsets chosen per image.
     #[arg(long, default_value_t = 0)]
@@ -159,13 +158,15 @@ pub fn run_adapt(args: AdaptArgs) -> Result<()> {
         luts: args.luts,
         shard: Shard::parse(&args.shard)?,
         params: AdaptStageConfig {
-            num: args.num,
-            batch: args.batch,
-            threshold: args.threshold,
-            nms: args.nms,
-            seed: args.seed,
+            params: AdaptationConfig {
+                num: args.num,
+                batch: args.batch,
+                threshold: args.threshold,
+                nms: args.nms,
+                seed: args.seed,
+                ..Default::default()
+            },
             precision: args.compute.precision.unwrap_or_default(),
-            ..Default::default()
         },
         device: args.compute.device,
     };

@@ -1,14 +1,15 @@
-//! `bench-hpatches` and `eval-robotcar`: flags → the `benchmarks` library's protocol, methods and
-//! data; the report is written and printed here.
+//! `bench-hpatches`, `eval-robotcar` and `eval-pose`: flags → the `benchmarks` library's protocol,
+//! methods and data; the report is written and printed here.
 
 use crate::adapt_cmd::Crop;
 use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use crate::size::parse_wxh_16;
 use anyhow::{Context, Result};
+use benchmarks::sealed::SealedGate;
 use benchmarks::{
-    BenchReport, Execution, FisheyeSource, HpatchesData, HpatchesProtocol, Methods, RobotcarData,
-    RobotcarInputs, RobotcarProtocol, METHODS_HELP,
+    BenchReport, Execution, FisheyeSource, HpatchesData, HpatchesProtocol, MethodOptions, Methods,
+    RobotcarData, RobotcarInputs, RobotcarProtocol, METHODS_HELP,
 };
 use clap::Args;
 use datasets::mask_source::MaskSource;
@@ -20,7 +21,7 @@ pub struct CommonArgs {
     #[arg(long, value_delimiter = ',', default_value = benchmarks::DEFAULT_METHODS, help = METHODS_HELP)]
     pub methods: Vec<String>,
     /// Correct distance ε in pixels (repeatability and H_c: d ≤ ε; M_c: d < ε).
-    #[arg(long, default_value_t = metrics::DEFAULT_EPS, value_parser = crate::number::positive_f64)]
+    #[arg(long, default_value_t = benchmarks::DEFAULT_EPS, value_parser = crate::number::positive_f64)]
     pub eps: f64,
     /// Drop points within this many pixels of the image edge, for every method alike, before the top
     /// k (the SuperPoint evaluation removes a 4 px frame; 0 keeps every point).
@@ -32,35 +33,64 @@ pub struct CommonArgs {
     /// Device and precision of the network methods.
     #[command(flatten)]
     pub compute: ComputeArgs,
+    /// Sub-pixel keypoints: `true` refines every method's points where it has a refinement (the
+    /// networks on their probability map, Harris and Shi–Tomasi by cornerSubPix, SIFT at its own
+    /// positions; FAST and ORB have none), each within ±0.5 px of its pixel; `false` keeps every
+    /// point on an integer pixel. Recorded in the report.
+    #[arg(
+        long,
+        default_value_t = benchmarks::DEFAULT_SUBPIXEL,
+        action = clap::ArgAction::Set,
+        value_name = "true|false"
+    )]
+    pub subpixel: bool,
     /// Worker threads for the evaluation (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::number::count)]
     pub jobs: Option<usize>,
     /// Seed of every random choice (sample data, test warps, gammas).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Number of pairs per method and subset drawn as match figures.
+    /// Number of pairs per method and subset drawn as match figures (0: no figures at all, for
+    /// eval-robotcar not even the Figure 3 warp figure: nothing drawn from the data).
     #[arg(long, default_value_t = 2)]
     pub figures: usize,
     /// Compare two of the methods pair by pair: `A:B` adds A − B of every metric with its 95 %
     /// paired bootstrap interval to the report (repeatable).
     #[arg(long, value_parser = parse_comparison)]
     pub compare: Vec<(String, String)>,
+    /// A seed study: `A1:B1,A2:B2,…`, the networks of two recipes trained with different seeds
+    /// (one A:B per seed, at least two): each seed's A − B with its interval, their mean and spread
+    /// over the seeds, and whether the difference holds for every seed (repeatable).
+    #[arg(long, value_parser = parse_seed_study, value_name = "A1:B1,A2:B2,…")]
+    pub compare_seeds: Vec<Vec<(String, String)>>,
     /// No progress bars or notes, and report.md is not echoed (it is still written); errors only.
     #[arg(long)]
     pub quiet: bool,
 }
 
-/// Every `--compare` name is one of the methods (checked before anything is evaluated).
+impl CommonArgs {
+    /// The options every method of the run is made with.
+    pub fn method_options(&self) -> MethodOptions {
+        MethodOptions { compute: self.compute.choice(), subpixel: self.subpixel }
+    }
+}
+
+/// Every `--compare` and `--compare-seeds` name is one of the methods (checked before anything is
+/// evaluated).
 fn check_comparisons(c: &CommonArgs, methods: &Methods) -> Result<()> {
-    for (a, b) in &c.compare {
-        for m in [a, b] {
-            anyhow::ensure!(
-                methods.iter().any(|x| x.name() == m),
-                "--compare {a}:{b}: no method named {m} among --methods"
-            );
-        }
+    for (a, b) in c.compare.iter().chain(c.compare_seeds.iter().flatten()) {
+        methods.check_comparison(a, b)?;
     }
     Ok(())
+}
+
+/// `A1:B1,A2:B2,…` → the pairs, at least two.
+fn parse_seed_study(s: &str) -> Result<Vec<(String, String)>, String> {
+    let pairs = s.split(',').map(parse_comparison).collect::<Result<Vec<_>, _>>()?;
+    if pairs.len() < 2 {
+        return Err(format!("{s:?}: a seed study needs at least two A:B pairs, one per seed"));
+    }
+    Ok(pairs)
 }
 
 /// `A:B` → (A, B).
@@ -115,16 +145,25 @@ pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
     let c = &args.common;
     let bars = Bars::new(c.quiet);
     let data = HpatchesData::open(args.hpatches.as_deref(), args.max_sequences, c.seed, &bars)?;
-    let methods = Methods::parse(&c.methods, c.compute.choice())?;
+    let methods = Methods::parse(&c.methods, c.method_options())?;
     check_comparisons(c, &methods)?;
     let report = benchmarks::bench_hpatches(&args.protocol(), &methods, &data, &execution(c, &bars))?;
-    publish(report, c)
+    publish(report, c, None)
+}
+
+/// Which split of the fisheye set `eval-robotcar` evaluates when no folder is given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EvalSplit {
+    /// The development split (the former test split): evaluated for every version.
+    Development,
+    /// The sealed test split: once per shipped model, every use logged (--sealed-log).
+    Sealed,
 }
 
 #[derive(Args)]
 pub struct EvalRobotcarArgs {
     /// Folder of RobotCar raw Bayer (RGGB) PNGs of one camera. Needs --models and --camera NAME.
-    /// Default (neither this nor --images): the test split of the fisheye set in the cache.
+    /// Default (neither this nor --images): a split of the fisheye set in the cache (--split).
     #[arg(long, requires = "models")]
     pub robotcar: Option<PathBuf>,
     /// The RobotCar SDK `models/` folder (intrinsics + distortion LUT); the camera model is fitted to it.
@@ -138,9 +177,27 @@ pub struct EvalRobotcarArgs {
     /// (--crop) and resized, the camera with them.
     #[arg(long, conflicts_with = "robotcar")]
     pub images: Option<PathBuf>,
+    /// Without --robotcar and --images, the fisheye set's split to evaluate: `development` (the
+    /// former test split, the default) or `sealed` (the sealed test split in
+    /// $FSP_CACHE_DIR/fisheye-set-sealed, built on first use: for the final evaluation of a shipped
+    /// model; every use is appended to --sealed-log, and weights the log already holds are refused).
+    #[arg(long, value_enum, conflicts_with_all = ["robotcar", "images"])]
+    pub split: Option<EvalSplit>,
+    /// The log of the sealed test split, appended to by every evaluation of a sealed split (however
+    /// its folder is given). Relative to the working directory: the repository root under `cargo
+    /// xtask`.
+    #[arg(long, default_value = benchmarks::sealed::DEFAULT_LOG)]
+    pub sealed_log: PathBuf,
+    /// Evaluate on the sealed split weights its log already holds, deliberately; the entry says so.
+    #[arg(long)]
+    pub sealed_reuse: bool,
     /// Number of base test images, sampled evenly (all images when fewer).
     #[arg(long, default_value_t = 300, value_parser = crate::number::count)]
     pub count: usize,
+    /// Pairs of each subset per base image, with distinct test warps and gammas (the paper: 1). For a
+    /// folder of few photographs; the pairs of one photograph are not independent.
+    #[arg(long, default_value_t = 1, value_parser = crate::number::count)]
+    pub pairs_per_image: usize,
     /// The test warp bank (JSON, docs/formats.md §4). Default: 300 warps drawn from --seed.
     #[arg(long)]
     pub test_bank: Option<PathBuf>,
@@ -175,6 +232,7 @@ impl EvalRobotcarArgs {
         let c = &self.common;
         RobotcarProtocol {
             count: self.count,
+            pairs_per_image: self.pairs_per_image,
             rep_side: self.rep_side,
             match_side: self.match_side,
             eps: c.eps,
@@ -200,7 +258,10 @@ impl EvalRobotcarArgs {
                     .map(PathBuf::from)
                     .context("--images needs --camera CAMERA_FILE")?,
             },
-            (None, None) => FisheyeSource::FisheyeSet,
+            (None, None) => match self.split {
+                Some(EvalSplit::Sealed) => FisheyeSource::SealedSet,
+                Some(EvalSplit::Development) | None => FisheyeSource::FisheyeSet,
+            },
         };
         Ok(RobotcarInputs {
             source,
@@ -218,20 +279,109 @@ pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
     let bars = Bars::new(c.quiet);
     let protocol = args.protocol();
     let data = RobotcarData::open(&args.inputs()?, &protocol)?;
-    let methods = Methods::parse(&c.methods, c.compute.choice())?;
+    let methods = Methods::parse(&c.methods, c.method_options())?;
     check_comparisons(c, &methods)?;
+    let command =
+        benchmarks::sealed::command_line(std::env::args_os().map(|a| a.to_string_lossy().into_owned()));
+    let gate = SealedGate::admit(&args.sealed_log, &methods, &data, &command, &c.out, args.sealed_reuse)?;
     let report = benchmarks::eval_robotcar(&protocol, &methods, &data, &execution(c, &bars))?;
-    publish(report, c)
+    publish(report, c, gate)
+}
+
+#[derive(Args)]
+pub struct EvalPoseArgs {
+    /// Motion pairs: one camera, two poses of a rendered scene (baseline 0.3–2 m, turned up to 30°).
+    #[arg(long, default_value_t = 100)]
+    pub motion_pairs: usize,
+    /// Rig pairs: the set's camera and a Kannala–Brandt camera of one rig (mounted 1.6 m away,
+    /// turned 70° right), one instant.
+    #[arg(long, default_value_t = 50)]
+    pub rig_pairs: usize,
+    /// Side of the square pictures (pixels).
+    #[arg(long, default_value_t = 512, value_parser = crate::size::parse_square)]
+    pub side: u32,
+    /// The pose-pair folder, built there on first use (and reused while it holds at least the pairs
+    /// asked for). Default: $FSP_CACHE_DIR/pose-pairs.
+    #[arg(long)]
+    pub pairs_dir: Option<PathBuf>,
+    /// Texture the scenes with procedural textures only (no photographs).
+    #[arg(long)]
+    pub procedural: bool,
+    /// Never install the wallpaper packages the photographs come from (use what is installed).
+    #[arg(long)]
+    pub no_install: bool,
+    /// Box-NMS side of every method (pixels).
+    #[arg(long, default_value_t = 4)]
+    pub nms: u32,
+    /// Keypoints per picture: each method's best k inside the lens.
+    #[arg(long, default_value_t = 1000, value_parser = crate::number::count)]
+    pub k: usize,
+    /// RANSAC inlier threshold: the angle of a bearing to its epipolar plane, in both views (degrees).
+    #[arg(long, default_value_t = 0.5, value_parser = crate::number::angle_deg)]
+    pub ransac_deg: f64,
+    /// A match is correct for the epipolar precision within this angle of the true epipolar planes
+    /// (degrees); the depth precision takes --eps (pixels) from the true counterpart.
+    #[arg(long, default_value_t = 1.0, value_parser = crate::number::angle_deg)]
+    pub precision_deg: f64,
+    #[command(flatten)]
+    pub common: CommonArgs,
+}
+
+impl EvalPoseArgs {
+    pub fn protocol(&self) -> benchmarks::PoseProtocol {
+        let c = &self.common;
+        benchmarks::PoseProtocol {
+            motion_pairs: self.motion_pairs,
+            rig_pairs: self.rig_pairs,
+            side: self.side,
+            nms: self.nms,
+            k: self.k,
+            border: c.border,
+            ransac_deg: self.ransac_deg,
+            precision_deg: self.precision_deg,
+            eps: c.eps,
+            seed: c.seed,
+            figures: c.figures,
+            ..Default::default()
+        }
+    }
+}
+
+pub fn eval_pose(args: EvalPoseArgs) -> Result<()> {
+    let c = &args.common;
+    let bars = Bars::new(c.quiet);
+    let methods = Methods::parse(&c.methods, c.method_options())?;
+    check_comparisons(c, &methods)?;
+    let protocol = args.protocol();
+    let inputs = benchmarks::PoseInputs {
+        pairs_dir: args.pairs_dir.clone(),
+        procedural: args.procedural,
+        no_install: args.no_install,
+    };
+    let data = benchmarks::PoseData::open(&inputs, &protocol)?;
+    let report = benchmarks::eval_pose(&protocol, &methods, &data, &execution(c, &bars))?;
+    publish(report, c, None)
 }
 
 fn execution<'a>(c: &CommonArgs, bars: &'a Bars) -> Execution<'a> {
     Execution { jobs: c.jobs, progress: bars }
 }
 
-/// Add the comparisons, write the report directory, then print `report.md`.
-fn publish(mut report: BenchReport, c: &CommonArgs) -> Result<()> {
+/// Add the comparisons, log an evaluation of the sealed split (`sealed`), write the report
+/// directory, then print `report.md`.
+fn publish(mut report: BenchReport, c: &CommonArgs, sealed: Option<SealedGate>) -> Result<()> {
     for (a, b) in &c.compare {
         report.add_comparison(a, b)?;
+    }
+    for study in &c.compare_seeds {
+        report.add_seed_study(study)?;
+    }
+    if let Some(gate) = sealed {
+        let log = gate.log.path().to_path_buf();
+        gate.record()?;
+        if !c.quiet {
+            eprintln!("sealed test split: this evaluation is logged in {}", log.display());
+        }
     }
     let out = &c.out;
     report.write(out)?;

@@ -2,7 +2,7 @@
 //! that runs one (`docs/precision.md`).
 
 use clap::Args;
-use superpoint_net::{ComputeChoice, DeviceChoice, PrecisionChoice};
+use pipeline::{ComputeChoice, DeviceChoice, PrecisionChoice};
 
 #[derive(Args, Clone, Copy, Debug)]
 pub struct ComputeArgs {

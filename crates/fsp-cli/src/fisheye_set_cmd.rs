@@ -1,4 +1,5 @@
-//! make-fisheye-set: build the fisheye training set (train / validation / test) into the cache.
+//! make-fisheye-set: build the fisheye training set (train / validation / test) into the cache, or
+//! its sealed test split beside it.
 
 use crate::stdout::outln;
 use anyhow::Result;
@@ -20,14 +21,24 @@ pub struct MakeFisheyeSetArgs {
     /// Validation pictures.
     #[arg(long, default_value_t = 200)]
     pub validation: usize,
-    /// Test pictures (RobotCar layout: the default data of eval-robotcar).
+    /// Test pictures of the development split (the former test split; RobotCar layout: the default
+    /// data of eval-robotcar).
     #[arg(long, default_value_t = 300, value_parser = crate::number::count)]
     pub test: usize,
+    /// Build only the sealed test split, into OUT-sealed beside the set (default
+    /// $FSP_CACHE_DIR/fisheye-set-sealed, where `eval-robotcar --split sealed` looks): pictures of the
+    /// test split's photographs at --test-side in RobotCar layout, scene seeds and procedural textures
+    /// from a seed stream no other split uses. The set's own folder is not read or written.
+    #[arg(long)]
+    pub sealed: bool,
+    /// Pictures of the sealed test split (with --sealed).
+    #[arg(long, default_value_t = 300, value_parser = crate::number::count, requires = "sealed")]
+    pub sealed_count: usize,
     /// Side of the training and validation pictures (pixels).
     #[arg(long, default_value_t = 256, value_parser = crate::size::parse_square)]
     pub side: u32,
     /// Side of the test pictures (pixels; eval-robotcar resizes to 256 and 512).
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, default_value_t = 512, value_parser = crate::size::parse_square)]
     pub test_side: u32,
     /// Write the training and validation pictures as raw RGGB Bayer PNGs in RobotCar's layout too.
     #[arg(long)]
@@ -61,12 +72,40 @@ pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
     cfg.train.count = args.count;
     cfg.validation.count = args.validation;
     cfg.test.count = args.test;
+    cfg.sealed.count = args.sealed_count;
     (cfg.train.side, cfg.validation.side, cfg.test.side) = (args.side, args.side, args.test_side);
+    cfg.sealed.side = args.test_side;
     (cfg.train.bayer, cfg.validation.bayer) = (args.bayer, args.bayer);
     cfg.photos =
         if args.procedural { PhotoConfig::none() } else { PhotoConfig { folder: args.photos, ..cfg.photos } };
     cfg.photos.install &= !args.no_install;
     let root = args.out.unwrap_or_else(fisheye_set::default_root);
+    if args.sealed {
+        let (p, outcome) = if args.force {
+            (fisheye_set::build_sealed(&root, &cfg)?, Outcome::Built)
+        } else {
+            fisheye_set::ensure_sealed(&root, &cfg)?
+        };
+        if args.quiet {
+            return Ok(());
+        }
+        let what = if outcome == Outcome::Built { "built" } else { "already up to date" };
+        let sum = p.summary()?;
+        outln!(
+            "sealed test split {what} in {} ({:.1} s): {} pictures  (manifest sha256 {})",
+            fisheye_set::sealed_root(&root).display(),
+            start.elapsed().as_secs_f64(),
+            sum.count,
+            sum.manifest_sha256.unwrap_or_default()
+        )?;
+        let models = p.models.as_ref().map(|m| m.display().to_string()).unwrap_or_default();
+        outln!(
+            "  eval-robotcar --split sealed (the default set's), or --robotcar {} --models {models} --camera \
+             mono_left: once per shipped model, every use logged",
+            p.images.display()
+        )?;
+        return Ok(());
+    }
     let (paths, outcome) = if args.force {
         (fisheye_set::build(&root, &cfg)?, Outcome::Built)
     } else {

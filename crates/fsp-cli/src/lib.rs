@@ -59,6 +59,8 @@ enum Cmd {
     BenchHpatches(bench_cmd::BenchHpatchesArgs),
     /// Repeatability, M_c and RMSE on fisheye pairs from RobotCar or any fisheye folder (Tables 1 and 2).
     EvalRobotcar(bench_cmd::EvalRobotcarArgs),
+    /// Relative pose (pose AUC, errors, match precision) on rendered scenes seen from two poses and by a two-camera rig.
+    EvalPose(bench_cmd::EvalPoseArgs),
     /// Fisheye or homographic adaptation: pseudo ground-truth keypoints for a folder of images.
     Adapt(adapt_cmd::AdaptArgs),
     /// Build (once, into the cache) the embedded HPatches- and RobotCar-layout sample sets.
@@ -136,6 +138,7 @@ pub fn main() -> ExitCode {
         Cmd::Shapes(a) => shapes_cmd::shapes(a),
         Cmd::BenchHpatches(a) => bench_cmd::bench_hpatches(a),
         Cmd::EvalRobotcar(a) => bench_cmd::eval_robotcar(a),
+        Cmd::EvalPose(a) => bench_cmd::eval_pose(a),
         Cmd::Adapt(a) => adapt_cmd::run_adapt(a),
         Cmd::MakeSamples(a) => samples_cmd::make_samples(a),
         Cmd::MakeFisheyeSet(a) => fisheye_set_cmd::make_fisheye_set(a),

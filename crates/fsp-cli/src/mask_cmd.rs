@@ -41,7 +41,7 @@ pub fn make_mask(args: MakeMaskArgs) -> Result<()> {
     )?);
     let found = image_circle(&grey, camera.as_ref().map(|c| c as &dyn Camera), args.erode)
         .with_context(|| format!("finding the image circle of {}", args.image.display()))?;
-    datasets::pairs::write_png(&args.out, &found.mask.to_image())?;
+    atomic_file::write_png(&args.out, &found.mask.to_image())?;
     if !args.quiet {
         outln!("{} → {}", found.summary(), args.out.display())?;
     }

@@ -12,8 +12,8 @@ use clap::Args;
 use datasets::mask_source::MaskSource;
 use pipeline::detect::{detect_images, DetectJob, DetectorOptions};
 use pipeline::matching::{match_images as run_match, MatchJob};
+use pipeline::LayoutChoice;
 use std::path::PathBuf;
-use superpoint_net::LayoutChoice;
 
 /// Options shared by `detect` and `match`.
 #[derive(Args, Clone, Debug)]
@@ -27,10 +27,10 @@ pub struct NetOptions {
     #[arg(long, value_parser = parse_wxh_8)]
     size: Option<[u32; 2]>,
     /// Box NMS side in pixels (`docs/conventions.md` §5); with --maxpool-nms the window radius is nms/2.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = crate::number::nms_side)]
     nms: u32,
     /// Keep at most this many keypoints, best first (`--k` is accepted too).
-    #[arg(long = "top-k", visible_alias = "k", default_value_t = 1000)]
+    #[arg(long = "top-k", visible_alias = "k", default_value_t = 1000, value_parser = crate::number::count)]
     k: usize,
     /// Weight layout: auto (from the tensor names), magicleap or rpautrat.
     #[arg(long, default_value = "auto")]
@@ -38,7 +38,7 @@ pub struct NetOptions {
     #[command(flatten)]
     compute: ComputeArgs,
     /// Discard probabilities below this before NMS.
-    #[arg(long, default_value_t = 0.001, value_parser = crate::number::probability_f32)]
+    #[arg(long, default_value_t = 0.001, value_parser = crate::number::threshold_f32)]
     threshold: f32,
     /// Drop keypoints closer than this many pixels to the (network input) image border.
     #[arg(long, default_value_t = 4)]
@@ -49,14 +49,25 @@ pub struct NetOptions {
     /// Crop sizes that are not multiples of 8 instead of zero-padding them.
     #[arg(long)]
     crop: bool,
+    /// Sub-pixel keypoints: `true` refines each kept keypoint on the probability map (a quadratic
+    /// fit on the logarithm of its 3×3 neighbourhood, at most ±0.5 px per axis) and samples its
+    /// descriptor there; `false` keeps the keypoints on integer pixels.
+    #[arg(
+        long,
+        default_value_t = benchmarks::DEFAULT_SUBPIXEL,
+        action = clap::ArgAction::Set,
+        value_name = "true|false"
+    )]
+    subpixel: bool,
     /// Keypoint mask: an image of the input frames' size whose 0 pixels (ego-vehicle, vignette, the
     /// black frame around the image circle) never yield keypoints; the top-k are chosen among the
     /// allowed points. `auto`: the lit image circle of the first image, eroded by 4 px (see
     /// make-mask).
     #[arg(long)]
     mask: Option<MaskSource>,
-    /// Images per network forward pass when several are given (consecutive images of one size
-    /// share a pass; 1 turns batching off).
+    /// Images read and detected together when several are given: in fp32 consecutive images of
+    /// one size share a forward pass (1 turns batching off); in bf16 each image has its own pass,
+    /// so that its keypoints never depend on its neighbours (docs/precision.md).
     #[arg(long, default_value_t = 8, value_parser = crate::number::count)]
     batch: usize,
     /// No progress bar and no summary line; errors still go to standard error.
@@ -77,6 +88,7 @@ impl NetOptions {
             threshold: self.threshold,
             border: self.border,
             maxpool_nms: self.maxpool_nms,
+            subpixel: self.subpixel,
             crop: self.crop,
             mask: self.mask.clone(),
             batch: self.batch,
@@ -165,15 +177,15 @@ pub struct MatchArgs {
     mutual: bool,
     /// Lowe's ratio test: keep a match only when its descriptor distance is below R times the
     /// distance to the second-nearest point of B (e.g. 0.8). Default: no ratio test.
-    #[arg(long, value_parser = crate::number::probability_f32)]
+    #[arg(long, value_parser = crate::number::ratio_f32)]
     ratio: Option<f32>,
     /// Geometric verification by RANSAC: none, homography (planar scenes, pure rotation),
     /// fundamental (general scenes; on fisheye pixels only approximate — allow a larger --ransac-px)
     /// or essential (the bearings of --camera: exact for any lens; writes E, R and t). Every verified
     /// pair gets a verdict: supported when it has at least 15 inliers, an inlier ratio ≥ 0.25 and an
     /// NFA ≤ 0.01 (docs/conventions.md §9).
-    #[arg(long, default_value = "none", value_parser = |s: &str| s.parse::<metrics::verify::Verify>())]
-    verify: metrics::verify::Verify,
+    #[arg(long, default_value = "none", value_parser = |s: &str| s.parse::<pipeline::matching::Verify>())]
+    verify: pipeline::matching::Verify,
     /// RANSAC inlier threshold in pixels for --verify homography (reprojection error) and
     /// fundamental (Sampson distance) [default: 3].
     #[arg(long, value_parser = crate::number::positive_f64)]
@@ -203,7 +215,7 @@ pub struct MatchArgs {
 
 impl MatchArgs {
     fn job(&self) -> MatchJob {
-        let default = metrics::verify::VerdictRule::default();
+        let default = pipeline::matching::VerdictRule::default();
         MatchJob {
             images: self.image.clone(),
             detector: self.net.detector(),
@@ -215,7 +227,7 @@ impl MatchArgs {
             ransac_deg: self.ransac_deg.unwrap_or(0.5),
             camera: self.camera.clone(),
             camera_b: self.camera_b.clone(),
-            verdict: metrics::verify::VerdictRule {
+            verdict: pipeline::matching::VerdictRule {
                 min_inliers: self.min_inliers.unwrap_or(default.min_inliers),
                 ..default
             },
@@ -226,7 +238,7 @@ impl MatchArgs {
 
     /// Flags that would be ignored are refused: a threshold without the model it belongs to.
     fn check(&self) -> Result<()> {
-        use metrics::verify::Verify;
+        use pipeline::matching::Verify;
         let v = self.verify;
         let given = |flag: &str, model: &str| {
             anyhow::anyhow!(
@@ -292,7 +304,7 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
 mod tests {
     use super::*;
     use clap::Parser;
-    use superpoint_net::{ComputeChoice, DeviceChoice};
+    use pipeline::{ComputeChoice, DeviceChoice};
 
     #[derive(Parser)]
     struct Detect {
@@ -357,7 +369,7 @@ mod tests {
         .job();
         assert_eq!(m.images, [PathBuf::from("a.png"), PathBuf::from("b.png")]);
         assert_eq!(m.out, PathBuf::from("m"));
-        assert_eq!((m.mutual, m.ratio, m.verify), (false, Some(0.8), metrics::verify::Verify::Homography));
+        assert_eq!((m.mutual, m.ratio, m.verify), (false, Some(0.8), pipeline::matching::Verify::Homography));
         assert_eq!((m.ransac_px, m.max_lines), (2.5, 7));
         let o = m.detector;
         assert_eq!((o.k, o.size, o.batch, o.crop), (5, Some([640, 480]), 1, true));
@@ -397,12 +409,12 @@ mod tests {
         let j = m.job();
         assert_eq!(
             (j.verify, j.ransac_deg, j.camera),
-            (metrics::verify::Verify::Essential, 0.3, Some("c.json".into()))
+            (pipeline::matching::Verify::Essential, 0.3, Some("c.json".into()))
         );
         assert_eq!((j.verdict.min_inliers, j.require_supported, j.camera_b), (40, true, None));
         // defaults: 3 px, 0.5°, the default rule, nothing required
         let j = parse(&["--verify", "fundamental"]).unwrap().job();
         assert_eq!((j.ransac_px, j.ransac_deg, j.require_supported), (3.0, 0.5, false));
-        assert_eq!(j.verdict, metrics::verify::VerdictRule::default());
+        assert_eq!(j.verdict, pipeline::matching::VerdictRule::default());
     }
 }

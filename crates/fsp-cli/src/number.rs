@@ -33,9 +33,42 @@ pub fn angle_deg(s: &str) -> Result<f64, String> {
     parse_in(s, 0.0..=89.0, true, "an angle in degrees in (0, 89]")
 }
 
-/// A probability in [0, 1] (detection thresholds).
-pub fn probability_f32(s: &str) -> Result<f32, String> {
-    parse_in(s, 0.0..=1.0, false, "a probability in [0, 1]")
+/// A detection threshold: a probability in [0, 1) (no probability reaches 1, so 1 would keep
+/// nothing).
+pub fn threshold_f32(s: &str) -> Result<f32, String> {
+    let v: f32 = parse_in(s, 0.0..=1.0, false, "a probability in [0, 1)")?;
+    if v >= 1.0 {
+        return Err(format!(
+            "{s:?} keeps no point (no probability reaches 1); expected a probability in [0, 1)"
+        ));
+    }
+    Ok(v)
+}
+
+/// Lowe's ratio in (0, 1] (`match --ratio`: 0 keeps no match).
+pub fn ratio_f32(s: &str) -> Result<f32, String> {
+    parse_in(s, 0.0..=1.0, true, "a ratio in (0, 1] (0 keeps no match)")
+}
+
+/// An angle range's bound in degrees, [0, 180] (`make-luts --max-rotation-deg`: an angle about one
+/// axis needs no more).
+pub fn rotation_deg(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.0..=180.0, false, "an angle in degrees in [0, 180]")
+}
+
+/// Most pixels one NMS side may span (far beyond any useful box; the images are at most 16 384 px).
+pub const MAX_NMS: u32 = 1024;
+
+/// A box NMS side in pixels, `1..=MAX_NMS`.
+pub fn nms_side(s: &str) -> Result<u32, String> {
+    let v: u32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a whole number of pixels; expected 1 to {MAX_NMS}"))?;
+    if !(1..=MAX_NMS).contains(&v) {
+        return Err(format!("{v} px is outside 1 to {MAX_NMS} px"));
+    }
+    Ok(v)
 }
 
 /// Most warps one `make-luts` bank may hold (each warp is `N²·16` bytes of LUT file).
@@ -101,10 +134,20 @@ mod tests {
         assert_eq!(positive_f64(" 1e-3 ").unwrap(), 1e-3);
         assert_eq!(non_negative_f64("0").unwrap(), 0.0);
         assert!(non_negative_f64("-0.5").is_err() && non_negative_f64("NaN").is_err());
-        assert_eq!(probability_f32("0").unwrap(), 0.0);
-        assert_eq!(probability_f32("1").unwrap(), 1.0);
-        for bad in ["1.5", "-0.01", "NaN", "inf"] {
-            assert!(probability_f32(bad).is_err(), "--threshold {bad:?} accepted");
+        assert_eq!(threshold_f32("0").unwrap(), 0.0);
+        assert_eq!(threshold_f32("0.015").unwrap(), 0.015);
+        for bad in ["1", "1.5", "-0.01", "NaN", "inf"] {
+            assert!(threshold_f32(bad).is_err(), "--threshold {bad:?} accepted");
+        }
+        assert_eq!(ratio_f32("1").unwrap(), 1.0);
+        assert_eq!(ratio_f32("0.8").unwrap(), 0.8);
+        for bad in ["0", "-0.5", "1.01", "NaN"] {
+            assert!(ratio_f32(bad).is_err(), "--ratio {bad:?} accepted");
+        }
+        assert!(rotation_deg("180").is_ok() && rotation_deg("1e300").is_err() && rotation_deg("-1").is_err());
+        assert_eq!(nms_side("4").unwrap(), 4);
+        for bad in ["0", "-1", "1025", "x"] {
+            assert!(nms_side(bad).is_err(), "--nms {bad:?} accepted");
         }
         let e = positive_f64("NaN").unwrap_err();
         assert!(e.contains("\"NaN\"") && e.contains("> 0"), "{e}");

@@ -1,12 +1,15 @@
-//! Progress display: the libraries report phases and notes, the CLI draws them as bars on stderr.
+//! Progress display: the libraries report phases, statuses and notes through the workspace's one
+//! `progress::Progress` trait (re-exported as `benchmarks::Progress`), the CLI draws them as bars
+//! on stderr.
 
 use indicatif::{ProgressBar, ProgressStyle};
 use std::sync::Mutex;
 
-/// The bar of a phase: its label padded to 40 columns.
-const PHASE_TEMPLATE: &str = "{msg:40} [{bar:30}] {pos}/{len} {elapsed}/{eta}";
+/// The bar of a phase: its label padded to 40 columns, then the phase's status (a training step's
+/// loss).
+const PHASE_TEMPLATE: &str = "{prefix:40} [{bar:30}] {pos}/{len} {elapsed}/{eta} {msg}";
 /// The bar of a one-phase command over images (`detect`, `match`): its label unpadded.
-const IMAGES_TEMPLATE: &str = "{msg} [{bar:30}] {pos}/{len} {elapsed}/{eta}";
+const IMAGES_TEMPLATE: &str = "{prefix} [{bar:30}] {pos}/{len} {elapsed}/{eta} {msg}";
 
 /// One bar per phase, `label [====>   ] pos/len elapsed/eta`; with `quiet` (`--quiet`) no bars and
 /// no notes — errors still reach standard error.
@@ -36,12 +39,21 @@ impl Bars {
 
 impl benchmarks::Progress for Bars {
     fn note(&self, message: &str) {
-        if !self.quiet {
-            eprintln!("{message}");
+        if self.quiet {
+            return;
+        }
+        // above the current bar when one is drawn (standard error is a terminal)
+        match self.bar.lock().expect("progress lock").as_ref() {
+            Some(b) if !b.is_hidden() => b.println(message),
+            _ => eprintln!("{message}"),
         }
     }
 
     fn start(&self, label: &str, len: u64) {
+        self.start_at(label, len, 0);
+    }
+
+    fn start_at(&self, label: &str, len: u64, done: u64) {
         if self.quiet {
             return;
         }
@@ -49,8 +61,15 @@ impl benchmarks::Progress for Bars {
         bar.set_style(
             ProgressStyle::with_template(self.template).expect("valid template").progress_chars("=> "),
         );
-        bar.set_message(label.to_string());
+        bar.set_prefix(label.to_string());
+        bar.set_position(done);
         *self.bar.lock().expect("progress lock") = Some(bar);
+    }
+
+    fn status(&self, message: &str) {
+        if let Some(b) = self.bar.lock().expect("progress lock").as_ref() {
+            b.set_message(message.to_string());
+        }
     }
 
     fn advance(&self) {

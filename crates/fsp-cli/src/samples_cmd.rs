@@ -15,10 +15,11 @@ pub struct MakeSamplesArgs {
     /// Seed of the photometric changes, homographies, camera path and exposure changes.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Use procedural scenes even when scikit-image's photographs (found through $FSP_PYTHON) exist.
+    /// Use procedural scenes even when test-split photographs of the fisheye set exist.
     #[arg(long)]
     pub procedural: bool,
-    /// Take the source photographs from this folder (scikit-image's `data` file names) instead.
+    /// Take the source photographs from this folder instead: its jpg/png files of the test split
+    /// (split by content hash as the fisheye set splits them; the others are never used).
     #[arg(long, conflicts_with = "procedural")]
     pub photos: Option<PathBuf>,
     /// Rebuild even when a set built by this version with this seed is already there.
@@ -56,7 +57,8 @@ pub fn make_samples(args: MakeSamplesArgs) -> Result<()> {
     }
     let sources = samples::sample_sources(&paths.root).unwrap_or_else(|| "unknown".into());
     outln!("sample data {what} in {} (seed {}, pictures: {sources})", paths.root.display(), args.seed)?;
-    outln!("  HPatches layout:  --hpatches {}", paths.hpatches.display())?;
+    let name = samples::hpatches_sample_name(&paths.hpatches).unwrap_or_default();
+    outln!("  HPatches layout:  --hpatches {}  ({name})", paths.hpatches.display())?;
     outln!(
         "  RobotCar layout:  --robotcar {} --models {} --camera {}",
         paths.robotcar_images.display(),

@@ -1,6 +1,6 @@
 //! `train`: the training pipeline — MagicPoint, then rounds of adaptation and SuperPoint training,
-//! or one stage alone (the run directory is described in `pipeline::train`). Flags →
-//! `pipeline::train::TrainRequest`.
+//! or one stage alone (the run directory is described in `pipeline::train_run`). Flags →
+//! `pipeline::train_run::TrainRequest`.
 
 use crate::adapt_cmd::{FolderOptions, Mode};
 use crate::compute_args::ComputeArgs;
@@ -8,9 +8,9 @@ use crate::progress::Bars;
 use crate::stdout::outln;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use pipeline::train::{pipeline_config, ImageFolder, Stage, TrainRequest};
+use pipeline::config::Preset;
+use pipeline::train_run::{pipeline_config, ImageFolder, Stage, TrainRequest};
 use std::path::PathBuf;
-use training::pipeline::Preset;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum StageArg {
@@ -139,7 +139,7 @@ impl TrainArgs {
 }
 
 pub fn train(args: TrainArgs) -> Result<()> {
-    pipeline::train::train(&args.request()?, &Bars::default()).map(|_| ())
+    pipeline::train_run::train(&args.request()?, &Bars::default()).map(|_| ())
 }
 
 /// Redraw a training stage's figure from its run directory.
@@ -156,7 +156,7 @@ pub struct PlotRunArgs {
 
 /// Redraw `loss_curve.png` (with the validation scores beside it for pair-training stages).
 pub fn plot_run(args: PlotRunArgs) -> Result<()> {
-    let png = training::replot(&args.run)?;
+    let png = pipeline::train_run::replot(&args.run)?;
     if !args.quiet {
         outln!("wrote {}", png.display())?;
     }

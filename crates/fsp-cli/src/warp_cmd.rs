@@ -3,7 +3,6 @@
 use crate::stdout::outln;
 use anyhow::{ensure, Context, Result};
 use clap::Args;
-use datasets::pairs::write_png;
 use fisheye_camera::{io::load_camera, FisheyeCamera};
 use image::GrayImage;
 use std::path::{Path, PathBuf};
@@ -32,7 +31,7 @@ pub struct MakeLutsArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Rotation range in degrees: each of rx, ry, rz is uniform in [−R, R].
-    #[arg(long, default_value_t = 30.0, value_parser = crate::number::non_negative_f64)]
+    #[arg(long, default_value_t = 30.0, value_parser = crate::number::rotation_deg)]
     pub max_rotation_deg: f64,
     /// Translation range in unit-sphere units: each of tx, ty, tz is uniform in [−T, T] (T < 1/√3).
     #[arg(long, default_value_t = 0.3, value_parser = crate::number::non_negative_f64)]
@@ -161,7 +160,7 @@ pub struct WarpImageArgs {
 pub fn warp_image(args: WarpImageArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
     let warped = remap_u8(&grey, PixelMapBuf::warp_map(&warp).view());
-    write_png(&args.out, &warped)?;
+    atomic_file::write_png(&args.out, &warped)?;
     if !args.input.quiet {
         outln!("wrote {} ({}×{})", args.out.display(), warped.width(), warped.height())?;
     }
@@ -182,7 +181,7 @@ pub struct WarpFigureArgs {
 pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
     let (grey, warp) = prepare(&args.input)?;
     let (figure, mean) = benchmarks::figure3(&grey, &warp)?;
-    atomic_file::write_bytes(&args.out, &figures::png_bytes(&figure)?)?;
+    atomic_file::write_png(&args.out, &figure)?;
     if !args.input.quiet {
         outln!(
             "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
@@ -244,16 +243,17 @@ mod tests {
         let warped = dir.path().join("w.png");
         warp_image(WarpImageArgs { input: input(dir.path(), &bank, 2, Some(32)), out: warped.clone() })
             .unwrap();
-        let w = image::open(&warped).unwrap().to_luma8();
+        let w = datasets::image_file::open(&warped).unwrap().to_luma8();
         assert_eq!(w.dimensions(), (32, 32));
         // The file equals remapping the preprocessed image through the LUT's warp map.
-        let src = preprocess_test_image(&image::open(dir.path().join("in.png")).unwrap(), 32).unwrap();
+        let src = preprocess_test_image(&datasets::image_file::open(&dir.path().join("in.png")).unwrap(), 32)
+            .unwrap();
         assert_eq!(w, remap_u8(&src, lut.warp_map(2)));
 
         let fig = dir.path().join("fig.png");
         warp_figure(WarpFigureArgs { input: input(dir.path(), &bank, 0, Some(32)), out: fig.clone() })
             .unwrap();
-        let (w, h) = image::open(&fig).unwrap().to_rgb8().dimensions();
+        let (w, h) = datasets::image_file::open(&fig).unwrap().to_rgb8().dimensions();
         assert!(w > 4 * 32 && h > 32, "four titled panels and a colour bar: {w}×{h}");
     }
 

@@ -4,8 +4,7 @@
 use datasets::robotcar::ImageKind;
 use keypoints::Detections;
 use pipeline::adapt::{adapt_images, AdaptJob, Shard};
-use training::pipeline::AdaptStageConfig;
-use training::superpoint::WarpMode;
+use pipeline::config::{AdaptStageConfig, AdaptationConfig, WarpMode};
 
 fn main() -> anyhow::Result<()> {
     let dir = tempfile::tempdir()?;
@@ -31,7 +30,10 @@ fn main() -> anyhow::Result<()> {
         bank: None,
         luts: None,
         shard: Shard::ALL,
-        params: AdaptStageConfig { num: 4, ..Default::default() },
+        params: AdaptStageConfig {
+            params: AdaptationConfig { num: 4, ..Default::default() },
+            ..Default::default()
+        },
         device: superpoint_net::DeviceChoice::Cpu,
     };
     let timing = adapt_images(&job, &benchmarks::Quiet)?;

@@ -2,7 +2,8 @@
 //! label file per image (`docs/formats.md` §2), resumable (finished images are skipped) and
 //! shardable (`Shard`), with the training bank's LUT file built once into the cache.
 
-use adaptation::{adapt, AdaptationConfig, LutMapSource, MapSource, OwnedMapSource};
+use crate::config::{AdaptStageConfig, WarpMode};
+use adaptation::{adapt, LutMapSource, MapSource, OwnedMapSource};
 use anyhow::{ensure, Context, Result};
 use benchmarks::Progress;
 use datasets::mask_source::MaskSource;
@@ -16,8 +17,6 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use superpoint_net::tch::{Kind, Tensor};
 use superpoint_net::{ComputeChoice, DeviceChoice, InferenceNet, LayoutChoice};
-use training::pipeline::AdaptStageConfig;
-use training::superpoint::WarpMode;
 use warp_lut::{lut, sample_homography, GrayF32, HomographyConfig, LutFile, WarpBank, WarpSampling};
 
 /// `index/count`: the images whose index is `index` mod `count` (so `count` machines share a folder).
@@ -71,7 +70,8 @@ pub struct AdaptJob {
     /// Fisheye mode: a folder of LUT files from make-luts; `None`: built once into the cache.
     pub luts: Option<PathBuf>,
     pub shard: Shard,
-    /// Mappings per image, batch, threshold, label NMS and seed.
+    /// Adaptation's configuration (mappings per image, batch, threshold, label NMS, seed,
+    /// homographies, view weighting) and the detector's precision.
     pub params: AdaptStageConfig,
     /// The detector's device; its precision is `params.precision`.
     pub device: DeviceChoice,
@@ -164,18 +164,11 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
     let Shard { index: shard, count: shards } = job.shard;
     let images: Vec<PathBuf> =
         job.images.iter().enumerate().filter(|(i, _)| i % shards == shard).map(|(_, p)| p.clone()).collect();
-    let (kind, p) = (job.kind, &job.params);
-    let compute = ComputeChoice { device: job.device, precision: p.precision }.resolve()?;
+    // before any LUT is built or any network runs: every image reaches the label size by shrinking
+    datasets::robotcar::check_square_sizes(&images, job.framing, job.size, "the labels' size (--size)")?;
+    let (kind, config) = (job.kind, &job.params.params);
+    let compute = ComputeChoice { device: job.device, precision: job.params.precision }.resolve()?;
     let net = InferenceNet::load_for(&job.weights, LayoutChoice::Auto, compute)?;
-    let config = AdaptationConfig {
-        num: p.num,
-        batch: p.batch,
-        threshold: p.threshold,
-        nms: p.nms,
-        seed: p.seed,
-        view_weight: p.view_weight,
-        ..Default::default()
-    };
     // the camera: for fisheye mode, and for an automatic mask when one is given
     let camera = match (&job.camera, job.mode, &job.mask) {
         (Some(path), WarpMode::Fisheye, _) | (Some(path), _, Some(MaskSource::Auto)) => {
@@ -192,7 +185,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
                 job.bank.as_deref(),
                 job.luts.as_deref(),
                 job.size,
-                p.seed,
+                config.seed,
                 progress,
             )?)
         }
@@ -237,7 +230,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
             Some((what, frame, KeypointMask::new(small)))
         }
     };
-    std::fs::create_dir_all(&job.out).with_context(|| format!("creating {}", job.out.display()))?;
+    atomic_file::create_folder(&job.out)?;
     atomic_file::remove_stale_temps(&job.out)?;
     let mut todo: Vec<(usize, &PathBuf, PathBuf)> = Vec::new();
     for (i, path) in images.iter().enumerate() {
@@ -251,14 +244,14 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         "weights": job.weights,
         "mode": job.mode,
         "size": job.size,
-        "num": p.num,
-        "threshold": p.threshold,
-        "nms": p.nms,
-        "seed": p.seed,
-        "view_weight": p.view_weight,
+        "num": config.num,
+        "threshold": config.threshold,
+        "nms": config.nms,
+        "seed": config.seed,
+        "view_weight": config.view_weight,
         "mask": job.mask,
         "framing": job.framing,
-        "homography": (job.mode == WarpMode::Homographic).then_some(&p.homography),
+        "homography": (job.mode == WarpMode::Homographic).then_some(&config.homography),
         "device": format!("{:?}", compute.device).to_lowercase(),
         "precision": compute.precision,
     });
@@ -266,7 +259,7 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
     progress.note(&format!(
         "adaptation ({:?}, N = {}, {}): {} images in shard {shard}/{shards}, {} already labelled",
         job.mode,
-        p.num,
+        config.num,
         compute.precision,
         images.len(),
         images.len() - todo.len()
@@ -290,8 +283,11 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
         .expect("same size");
         // Image index in the whole (unsharded) list: the choice of mappings does not depend on sharding.
         let global = (i * shards + shard) as u64;
-        let source =
-            if homographic { Some(homographies(&img, p.num, &p.homography, p.seed, global)?) } else { None };
+        let source = if homographic {
+            Some(homographies(&img, config.num, &config.homography, config.seed, global)?)
+        } else {
+            None
+        };
         Ok(Prepared { img, global, source })
     };
     std::thread::scope(|scope| -> Result<()> {
@@ -310,8 +306,8 @@ pub fn adapt_images(job: &AdaptJob, progress: &dyn Progress) -> Result<AdaptTimi
             let Prepared { img, global, source } = prepared?;
             let mut detect = prob_fn(&net, &mut forward);
             let result = match (&fisheye, &source) {
-                (Some((_, lut)), _) => adapt(&img, &LutMapSource::new(lut), &mut detect, &config, global)?,
-                (None, Some(source)) => adapt(&img, source, &mut detect, &config, global)?,
+                (Some((_, lut)), _) => adapt(&img, &LutMapSource::new(lut), &mut detect, config, global)?,
+                (None, Some(source)) => adapt(&img, source, &mut detect, config, global)?,
                 (None, None) => unreachable!("homographic images come with their homographies"),
             };
             let keypoints = match &mask {
@@ -413,7 +409,10 @@ mod tests {
             bank: None,
             luts: None,
             shard: Shard::ALL,
-            params: AdaptStageConfig { num: 2, ..Default::default() },
+            params: AdaptStageConfig {
+                params: adaptation::AdaptationConfig { num: 2, ..Default::default() },
+                ..Default::default()
+            },
             device: DeviceChoice::Cpu,
         };
         let labels =
@@ -467,7 +466,7 @@ mod tests {
         .unwrap();
         assert_eq!(record["mask"], mask.to_str().unwrap(), "a file is recorded by its path, as before");
         let small = dir.path().join("small.png");
-        image::GrayImage::new(40, 40).save(&small).unwrap();
+        image::GrayImage::from_pixel(40, 40, image::Luma([255])).save(&small).unwrap();
         let e = format!("{:#}", adapt_images(&job(Some(small), "bad"), &benchmarks::Quiet).unwrap_err());
         assert!(e.contains("small.png") && e.contains("40×40") && e.contains("96×80"), "{e}");
     }

@@ -6,19 +6,18 @@
 //! `out`: `fisheye/` and `homographic/` (training runs), `eval-robotcar/`, `bench-hpatches/`
 //! (reports), `demo.json` (where everything is, wall times).
 
+use crate::config::{Preset, WarpMode};
 use crate::shipped::ShippedModel;
-use crate::train::{pipeline_config, train, ImageFolder, Stage, TrainOutcome, TrainRequest};
+use crate::train_run::{pipeline_config, train, ImageFolder, Stage, TrainOutcome, TrainRequest};
 use anyhow::{Context, Result};
 use benchmarks::{
-    BenchReport, Execution, FisheyeSource, HpatchesData, HpatchesProtocol, Methods, Progress, RobotcarData,
-    RobotcarInputs, RobotcarProtocol,
+    BenchReport, Execution, FisheyeSource, HpatchesData, HpatchesProtocol, MethodOptions, Methods, Progress,
+    RobotcarData, RobotcarInputs, RobotcarProtocol,
 };
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use superpoint_net::ComputeChoice;
-use training::pipeline::Preset;
-use training::superpoint::WarpMode;
 
 /// One demo run.
 #[derive(Clone, Debug)]
@@ -86,7 +85,7 @@ fn weights(outcome: &TrainOutcome, what: &str) -> Result<PathBuf> {
 pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
     let t0 = Instant::now();
     let out = &cfg.out;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    atomic_file::create_folder(out)?;
     let mut times = serde_json::Map::new();
     let mut lap = |name: &str, t: Instant| {
         times.insert(name.into(), json!(t.elapsed().as_secs_f64()));
@@ -140,7 +139,7 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
         framing: Default::default(),
     };
     let data = RobotcarData::open(&inputs, &protocol)?;
-    let methods = Methods::parse(&specs, cfg.compute)?;
+    let methods = Methods::parse(&specs, MethodOptions { compute: cfg.compute, ..Default::default() })?;
     let mut rc_report = benchmarks::eval_robotcar(&protocol, &methods, &data, &exec)?;
     add_comparisons(&mut rc_report, &shipped)?;
     publish(&rc_report, &robotcar, progress)?;
@@ -150,7 +149,7 @@ pub fn demo(cfg: &DemoConfig, progress: &dyn Progress) -> Result<DemoOutcome> {
     let hpatches = out.join("bench-hpatches");
     let protocol = HpatchesProtocol::default();
     let data = HpatchesData::open(None, None, protocol.seed, progress)?;
-    let methods = Methods::parse(&specs, cfg.compute)?;
+    let methods = Methods::parse(&specs, MethodOptions { compute: cfg.compute, ..Default::default() })?;
     let mut hp_report = benchmarks::bench_hpatches(&protocol, &methods, &data, &exec)?;
     add_comparisons(&mut hp_report, &shipped)?;
     publish(&hp_report, &hpatches, progress)?;

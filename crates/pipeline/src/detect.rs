@@ -6,11 +6,11 @@
 //! Keypoints are always reported in the pixels of the input image (`docs/conventions.md` §1), whatever
 //! [`DetectorOptions::size`] resized it to and however it was padded to a multiple of 8.
 
-use anyhow::{bail, ensure, Context, Result};
+use anyhow::{ensure, Context, Result};
 use benchmarks::Progress;
 use datasets::mask_source::MaskSource;
 use datasets::robotcar::ImageKind;
-use image::{DynamicImage, GrayImage, Rgb, RgbImage};
+use image::{DynamicImage, GrayImage, Rgb};
 use keypoints::draw::ring;
 use keypoints::npz::{NpyArray, NpyData};
 use keypoints::{Descriptors, Detections, KeypointMask};
@@ -43,14 +43,21 @@ pub struct DetectorOptions {
     pub border: u32,
     /// Use the fast max-pool NMS instead of box NMS.
     pub maxpool_nms: bool,
+    /// Refine each kept keypoint to a sub-pixel position on the probability map (a quadratic fit
+    /// on the logarithm of its 3×3 neighbourhood, at most ±0.5 px per axis, before the keypoints are
+    /// mapped back to the input image) and sample its descriptor there;
+    /// `false`: keypoints on integer pixels of the network input (`benchmarks::DEFAULT_SUBPIXEL`
+    /// is the commands' default).
+    pub subpixel: bool,
     /// Crop sizes that are not multiples of 8 instead of zero-padding them.
     pub crop: bool,
     /// Keypoint mask: an image of the input frames' size whose 0 pixels (ego-vehicle, vignette, the
     /// black frame around the image circle) never yield keypoints; the top-k are chosen among the
     /// allowed points. `MaskSource::Auto`: the image circle of the first image.
     pub mask: Option<MaskSource>,
-    /// Images per network forward pass when several are given (consecutive images of one size
-    /// share a pass; 1 turns batching off).
+    /// Images read and detected together when several are given: in fp32 consecutive images of
+    /// one size share a forward pass (1 turns batching off); in bf16 each image has its own pass,
+    /// so that its keypoints never depend on its neighbours (docs/precision.md).
     pub batch: usize,
 }
 
@@ -63,13 +70,29 @@ impl DetectorOptions {
         }
     }
 
-    /// The network loaded on its device, with these decoding options.
+    /// Values the decoding can use: k ≥ 1 (0 keeps nothing), an NMS side ≥ 1, a threshold in
+    /// [0, 1) (no probability reaches 1), a batch ≥ 1. Errors name the value and the range.
+    pub fn validate(&self) -> Result<()> {
+        ensure!(self.k >= 1, "top-k 0 keeps no keypoint: expected at least 1");
+        ensure!(self.nms >= 1, "an NMS side of 0 px: expected at least 1 px");
+        ensure!(
+            self.threshold.is_finite() && (0.0..1.0).contains(&self.threshold),
+            "detection threshold {}: expected a probability in [0, 1)",
+            self.threshold
+        );
+        ensure!(self.batch >= 1, "a batch of 0 images: expected at least 1");
+        Ok(())
+    }
+
+    /// The network loaded on its device, with these decoding options ([`Self::validate`]d first).
     pub fn build_detector(&self) -> Result<SuperPointDetector> {
+        self.validate()?;
         let net = InferenceNet::load_for(&self.weights()?, self.layout, self.compute.resolve()?)?;
         let mut d = SuperPointDetector::new("superpoint", net);
         d.decode.threshold = self.threshold;
         d.decode.border = self.border;
         d.decode.maxpool_nms = self.maxpool_nms;
+        d.decode.subpixel = self.subpixel;
         d.size_mode = if self.crop { SizeMode::Crop } else { SizeMode::Pad };
         Ok(d)
     }
@@ -97,7 +120,9 @@ fn load_image(path: &Path, size: Option<[u32; 2]>) -> Result<Input> {
 }
 
 /// Detections in input-image pixels from the network's output on `input`: `docs/conventions.md` §1
-/// resize `x = (x' + 0.5)·(W/W') − 0.5` per axis.
+/// resize `x = (x' + 0.5)·(W/W') − 0.5` per axis. The top `k` are chosen among the points the mask
+/// allows (its size is checked against every image before the run, [`check_sizes`]) that have
+/// contrast in the input image (`keypoints::contrast`: a flat window — a black frame — keeps none).
 fn decode_one(
     d: &SuperPointDetector,
     input: &Input,
@@ -105,25 +130,46 @@ fn decode_one(
     o: &DetectorOptions,
     mask: Option<&(String, KeypointMask)>,
 ) -> Result<(Detections, DenseResult)> {
-    let mut det = d.decode(&dense, o.nms, if mask.is_some() { usize::MAX } else { o.k })?;
+    let mut det = d.decode(&dense, o.nms, usize::MAX)?;
     let sx = input.grey.width() as f32 / input.net_input.width() as f32;
     let sy = input.grey.height() as f32 / input.net_input.height() as f32;
     for p in &mut det.points {
         *p = [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5];
     }
-    if let Some((name, m)) = mask {
-        let size = [input.grey.width(), input.grey.height()];
-        ensure!(
-            m.size() == size,
-            "keypoint mask {name} is {}×{}, the image is {}×{}",
-            m.size()[0],
-            m.size()[1],
-            size[0],
-            size[1]
-        );
-        det = m.keep(&det, o.k);
+    if let Some((_, m)) = mask {
+        det = m.keep(&det, usize::MAX);
     }
-    Ok((det, dense))
+    Ok((keypoints::contrast::keep_with_contrast(&det, &input.grey, o.k), dense))
+}
+
+/// Before the first image is detected (sizes from the file headers, so a folder run with one
+/// frame of another size fails naming it before it writes anything): every image has the size of
+/// `mask`, and `o.border` leaves pixels of the image the network sees (`2·border < min(W, H)`).
+fn check_sizes(paths: &[PathBuf], o: &DetectorOptions, mask: Option<&(String, KeypointMask)>) -> Result<()> {
+    for p in paths {
+        let (w, h) = image::image_dimensions(p)
+            .or_else(|_| datasets::image_file::open(p).map(|i| (i.width(), i.height())))
+            .with_context(|| format!("reading the size of image {}", p.display()))?;
+        if let Some((name, m)) = mask {
+            ensure!(
+                m.size() == [w, h],
+                "keypoint mask {name} is {}×{}, image {} is {w}×{h}: a mask is drawn on the frames' full size",
+                m.size()[0],
+                m.size()[1],
+                p.display()
+            );
+        }
+        let [nw, nh] = o.size.unwrap_or([w, h]);
+        ensure!(
+            2 * u64::from(o.border) < u64::from(nw.min(nh)),
+            "a border of {} px leaves no pixel of {} as the network sees it ({nw}×{nh}): expected a \
+             border below {} px",
+            o.border,
+            p.display(),
+            nw.min(nh).div_ceil(2)
+        );
+    }
+    Ok(())
 }
 
 /// `mask`, read once (an automatic one from `first`, the first image, saying so through `progress`),
@@ -165,19 +211,19 @@ pub fn expand_images(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// Outputs named by stem need distinct stems: the first two images that share one are refused.
-pub fn ensure_distinct_stems(paths: &[PathBuf]) -> Result<()> {
-    let mut seen = std::collections::HashMap::new();
-    for p in paths {
-        if let Some(other) = seen.insert(stem(p), p) {
-            bail!(
-                "{} and {} share the name {:?}: their outputs would collide",
-                other.display(),
-                p.display(),
-                stem(p)
-            );
-        }
-    }
+/// An output prefix (one image's or one pair's `PREFIX.json`, `PREFIX.npz`, …) must name a file:
+/// an existing folder, or a path ending in `/`, `.` or `..`, would put the outputs beside the
+/// folder as `.json` or `o.json` — refused, naming it.
+pub(crate) fn check_prefix(prefix: &Path) -> Result<()> {
+    let text = prefix.as_os_str().to_string_lossy();
+    let last = text.rsplit(std::path::MAIN_SEPARATOR).next().unwrap_or_default();
+    ensure!(
+        !prefix.is_dir() && !matches!(last, "" | "." | ".."),
+        "the output {} names a folder, but for one image or one pair it is a file prefix (it writes \
+         PREFIX.json, PREFIX.npz, …): give e.g. {}",
+        prefix.display(),
+        prefix.join("out").display()
+    );
     Ok(())
 }
 
@@ -211,7 +257,7 @@ impl NewFolders {
             top = Some(d.to_path_buf());
             p = d.parent();
         }
-        std::fs::create_dir_all(dir).with_context(|| format!("creating output folder {}", dir.display()))?;
+        atomic_file::create_folder(dir)?;
         self.made.extend(top);
         Ok(())
     }
@@ -246,6 +292,7 @@ pub(crate) fn detect_all(
     mut each: impl FnMut(Detected) -> Result<()>,
 ) -> Result<()> {
     let mask = load_mask(o, paths.first().map(PathBuf::as_path), progress)?;
+    check_sizes(paths, o, mask.as_ref())?;
     let shown = paths.len() >= 2;
     if shown {
         progress.start(label, paths.len() as u64);
@@ -306,6 +353,8 @@ struct DetectJson<'a> {
     net_size: [u32; 2],
     nms: u32,
     k: usize,
+    /// Whether `keypoints` were refined to sub-pixel positions ([`DetectorOptions::subpixel`]).
+    subpixel: bool,
     keypoints: &'a [[f32; 2]],
     scores: &'a [f32],
     descriptors: Vec<&'a [f32]>,
@@ -359,10 +408,11 @@ pub fn detect_images(job: &DetectJob, progress: &dyn Progress) -> Result<DetectS
     // every destination and every image is checked before the first output is written
     let mut made = NewFolders::default();
     if !single {
-        ensure_distinct_stems(&paths)?;
+        datasets::robotcar::ensure_distinct_stems(&paths)?;
         check_images(&paths)?;
     }
     let outputs: Vec<DetectOutputs> = if single {
+        check_prefix(&job.out)?;
         vec![DetectOutputs {
             json: with_ext(&job.out, "json"),
             npz: with_ext(&job.out, "npz"),
@@ -417,6 +467,7 @@ fn write_detection(
         net_size: [input.net_input.width(), input.net_input.height()],
         nms: job.detector.nms,
         k: job.detector.k,
+        subpixel: job.detector.subpixel,
         keypoints: &det.points,
         scores: &det.scores,
         descriptors: if dim > 0 { desc.chunks(dim).collect() } else { vec![] },
@@ -456,15 +507,9 @@ fn write_detection(
     det.write_npz_with(&out.npz, arrays)?;
     atomic_file::write_bytes(&out.json, &json).with_context(|| format!("writing {}", out.json.display()))?;
     if let (Some(path), Some(img)) = (&out.viz, viz) {
-        write_png(path, &img)?;
+        atomic_file::write_png(path, &img)?;
     }
     Ok(())
-}
-
-pub(crate) fn write_png(path: &Path, img: &RgbImage) -> Result<()> {
-    atomic_file::write_with(path, |w| {
-        img.write_to(w, image::ImageFormat::Png).with_context(|| format!("encoding {}", path.display()))
-    })
 }
 
 #[cfg(test)]

@@ -3,7 +3,8 @@
 //!
 //! - [`adapt`]: the adaptation driver — one label file per image, finished images skipped, shards,
 //!   the training bank's LUT file built once into the cache.
-//! - [`train`]: the training pipeline MagicPoint → (adaptation → SuperPoint) × R, or one stage.
+//! - [`config`]: the training pipeline's configuration (`config.json` of a run), the presets.
+//! - [`train_run`]: a run of the training pipeline MagicPoint → (adaptation → SuperPoint) × R, or one stage.
 //! - [`detect`]: detection on image files — files and folders, batched forward passes, one JSON
 //!   and npz (and a figure) per image, keypoints in input-image pixels.
 //! - [`matching`]: matching two images or the consecutive frames of a sequence — descriptor
@@ -16,8 +17,8 @@
 //! other.
 //!
 //! ```no_run
-//! use pipeline::train::{pipeline_config, train, ImageFolder, Stage, TrainRequest};
-//! use training::pipeline::Preset;
+//! use pipeline::train_run::{pipeline_config, train, ImageFolder, Stage, TrainRequest};
+//! use pipeline::config::Preset;
 //! # fn main() -> anyhow::Result<()> {
 //! let config = pipeline_config(Preset::Demo, None, None, Default::default(), None)?;
 //! let request = TrainRequest {
@@ -42,10 +43,15 @@
 //! A runnable example is `examples/adapt_folder.rs`.
 
 pub mod adapt;
+pub mod config;
 pub mod demo;
 pub mod detect;
 pub mod matching;
 /// Where the networks the project ships are: `benchmarks::shipped`, the one resolver that
 /// `detect`, `match` and both benchmarks' `--methods` share.
 pub use benchmarks::shipped;
-pub mod train;
+pub mod train_run;
+
+/// Where and in which precision a job's network runs, and the layout of its weights file (the
+/// network crate's choices, re-exported with the jobs that take them).
+pub use superpoint_net::{ComputeChoice, DeviceChoice, LayoutChoice, PrecisionChoice};

@@ -9,9 +9,7 @@
 //! (`metrics::verify::VerdictRule`, `docs/conventions.md` §9).
 
 use crate::detect::NewFolders;
-use crate::detect::{
-    check_images, detect_all, ensure_distinct_stems, expand_images, stem, with_ext, write_png,
-};
+use crate::detect::{check_images, check_prefix, detect_all, expand_images, stem, with_ext};
 use crate::detect::{Detected, DetectorOptions};
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
@@ -19,7 +17,10 @@ use fisheye_camera::{Camera, FisheyeCamera};
 use image::Rgb;
 use keypoints::npz::{NpyArray, NpyData};
 use metrics::two_view::Degeneracy;
-use metrics::verify::{FittedModel, Verdict, VerdictRule, Verification, Verify};
+use metrics::verify::{FittedModel, Verdict, Verification};
+/// How a job verifies its matches (`MatchJob::verify`) and when a verification supports its
+/// geometry (`MatchJob::verdict`).
+pub use metrics::verify::{VerdictRule, Verify};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use superpoint_net::{Precision, SuperPointDetector};
@@ -80,6 +81,8 @@ struct MatchJson<'a> {
     precision: Precision,
     sizes: [[u32; 2]; 2],
     keypoints: [usize; 2],
+    /// Whether the keypoints were refined to sub-pixel positions (`DetectorOptions::subpixel`).
+    subpixel: bool,
     mutual: bool,
     ratio: Option<f32>,
     verify: &'static str,
@@ -218,10 +221,11 @@ pub fn match_images(job: &MatchJob, progress: &dyn Progress) -> Result<MatchSumm
     check_images(&paths)?;
     let mut made = NewFolders::default();
     let prefixes: Vec<PathBuf> = if sequence {
-        ensure_distinct_stems(&paths)?;
+        datasets::robotcar::ensure_distinct_stems(&paths)?;
         made.create(&job.out)?;
         paths.windows(2).map(|w| job.out.join(format!("{}--{}", stem(&w[0]), stem(&w[1])))).collect()
     } else {
+        check_prefix(&job.out)?;
         vec![job.out.clone()]
     };
     let csv_path = job.out.join("sequence.csv");
@@ -299,6 +303,12 @@ struct Cameras {
 /// The verification settings are consistent: thresholds in range, a camera for the essential
 /// matrix, a verification to judge when support is required.
 fn check_verification(job: &MatchJob) -> Result<()> {
+    if let Some(r) = job.ratio {
+        ensure!(
+            r.is_finite() && r > 0.0 && r <= 1.0,
+            "ratio test {r}: expected a ratio in (0, 1] (0 keeps no match, above 1 tests nothing)"
+        );
+    }
     ensure!(
         job.ransac_px.is_finite() && job.ransac_px > 0.0,
         "the RANSAC threshold {} px must be a positive number",
@@ -329,28 +339,15 @@ fn check_verification(job: &MatchJob) -> Result<()> {
 }
 
 /// Grey levels a keypoint's 9×9 window must span for its matches to count as evidence in the
-/// verdict (`docs/conventions.md` §9): flat regions — a black frame, the black surround of a
-/// fisheye's image circle — carry none, whatever the network finds there.
+/// verdict (`docs/conventions.md` §9): more than detection asks of a keypoint
+/// (`keypoints::contrast::MIN_CONTRAST`), so that nearly flat regions — the black surround of a
+/// fisheye's image circle, its noise — carry none, whatever the network finds there.
 pub const MIN_TEXTURE_RANGE: u8 = 4;
 
-/// For each point: whether the grey levels of the 9×9 window around its pixel (clipped to the
-/// image) span at least [`MIN_TEXTURE_RANGE`].
+/// For each point: whether the window around it spans at least [`MIN_TEXTURE_RANGE`]
+/// (`keypoints::contrast::has_contrast`).
 fn on_texture(img: &image::GrayImage, points: &[[f32; 2]]) -> Vec<bool> {
-    let (w, h) = img.dimensions();
-    points
-        .iter()
-        .map(|p| {
-            let (cx, cy) = ((p[0] + 0.5).floor() as i64, (p[1] + 0.5).floor() as i64);
-            let (mut lo, mut hi) = (u8::MAX, u8::MIN);
-            for y in (cy - 4).max(0)..=(cy + 4).min(h as i64 - 1) {
-                for x in (cx - 4).max(0)..=(cx + 4).min(w as i64 - 1) {
-                    let v = img.get_pixel(x as u32, y as u32)[0];
-                    (lo, hi) = (lo.min(v), hi.max(v));
-                }
-            }
-            hi >= lo && hi - lo >= MIN_TEXTURE_RANGE
-        })
-        .collect()
+    points.iter().map(|&p| keypoints::contrast::has_contrast(img, p, MIN_TEXTURE_RANGE)).collect()
 }
 
 /// Bearings of `points` (`None` outside the camera's valid field), after checking that the camera
@@ -425,6 +422,7 @@ fn match_pair(
         precision: d.precision(),
         sizes: [ia.grey.dimensions().into(), ib.grey.dimensions().into()],
         keypoints: [da.len(), db.len()],
+        subpixel: job.detector.subpixel,
         mutual: job.mutual,
         ratio: job.ratio,
         verify: job.verify.as_str(),
@@ -535,7 +533,7 @@ fn match_pair(
     keypoints::npz::write_npz(&npz_path, &arrays, true)?;
     atomic_file::write_bytes(&json_path, &json)
         .with_context(|| format!("writing {}", json_path.display()))?;
-    write_png(&png_path, &figure)?;
+    atomic_file::write_png(&png_path, &figure)?;
     Ok(PairSummary {
         images: [a.path.clone(), b.path.clone()],
         keypoints: [da.len(), db.len()],
@@ -567,6 +565,7 @@ mod tests {
             threshold: 0.0,
             border: 4,
             maxpool_nms: false,
+            subpixel: false,
             crop: false,
             mask: None,
             batch: 2,
@@ -617,7 +616,7 @@ mod tests {
                 let (x, y) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
                 assert!((-0.5..60.5).contains(&x) && (-0.5..42.5).contains(&y));
             }
-            let viz = image::open(dir.path().join("viz.png")).unwrap().to_rgb8();
+            let viz = datasets::image_file::open(&dir.path().join("viz.png")).unwrap().to_rgb8();
             // the image, then a caption strip of two lines (image and model, keypoint count)
             assert_eq!(viz.dimensions(), (61, 43 + 2 * figures::caption_line_height() + 6));
             let caption_ink = (43..viz.height()).flat_map(|y| (0..61).map(move |x| (x, y)));
@@ -648,7 +647,7 @@ mod tests {
         assert_eq!(pts.len(), 30, "the mask leaves more than k candidates: k are kept");
         assert!(pts.iter().all(|p| p[0].as_f64().unwrap().round() < 30.0), "{pts:?}");
         let small = dir.path().join("small.png");
-        GrayImage::new(20, 20).save(&small).unwrap();
+        GrayImage::from_pixel(20, 20, image::Luma([255])).save(&small).unwrap();
         let e = format!("{:#}", detect_images(&masked(&small, "bad"), &Quiet).unwrap_err());
         assert!(e.contains("small.png") && e.contains("20×20") && e.contains("61×43"), "{e}");
         assert!(!dir.path().join("bad.json").exists());
@@ -674,7 +673,7 @@ mod tests {
         )
         .unwrap();
         assert!(!summary.sequence && summary.frames == 2 && summary.pairs.len() == 1);
-        let fig = image::open(dir.path().join("m.png")).unwrap();
+        let fig = datasets::image_file::open(&dir.path().join("m.png")).unwrap();
         assert_eq!(fig.width(), 122);
         assert!(fig.height() > 43, "the legend strip is below the pair");
         let json: serde_json::Value =

@@ -42,7 +42,7 @@ fn train_step(c: &mut Criterion) {
         tch::manual_seed(0);
         let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
         // channels-last, as the training runs use it
-        let t = Trainer::new(net, 1e-4, LossConfig::rpautrat()).unwrap().with_channels_last();
+        let t = Trainer::new(net, 1e-4, LossConfig::rpautrat()).with_channels_last();
         let mut t = t.with_precision(p);
         g.bench_function(format!("b8_120x160{suffix}"), |b| b.iter(|| t.step(&batch).unwrap()));
     }

@@ -49,7 +49,7 @@ fn main() {
     for channels_last in [false, true] {
         tch::manual_seed(0);
         let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
-        let t = Trainer::new(net, 1e-4, LossConfig::rpautrat()).unwrap().with_precision(p);
+        let t = Trainer::new(net, 1e-4, LossConfig::rpautrat()).with_precision(p);
         let mut t = if channels_last { t.with_channels_last() } else { t };
         let name = if channels_last { "train_step/b8 (cl)" } else { "train_step/b8 (nchw)" };
         time(name, iters.div_ceil(2), || {

@@ -1,5 +1,6 @@
 //! Sparse decoding: probability map → threshold → NMS (box NMS of `docs/conventions.md` §5, or max-pool NMS) →
-//! border removal → top-k, and bilinear descriptor sampling at the kept points.
+//! border removal → top-k → optional sub-pixel refinement on the probability map
+//! (`keypoints::subpixel`), and bilinear descriptor sampling at the kept (refined) points.
 //!
 //! ## Descriptor sampling convention
 //! Descriptor cell `(i, j)` of the `Hc × Wc` grid covers pixels `8j … 8j+7` × `8i … 8i+7`; with `docs/conventions.md` §1
@@ -24,16 +25,22 @@ pub struct DecodeConfig {
     /// `false`: box NMS of side `nms` (`docs/conventions.md` §5). `true`: the fast max-pool NMS with radius `nms/2`
     /// (a pixel survives when it is the maximum of its `(2·⌊nms/2⌋+1)²` window).
     pub maxpool_nms: bool,
+    /// Refine every kept point on the probability map (`keypoints::subpixel`: a quadratic fit on its
+    /// 3×3 neighbourhood, at most ±0.5 px per axis) before the descriptors are sampled there.
+    /// `false`: points stay on integer pixels.
+    #[serde(default)]
+    pub subpixel: bool,
 }
 
 impl Default for DecodeConfig {
     fn default() -> Self {
-        DecodeConfig { threshold: 0.001, border: 4, maxpool_nms: false }
+        DecodeConfig { threshold: 0.001, border: 4, maxpool_nms: false, subpixel: false }
     }
 }
 
 /// Keypoints of a `width × height` probability map (row-major), best first, at most `k`.
-/// Points are `[x, y]` pixels of the map.
+/// Points are `[x, y]` pixels of the map: integers, or with `cfg.subpixel` refined on `prob` within
+/// ±0.5 px of them (the selection — threshold, NMS, border, top k — is taken on the integer pixels).
 pub fn select(
     prob: &[f32],
     width: usize,
@@ -48,7 +55,11 @@ pub fn select(
         map = keypoints::maxpool_nms(&map, width, height, (nms / 2) as usize);
         side = 0;
     }
-    keypoints::select_from_score_map(&map, width, height, side, k, cfg.border)
+    let mut det = keypoints::select_from_score_map(&map, width, height, side, k, cfg.border);
+    if cfg.subpixel {
+        keypoints::refine_on_score_map(&mut det, prob, width, height);
+    }
+    det
 }
 
 /// Sample L2-normalised descriptors at `points` (`[x, y]` pixels of the network input) from one
@@ -109,7 +120,7 @@ mod tests {
         assert_eq!(d.scores, vec![0.9, 0.5]);
         let d = select(&m, w, h, 4, 1, &DecodeConfig::default());
         assert_eq!(d.points, vec![[6.0, 5.0]]);
-        let cfg = DecodeConfig { maxpool_nms: true, border: 0, threshold: 0.0 };
+        let cfg = DecodeConfig { maxpool_nms: true, border: 0, threshold: 0.0, subpixel: false };
         let d = select(&m, w, h, 4, 10, &cfg);
         assert_eq!(d.points, vec![[6.0, 5.0], [10.0, 2.0], [12.0, 10.0], [3.0, 12.0]]);
     }

@@ -84,8 +84,9 @@ impl SuperPointDetector {
         Ok(self.dense_batch(&[img])?.pop().expect("one result per image"))
     }
 
-    /// Run the network on images of one size in a single forward pass (a batch of `N`), one
-    /// result per image in order; errors when the sizes differ.
+    /// Run the network on images of one size, one result per image in order; errors when the
+    /// sizes differ. In fp32 one forward pass takes the batch of `N`; in bf16 each image has its
+    /// own pass, so that every image's result is exactly what [`Self::dense`] gives it alone.
     pub fn dense_batch(&self, images: &[&GrayImage]) -> Result<Vec<DenseResult>> {
         let Some(first) = images.first() else { return Ok(Vec::new()) };
         if let Some(other) = images.iter().find(|i| i.dimensions() != first.dimensions()) {
@@ -105,16 +106,25 @@ impl SuperPointDetector {
             (width, height) = (w, h);
             inputs.push(x);
         }
-        let d = net.forward(&Tensor::cat(&inputs, 0));
-        let prob_all = d.prob.narrow(1, 0, height as i64).narrow(2, 0, width as i64).to_device(Device::Cpu);
-        let desc_all = d.desc.map(|t| t.to_device(Device::Cpu));
-        (0..images.len() as i64)
-            .map(|i| {
+        // bf16 rounds every activation to 8 mantissa bits, so a kernel whose summation order
+        // depends on the batch size (oneDNN and cuDNN choose kernels and work splits by shape)
+        // can move one rounding, and a point near the threshold comes and goes with its batch
+        // neighbours. In bf16 each image therefore has a pass of its own: a batch gives each image
+        // exactly what it gets alone. fp32 stacks the batch (docs/precision.md, "Batches").
+        let per_pass = if net.precision() == crate::Precision::Bf16 { 1 } else { inputs.len() };
+        let mut out = Vec::with_capacity(images.len());
+        for pass in inputs.chunks(per_pass) {
+            let d = net.forward(&Tensor::cat(pass, 0));
+            let prob_all =
+                d.prob.narrow(1, 0, height as i64).narrow(2, 0, width as i64).to_device(Device::Cpu);
+            let desc_all = d.desc.map(|t| t.to_device(Device::Cpu));
+            for i in 0..pass.len() as i64 {
                 let prob: Vec<f32> = Vec::try_from(prob_all.get(i).contiguous().view([-1]))?;
                 let desc = desc_all.as_ref().map(|t| t.get(i).contiguous());
-                Ok(DenseResult { prob, width, height, desc })
-            })
-            .collect()
+                out.push(DenseResult { prob, width, height, desc });
+            }
+        }
+        Ok(out)
     }
 
     /// Detections from dense results: decoding, then descriptors sampled at the kept points.
@@ -147,6 +157,14 @@ impl Detector for SuperPointDetector {
     fn has_descriptors(&self) -> bool {
         self.net.lock().map(|n| n.arch.descriptor).unwrap_or(false)
     }
+    fn subpixel(&self) -> &str {
+        if self.decode.subpixel {
+            "2-D quadratic fit on the logarithm of the probability map's 3×3 neighbourhood, offset \
+             clamped to ±0.5 px"
+        } else {
+            "none"
+        }
+    }
     fn detect(&self, image: &GrayImage, nms: u32, k: usize) -> Result<Detections> {
         let dense = self.dense(image)?;
         self.decode(&dense, nms, k)
@@ -173,6 +191,36 @@ mod tests {
 
     fn noise(w: u32, h: u32) -> GrayImage {
         GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 37 + y * 91 + x * y * 13) % 251) as u8]))
+    }
+
+    /// In bf16 a batch gives each image bit for bit what it gets alone (each image has its own
+    /// pass), on images whose content differs from their neighbours'.
+    #[test]
+    fn in_bf16_a_batch_gives_each_image_exactly_what_it_gets_alone() {
+        if !test_support::require_bf16_hardware(crate::PrecisionChoice::Bf16.resolve(Device::Cpu)) {
+            return;
+        }
+        tch::manual_seed(5);
+        let net = SuperPointNet::new(Arch::superpoint(Layout::MagicLeap), Device::Cpu);
+        let mut det = SuperPointDetector::new(
+            "bf16",
+            InferenceNet::new(&net, true).with_precision(crate::Precision::Bf16),
+        );
+        det.decode.threshold = 0.0;
+        let imgs: Vec<GrayImage> = (0..5u32)
+            .map(|k| {
+                GrayImage::from_fn(77, 53, |x, y| {
+                    image::Luma([((x * (5 + k) + y * (11 + k) + x * y * k) % 253) as u8])
+                })
+            })
+            .collect();
+        let refs: Vec<&GrayImage> = imgs.iter().collect();
+        for (img, b) in imgs.iter().zip(det.dense_batch(&refs).unwrap()) {
+            let alone = det.dense(img).unwrap();
+            assert_eq!(b.prob, alone.prob, "bf16 probabilities depend on the batch");
+            assert!(b.desc.as_ref().unwrap().equal(alone.desc.as_ref().unwrap()), "bf16 descriptors differ");
+            assert_eq!(det.decode(&b, 4, 300).unwrap(), det.decode(&alone, 4, 300).unwrap());
+        }
     }
 
     #[test]
@@ -216,6 +264,39 @@ mod tests {
         let wide = det.detect_inside(&img, 4, usize::MAX, 10).unwrap();
         assert!(!wide.is_empty());
         assert!(wide.points.iter().all(|p| p[0] >= 10.0 && p[1] >= 10.0 && p[0] < 54.0 && p[1] < 38.0));
+    }
+
+    #[test]
+    fn subpixel_points_stay_in_their_pixels_and_carry_descriptors_sampled_there() {
+        let mut det = detector();
+        let img = noise(64, 48);
+        let dense = det.dense(&img).unwrap();
+        let plain = det.decode(&dense, 4, 40).unwrap();
+        det.decode.subpixel = true;
+        let refined = det.decode(&dense, 4, 40).unwrap();
+        assert!(det.subpixel().contains("quadratic fit") && det.subpixel().contains("±0.5 px"));
+        // the same points, order and scores; each moved within its own pixel, some off the integers
+        assert_eq!((refined.len(), &refined.scores), (plain.len(), &plain.scores));
+        for (r, p) in refined.points.iter().zip(&plain.points) {
+            assert!((r[0] - p[0]).abs() <= 0.5 && (r[1] - p[1]).abs() <= 0.5, "{r:?} from {p:?}");
+        }
+        let moved = refined.points.iter().filter(|r| r[0].fract() != 0.0 || r[1].fract() != 0.0).count();
+        assert!(moved > refined.len() / 2, "only {moved} of {} points moved", refined.len());
+        // each descriptor is the bilinear sample at the refined position, not at the pixel
+        let desc = dense.desc.as_ref().unwrap();
+        let at = |pts: &[[f32; 2]]| {
+            Vec::<f32>::try_from(sample_descriptors(desc, pts).contiguous().view([-1])).unwrap()
+        };
+        let Some(Descriptors::Float { data, .. }) = &refined.descriptors else { panic!("descriptors") };
+        let want = at(&refined.points);
+        assert!(data.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-6));
+        let Some(Descriptors::Float { data: at_pixels, .. }) = &plain.descriptors else { panic!() };
+        assert_eq!(at_pixels, &at(&plain.points));
+        assert_ne!(data, at_pixels, "descriptors follow the points");
+        // off: bit-identical to the decoder without the setting
+        det.decode.subpixel = false;
+        assert_eq!(det.decode(&dense, 4, 40).unwrap(), plain);
+        assert!(plain.points.iter().all(|p| p[0].fract() == 0.0 && p[1].fract() == 0.0));
     }
 
     #[test]

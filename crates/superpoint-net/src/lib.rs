@@ -9,7 +9,8 @@
 //!   (`grid_sample(align_corners=False)` conventions on the 1/8 grid, see [`decode`]).
 //! - [`SuperPointDetector`]: the [`keypoints::Detector`] implementation; any image size (padded or
 //!   cropped to a multiple of 8), keypoints in input-image pixels (`docs/conventions.md` §1).
-//! - [`loss`], [`train`]: detector / descriptor losses (both weightings), Adam step.
+//! - [`loss`], [`train`], [`adam`]: detector / descriptor losses (both weightings), the trainer of
+//!   every stage ([`Trainer`]: losses, backward and a step of the restorable [`Adam`]).
 //! - [`precision`]: fp32 or bf16 (`auto` = bf16 where the CPU has AMX-BF16 / AVX512-BF16), for
 //!   inference and mixed-precision training alike.
 //!
@@ -19,6 +20,7 @@
 //! python -c "import torch,safetensors.torch as s; s.save_file({k:v.contiguous() for k,v in torch.load('in.pth',map_location='cpu',weights_only=True).items()}, 'out.safetensors')"
 //! ```
 
+pub mod adam;
 pub mod alloc;
 pub mod arch;
 pub mod decode;
@@ -32,6 +34,7 @@ pub mod precision;
 pub mod train;
 pub mod weights;
 
+pub use adam::Adam;
 pub use arch::{Arch, Layout};
 pub use decode::DecodeConfig;
 pub use detector::{SizeMode, SuperPointDetector};

@@ -1,12 +1,14 @@
 //! One optimisation step: forward on both images, both detector losses, the descriptor loss,
-//! backward, Adam (`tch::nn::Adam`). A network without descriptor head (MagicPoint) uses the
-//! detector loss of image A, plus that of image B when the batch has one.
+//! backward, Adam ([`crate::adam::Adam`], whose state a checkpoint saves and restores). A network
+//! without descriptor head (MagicPoint) uses the detector loss of image A, plus that of image B
+//! when the batch has one. [`Trainer`] is the one trainer of every stage: MagicPoint on synthetic
+//! shapes (image A only), the detector rounds and SuperPoint on pairs.
 
+use crate::adam::Adam;
 use crate::dense::to_channels_last;
 use crate::loss::{descriptor_loss_in, detector_loss, LossConfig};
 use crate::model::SuperPointNet;
 use anyhow::{ensure, Result};
-use tch::nn::{self, OptimizerConfig};
 use tch::{Kind, Tensor};
 
 /// One image batch with its detector targets.
@@ -41,19 +43,26 @@ pub struct StepLosses {
     pub desc: f64,
 }
 
-/// A network with its Adam optimiser.
+/// A network with its losses and its restorable Adam optimiser.
 pub struct Trainer {
     pub net: SuperPointNet,
-    pub opt: nn::Optimizer,
+    /// The optimiser (its learning rate may change between steps: `adam.lr`).
+    pub adam: Adam,
     pub loss: LossConfig,
     channels_last: bool,
 }
 
 impl Trainer {
-    /// Adam (β = 0.9, 0.999, no weight decay) with learning rate `lr` (rpautrat: 1e-3 MagicPoint, 1e-4 SuperPoint).
-    pub fn new(net: SuperPointNet, lr: f64, loss: LossConfig) -> Result<Trainer> {
-        let opt = nn::Adam::default().build(&net.vs, lr)?;
-        Ok(Trainer { net, opt, loss, channels_last: false })
+    /// A fresh Adam (β = 0.9, 0.999, ε = 1e-8, no weight decay) with learning rate `lr` (rpautrat:
+    /// 1e-3 MagicPoint, 1e-4 SuperPoint).
+    pub fn new(net: SuperPointNet, lr: f64, loss: LossConfig) -> Trainer {
+        let adam = Adam::new(&net, lr);
+        Trainer::with_adam(net, adam, loss)
+    }
+
+    /// `net` with the optimiser `adam` of its variables (restored from a checkpoint).
+    pub fn with_adam(net: SuperPointNet, adam: Adam, loss: LossConfig) -> Trainer {
+        Trainer { net, adam, loss, channels_last: false }
     }
 
     /// Train in channels-last memory (weights and inputs), oneDNN's fast layout on CPU. Off unless
@@ -130,13 +139,14 @@ impl Trainer {
         Ok((total, v))
     }
 
-    /// Forward, losses, backward and one Adam step.
+    /// Forward, losses, backward and one Adam step (at `adam.lr`); a non-finite loss is an error
+    /// and changes nothing.
     pub fn step(&mut self, batch: &TrainBatch) -> Result<StepLosses> {
         let (total, v) = self.losses(batch)?;
         ensure!(v.total.is_finite(), "non-finite loss {v:?}");
-        self.opt.zero_grad();
+        self.adam.zero_grad();
         total.backward();
-        self.opt.step();
+        self.adam.step();
         Ok(v)
     }
 }
@@ -166,8 +176,7 @@ mod tests {
     fn steps_reduce_the_loss_on_a_fixed_batch() {
         tch::manual_seed(0);
         for arch in [Arch::superpoint(Layout::Rpautrat), Arch::magicpoint(Layout::MagicLeap)] {
-            let mut t =
-                Trainer::new(SuperPointNet::new(arch, Device::Cpu), 1e-3, LossConfig::default()).unwrap();
+            let mut t = Trainer::new(SuperPointNet::new(arch, Device::Cpu), 1e-3, LossConfig::default());
             let batch = synthetic_batch(2, 16, 24, Device::Cpu);
             let first = t.step(&batch).unwrap();
             let mut last = first;

@@ -192,22 +192,30 @@ impl SuperPointNet {
     /// Save all variables (state_dict names, f32) as safetensors, atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
         let vars: BTreeMap<String, Tensor> = self.vs.variables().into_iter().collect();
-        let mut data = Vec::new();
-        for (name, t) in &vars {
-            let t = t.detach().to_device(Device::Cpu).to_kind(Kind::Float).contiguous();
-            let v: Vec<f32> = Vec::try_from(t.flatten(0, -1).view([-1]))?;
-            let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
-            data.push((name.clone(), t.size().iter().map(|&s| s as usize).collect::<Vec<_>>(), bytes));
-        }
-        let views = data
-            .iter()
-            .map(|(n, shape, bytes)| {
-                Ok((n.as_str(), safetensors::tensor::TensorView::new(Dtype::F32, shape.clone(), bytes)?))
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let bytes = safetensors::serialize(views, &None).context("serialising weights")?;
-        atomic_file::write_bytes(path, &bytes).with_context(|| format!("saving weights {}", path.display()))
+        let vars: Vec<(String, Tensor)> = vars.into_iter().collect();
+        write_safetensors(path, &vars).with_context(|| format!("saving weights {}", path.display()))
     }
+}
+
+/// Write named tensors (any device and kind, stored as f32, in the order given) as a safetensors
+/// file, atomically — the one writer of weights and optimiser state.
+pub fn write_safetensors(path: &Path, tensors: &[(String, Tensor)]) -> Result<()> {
+    let mut data = Vec::with_capacity(tensors.len());
+    for (name, t) in tensors {
+        let t = t.detach().to_device(Device::Cpu).to_kind(Kind::Float).contiguous();
+        let v: Vec<f32> =
+            Vec::try_from(t.flatten(0, -1).view([-1])).with_context(|| format!("reading tensor {name}"))?;
+        let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+        data.push((name.as_str(), t.size().iter().map(|&s| s as usize).collect::<Vec<_>>(), bytes));
+    }
+    let views = data
+        .iter()
+        .map(|(n, shape, bytes)| {
+            Ok((*n, safetensors::tensor::TensorView::new(Dtype::F32, shape.clone(), bytes)?))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let bytes = safetensors::serialize(views, &None).context("serialising tensors")?;
+    atomic_file::write_bytes(path, &bytes)
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 
 use crate::preview::preview_grid;
 use crate::{generate_range, GeneratorConfig, Sample, ShapeKind};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use keypoints::npz::{write_npz, NpyArray, NpyData};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -38,11 +38,7 @@ pub fn write_keypoints(path: &Path, points: &[[f32; 2]]) -> Result<()> {
 
 fn write_one(dir: &Path, name: &str, s: &Sample) -> Result<()> {
     let png = dir.join("images").join(format!("{name}.png"));
-    let mut bytes = Vec::new();
-    s.to_gray8()
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .with_context(|| format!("encoding {}", png.display()))?;
-    atomic_file::write_bytes(&png, &bytes)?;
+    atomic_file::write_png(&png, &s.to_gray8())?;
     write_keypoints(&dir.join("points").join(format!("{name}.npz")), &s.keypoints)
 }
 
@@ -80,10 +76,7 @@ pub fn write_dataset(
     if !first.is_empty() {
         let grid = preview_grid(&first, 8);
         let path = dir.join("preview.png");
-        let mut bytes = Vec::new();
-        grid.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-            .with_context(|| format!("encoding {}", path.display()))?;
-        atomic_file::write_bytes(&path, &bytes)?;
+        atomic_file::write_png(&path, &grid)?;
     }
     let index = DatasetIndex { seed, count, config: cfg.clone(), images };
     let json = serde_json::to_vec_pretty(&index)?;

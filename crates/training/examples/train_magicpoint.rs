@@ -14,8 +14,12 @@ fn main() -> Result<()> {
     };
     let cfg = TrainConfig::load(&PathBuf::from(config)).context("loading the configuration")?;
     let resume = rest.iter().any(|a| a == "--resume");
-    let report =
-        train(&cfg, &PathBuf::from(out), RunOptions { resume, progress: true }, &cv_baselines::baseline)?;
+    let report = train(
+        &cfg,
+        &PathBuf::from(out),
+        RunOptions { resume, progress: &progress::Quiet },
+        &cv_baselines::baseline,
+    )?;
     println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(())
 }

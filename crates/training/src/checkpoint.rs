@@ -3,13 +3,12 @@
 //! `checkpoints/state.json`, written last, naming the pair it belongs to. Every file is written
 //! atomically, so a kill at any moment leaves `state.json` pointing at a complete older pair.
 
-use crate::adam::Adam;
 use crate::config::TrainConfig;
 use anyhow::{Context, Result};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use superpoint_net::{LayoutChoice, SuperPointNet};
+use superpoint_net::{Adam, LayoutChoice, SuperPointNet, Trainer};
 
 /// `state.json`. `C` is what the run depends on (its configuration), compared on resume.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -28,28 +27,18 @@ pub fn dir(run: &Path) -> PathBuf {
     run.join("checkpoints")
 }
 
-/// Write a MagicPoint checkpoint after `step` completed steps.
-pub fn save(run: &Path, step: u64, net: &SuperPointNet, adam: &Adam, cfg: &TrainConfig) -> Result<()> {
-    save_as(run, step, net, adam, cfg)
-}
-
-/// [`save`] for any stage's run description `config`; deletes older weight/optimizer files after
+/// Write the checkpoint of `trainer` after `step` completed steps, with the stage's run description
+/// `config` (MagicPoint: its `TrainConfig`); deletes older weight/optimizer files after
 /// `state.json` names the new pair.
-pub fn save_as<C: Serialize + Clone>(
-    run: &Path,
-    step: u64,
-    net: &SuperPointNet,
-    adam: &Adam,
-    config: &C,
-) -> Result<()> {
+pub fn save<C: Serialize + Clone>(run: &Path, step: u64, trainer: &Trainer, config: &C) -> Result<()> {
     let d = dir(run);
     let weights = format!("weights-{step:08}.safetensors");
     let optimizer = format!("adam-{step:08}.safetensors");
-    net.save(&d.join(&weights))?;
-    crate::tensor_file::save(&d.join(&optimizer), &adam.state_tensors())?;
+    trainer.net.save(&d.join(&weights))?;
+    trainer.adam.save_state(&d.join(&optimizer))?;
     let state = State {
         step,
-        adam_t: adam.t,
+        adam_t: trainer.adam.t,
         weights: weights.clone(),
         optimizer: optimizer.clone(),
         config: config.clone(),
@@ -83,13 +72,8 @@ pub fn read_state_as<C: DeserializeOwned>(run: &Path) -> Result<Option<State<C>>
     }
 }
 
-/// Load the network and optimiser of a checkpoint.
-pub fn load(run: &Path, state: &State, device: superpoint_net::tch::Device) -> Result<(SuperPointNet, Adam)> {
-    load_as(run, state, device, state.config.lr)
-}
-
-/// [`load`] for any stage's checkpoint, Adam with learning rate `lr`.
-pub fn load_as<C>(
+/// Load the network and optimiser of any stage's checkpoint, Adam with learning rate `lr`.
+pub fn load<C>(
     run: &Path,
     state: &State<C>,
     device: superpoint_net::tch::Device,

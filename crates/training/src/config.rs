@@ -9,10 +9,11 @@ use std::path::Path;
 use superpoint_net::{DeviceChoice, PrecisionChoice};
 use synthetic_shapes::{GeneratorConfig, HomographicConfig, PhotometricConfig};
 
-/// Which stage to train. Only MagicPoint (detector on synthetic shapes) lives here.
+/// The stage a [`TrainConfig`] trains, named in its JSON (`"stage": "magicpoint"`): only MagicPoint
+/// (the detector on synthetic shapes). The stages of the whole pipeline are `pipeline`'s `Stage`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Stage {
+pub enum TrainStage {
     Magicpoint,
 }
 
@@ -54,7 +55,7 @@ impl Default for EvalConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {
-    pub stage: Stage,
+    pub stage: TrainStage,
     /// Optimisation steps in total.
     pub steps: u64,
     /// Images per step.
@@ -87,7 +88,7 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
-            stage: Stage::Magicpoint,
+            stage: TrainStage::Magicpoint,
             steps: 2000,
             batch: 16,
             lr: 1e-3,
@@ -111,7 +112,7 @@ impl Default for TrainConfig {
 
 impl TrainConfig {
     /// Read a JSON config: the fields it gives override the defaults (the same loader as the
-    /// pipeline's, `PipelineConfig::load`); one error naming the file and the bad field.
+    /// pipeline's, `pipeline::config::PipelineConfig::load`); one error naming the file and the bad field.
     pub fn load(path: &Path) -> Result<TrainConfig> {
         load_overrides(&TrainConfig::default(), path, TrainConfig::validate)
     }

@@ -1,27 +1,29 @@
-//! MagicPoint training on the synthetic-shapes dataset (issue F): Adam (lr 1e-3), the detector
-//! loss of `superpoint-net`, shapes generated on the fly on a background thread, atomic
-//! checkpoints with optimiser state, exact resume (every batch is a pure function of
-//! `(seed, step)`), a JSON-lines log, a loss-curve figure, and a held-out precision–recall / AP
-//! evaluation against the classical detectors.
+//! The training stages, one at a time, through one loop ([`steps`]: batches from a source,
+//! `superpoint_net::Trainer` — the losses and the restorable Adam — atomic checkpoints with the
+//! optimiser state, progress through the `progress` trait):
 //!
-//! The same machinery (Adam, checkpoints, log, plot) drives the SuperPoint stage ([`superpoint`]:
-//! pairs through fisheye warps or homographies, labels from adaptation) and [`pipeline`] holds the
-//! configuration of the whole chain MagicPoint → (adaptation → SuperPoint) × R.
+//! - MagicPoint on the synthetic-shapes dataset ([`magicpoint`]): Adam (lr 1e-3), the detector
+//!   loss, shapes generated on the fly on a background thread, a held-out precision–recall / AP
+//!   evaluation against the classical detectors.
+//! - The SuperPoint stage ([`superpoint`]): pairs through fisheye warps or homographies, labels from
+//!   adaptation; the full SuperPoint or the detector alone.
+//!
+//! Both resume exactly (every batch is a pure function of `(seed, step)`), keep a JSON-lines log
+//! and draw a loss-curve figure. The configuration of the whole chain MagicPoint → (adaptation →
+//! SuperPoint) × R is the `pipeline` crate's, which runs it.
 
-pub mod adam;
 pub mod checkpoint;
 pub mod config;
 pub mod data;
 pub mod eval;
 pub mod log;
-pub mod pipeline;
 mod replot;
 pub mod run;
 mod skeleton;
+pub mod steps;
 pub mod superpoint;
-pub mod tensor_file;
 
-pub use config::{EvalConfig, Stage, TrainConfig};
+pub use config::{EvalConfig, TrainConfig, TrainStage};
 pub use replot::replot;
 pub use run::{Report, RunOptions};
 

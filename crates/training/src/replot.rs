@@ -60,7 +60,7 @@ mod tests {
         }
         write(&sp, "log.jsonl", &log);
         let png = replot(&sp).unwrap();
-        let fig = image::open(&png).unwrap().to_rgb8();
+        let fig = datasets::image_file::open(&png).unwrap().to_rgb8();
         assert_eq!(fig.width(), 2 * figures::chart::PANEL.0, "the validation panel is beside the loss");
         let csv = std::fs::read_to_string(sp.join("validation.csv")).unwrap();
         assert_eq!(csv.lines().count(), 5, "a header and four validations");
@@ -73,7 +73,7 @@ mod tests {
             format!("{{\"step\":{s},\"loss\":1.5,\"step_seconds\":0.1,\"data_wait_seconds\":0.0,\"gen_seconds\":0.0}}\n")
         };
         write(&mp, "log.jsonl", &(0..3).map(rec).collect::<String>());
-        let fig = image::open(replot(&mp).unwrap()).unwrap().to_rgb8();
+        let fig = datasets::image_file::open(&replot(&mp).unwrap()).unwrap().to_rgb8();
         assert_eq!(fig.width(), figures::chart::PANEL.0, "MagicPoint: the loss alone");
 
         let e = format!("{:#}", replot(dir.path()).unwrap_err());

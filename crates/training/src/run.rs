@@ -1,27 +1,28 @@
-//! The training loop: data from the background generator, forward in training mode, detector loss
-//! (superpoint-net), backward, Adam; a JSON-lines log, a progress bar, atomic checkpoints, exact
-//! resume, and at the end the final weights, the loss curve and the held-out evaluation.
+//! The MagicPoint stage: batches from the background generator through the one training loop
+//! ([`crate::steps`]: `superpoint_net::Trainer`'s detector loss of image A, backward, Adam); a
+//! JSON-lines log, progress, atomic checkpoints, exact resume, and at the end the final weights,
+//! the loss curve and the held-out evaluation.
 //!
 //! Run directory: `config.json`, `log.jsonl`, `checkpoints/`, `magicpoint.safetensors`,
 //! `loss_curve.png`, `eval.json` + `eval.md` (AP table), `report.json`.
 
-use crate::adam::Adam;
 use crate::checkpoint;
 use crate::config::TrainConfig;
 use crate::data::{shapes_producer, tensors};
 use crate::eval::{evaluate, MethodResult};
 use crate::log::{self, LogRecord, LogWriter};
 use crate::skeleton;
-use anyhow::{bail, Result};
+use crate::steps::{run_steps, StepDone, Steps};
+use anyhow::Result;
 use keypoints::Detector;
+use progress::Progress;
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 use superpoint_net::arch::{Arch, Layout};
-use superpoint_net::dense::to_channels_last as channels_last;
-use superpoint_net::loss::detector_loss;
 use superpoint_net::tch;
-use superpoint_net::{InferenceNet, SuperPointDetector, SuperPointNet};
+use superpoint_net::train::DetTargets;
+use superpoint_net::{InferenceNet, LossConfig, SuperPointDetector, SuperPointNet, TrainBatch, Trainer};
 
 /// `loss_curve.png` of the MagicPoint run in `run` from its log `records`, and the loss summary.
 pub(crate) fn write_curve(run: &Path, records: &[LogRecord]) -> Result<skeleton::LossSummary> {
@@ -56,24 +57,20 @@ pub struct Report {
 pub type Baselines<'a> = &'a dyn Fn(&str) -> Result<Box<dyn Detector>>;
 
 /// Options of one invocation.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct RunOptions {
+#[derive(Clone, Copy)]
+pub struct RunOptions<'a> {
+    /// Continue from the run directory's checkpoint.
     pub resume: bool,
-    pub progress: bool,
+    /// Where the stage's progress goes: one phase of its steps, the loss as its status, the
+    /// validation scores as notes.
+    pub progress: &'a dyn Progress,
 }
 
-/// Store every 4-D variable (the convolution kernels) in channels-last memory, so the
-/// convolutions run in NHWC with the channels-last input (markedly faster on CPU). Values, names
-/// and saved files are unchanged.
-fn kernels_channels_last(net: &SuperPointNet) {
-    tch::no_grad(|| {
-        for (_, mut v) in net.vs.variables() {
-            if v.dim() == 4 {
-                let cl = channels_last(&v);
-                v.set_data(&cl);
-            }
-        }
-    });
+impl Default for RunOptions<'_> {
+    /// A fresh run that shows nothing.
+    fn default() -> Self {
+        RunOptions { resume: false, progress: &progress::Hidden }
+    }
 }
 
 /// Train (or continue training) MagicPoint in `run`; `baselines` makes the detectors the final
@@ -90,67 +87,64 @@ pub fn train(cfg: &TrainConfig, run: &Path, opts: RunOptions, baselines: Baselin
     let cfg = cfg.clone();
     skeleton::start_run(run, &cfg, cfg.threads)?;
     let log_path = run.join("log.jsonl");
-    let (mut net, mut adam, start) = match &state {
+    // the detector loss of image A has no descriptor term: the loss configuration is not used
+    let loss = LossConfig::default();
+    let (trainer, start) = match &state {
         Some(s) if opts.resume => {
-            let (net, adam) = checkpoint::load(run, s, device)?;
-            if cfg.channels_last {
-                kernels_channels_last(&net);
-            }
+            let (net, adam) = checkpoint::load(run, s, device, cfg.lr)?;
             log::truncate(&log_path, s.step)?;
-            (net, adam, s.step)
+            (Trainer::with_adam(net, adam, loss), s.step)
         }
         _ => {
             tch::manual_seed(cfg.seed as i64);
             let arch = Arch { logits_bn: cfg.logits_bn, ..Arch::magicpoint(Layout::Rpautrat) };
             let net = SuperPointNet::new(arch, device);
-            if cfg.channels_last {
-                kernels_channels_last(&net);
-            }
-            let adam = Adam::new(&net, cfg.lr);
             log::truncate(&log_path, 0)?;
-            (net, adam, 0)
+            (Trainer::new(net, cfg.lr, loss), 0)
         }
     };
-    net.set_precision(precision);
+    // channels-last kernels and input: the convolutions run in NHWC (markedly faster on CPU);
+    // values, names and saved files are unchanged
+    let trainer = if cfg.channels_last { trainer.with_channels_last() } else { trainer };
+    let mut trainer = trainer.with_precision(precision);
     let t0 = Instant::now();
     let mut writer = LogWriter::open(&log_path)?;
-    let bar = skeleton::progress_bar(opts, cfg.steps, start, "");
     if start < cfg.steps {
         let producer = shapes_producer(cfg.data.clone(), cfg.seed, cfg.batch, start, cfg.steps, cfg.prefetch);
-        for step in start..cfg.steps {
-            let ts = Instant::now();
+        let mut shapes = |step: u64| -> Result<(TrainBatch, f64)> {
             let batch = producer.next()?;
             debug_assert_eq!(batch.step, step);
-            let wait = ts.elapsed().as_secs_f64();
-            let (images, labels, valid) = tensors(&batch);
-            let x = images.to_device(device);
-            let x = if cfg.channels_last { channels_last(&x) } else { x };
-            let out = net.forward_t(&x, true);
-            let loss = detector_loss(&out.logits, &labels.to_device(device), &valid.to_device(device));
-            let value = loss.double_value(&[]);
-            if !value.is_finite() {
-                bail!("step {step}: non-finite loss {value}");
-            }
-            adam.zero_grad();
-            loss.backward();
-            adam.step();
-            let step_seconds = ts.elapsed().as_secs_f64();
-            writer.append(&LogRecord {
-                step,
-                loss: value,
-                step_seconds,
-                data_wait_seconds: wait,
-                gen_seconds: batch.gen_seconds,
-            })?;
-            bar.set_message(format!("loss {value:.4}"));
-            bar.inc(1);
-            if (step + 1) % cfg.checkpoint_every == 0 || step + 1 == cfg.steps {
-                checkpoint::save(run, step + 1, &net, &adam, &cfg)?;
-            }
-        }
+            let (image, labels, valid) = tensors(&batch);
+            let a = DetTargets { image, labels, valid };
+            Ok((TrainBatch { a, b: None, positive: None, pair_mask: None }, batch.gen_seconds))
+        };
+        let spec = Steps {
+            run,
+            start,
+            steps: cfg.steps,
+            checkpoint_every: cfg.checkpoint_every,
+            identity: &cfg,
+            label: "magicpoint",
+        };
+        run_steps(
+            &mut trainer,
+            &mut shapes,
+            &spec,
+            |_| cfg.lr,
+            opts.progress,
+            |s: StepDone<'_, f64>| {
+                writer.append(&LogRecord {
+                    step: s.step,
+                    loss: s.losses.total,
+                    step_seconds: s.step_seconds,
+                    data_wait_seconds: s.data_wait_seconds,
+                    gen_seconds: s.extra,
+                })?;
+                Ok(format!("loss {:.4}", s.losses.total))
+            },
+        )?;
     }
-    bar.finish();
-    finish(&cfg, run, &mut net, t0, baselines)
+    finish(&cfg, run, &mut trainer.net, t0, baselines)
 }
 
 fn finish(

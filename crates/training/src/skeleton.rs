@@ -1,10 +1,9 @@
-//! The parts every training stage shares, so that the MagicPoint and SuperPoint loops differ only in
-//! their data, network and losses: the resume check against the checkpoint, the run directory's
-//! `config.json`, the progress bar, and the final loss curve and loss summary.
+//! The parts every training stage shares besides the loop itself ([`crate::steps`]): the resume
+//! check against the checkpoint, the run directory's `config.json`, and the final loss curve and
+//! loss summary.
 
 use crate::run::RunOptions;
-use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use anyhow::{bail, Result};
 use serde::Serialize;
 use std::path::Path;
 use superpoint_net::tch;
@@ -33,22 +32,12 @@ pub fn check_resume<S>(
 /// Create the run directory, write what the run depends on as `config.json`, and fix libtorch's
 /// thread count (`threads > 0`) so that resumed runs compute the same.
 pub fn start_run(run: &Path, identity: &impl Serialize, threads: usize) -> Result<()> {
-    std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
+    atomic_file::create_folder(run)?;
     atomic_file::write_bytes(&run.join("config.json"), &serde_json::to_vec_pretty(identity)?)?;
     if threads > 0 {
         tch::set_num_threads(threads as i32);
     }
     Ok(())
-}
-
-/// The step progress bar (hidden without `opts.progress`), at `start` of `steps`.
-pub fn progress_bar(opts: RunOptions, steps: u64, start: u64, prefix: &str) -> ProgressBar {
-    let bar = if opts.progress { ProgressBar::new(steps) } else { ProgressBar::hidden() };
-    let template =
-        format!("{prefix}{{bar:40}} {{pos}}/{{len}} steps [{{elapsed_precise}}<{{eta_precise}}] {{msg}}");
-    bar.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()));
-    bar.set_position(start);
-    bar
 }
 
 /// The last loss and the mean of the last 10 % of the steps.
@@ -68,7 +57,7 @@ pub fn loss_curve(
     validation: &[figures::Series],
 ) -> Result<LossSummary> {
     let figure = figures::training_curves(title, steps, losses, validation)?;
-    atomic_file::write_bytes(&run.join("loss_curve.png"), &figures::png_bytes(&figure)?)?;
+    atomic_file::write_png(&run.join("loss_curve.png"), &figure)?;
     let tail = (losses.len() / 10).max(1).min(losses.len());
     Ok(LossSummary {
         final_loss: losses.last().copied().unwrap_or(f64::NAN),

@@ -26,8 +26,13 @@ const CHILD_ENV: &str = "TRAINING_TEST_CHILD_RUN";
 fn child_process_entry() {
     if let Ok(dir) = std::env::var(CHILD_ENV) {
         let resume = training::checkpoint::read_state(Path::new(&dir)).unwrap().is_some();
-        train(&tiny(STEPS), Path::new(&dir), RunOptions { resume, progress: false }, &cv_baselines::baseline)
-            .unwrap();
+        train(
+            &tiny(STEPS),
+            Path::new(&dir),
+            RunOptions { resume, ..Default::default() },
+            &cv_baselines::baseline,
+        )
+        .unwrap();
     }
 }
 
@@ -118,21 +123,29 @@ fn resume_rejects_a_changed_configuration_and_a_fresh_start_over_a_run() {
         train(&tiny(6), root.path(), RunOptions::default(), &cv_baselines::baseline).unwrap_err().to_string();
     assert!(e.contains("--resume"), "{e}");
     let changed = TrainConfig { lr: 5e-4, ..tiny(6) };
-    let e =
-        train(&changed, root.path(), RunOptions { resume: true, progress: false }, &cv_baselines::baseline)
-            .unwrap_err()
-            .to_string();
+    let e = train(
+        &changed,
+        root.path(),
+        RunOptions { resume: true, ..Default::default() },
+        &cv_baselines::baseline,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("differs"), "{e}");
     // Extending the number of steps is allowed and continues from step 6.
-    let r =
-        train(&tiny(8), root.path(), RunOptions { resume: true, progress: false }, &cv_baselines::baseline)
-            .unwrap();
+    let r = train(
+        &tiny(8),
+        root.path(),
+        RunOptions { resume: true, ..Default::default() },
+        &cv_baselines::baseline,
+    )
+    .unwrap();
     assert_eq!(r.steps, 8);
     assert_eq!(losses(root.path()).len(), 8);
     let e = train(
         &tiny(6),
         &root.path().join("none"),
-        RunOptions { resume: true, progress: false },
+        RunOptions { resume: true, ..Default::default() },
         &cv_baselines::baseline,
     )
     .unwrap_err();

@@ -37,6 +37,13 @@ impl WarpSampling {
                 "warp sampling: {name} range [{lo}, {hi}] is invalid"
             );
         }
+        let r = self.rotation_deg[0].abs().max(self.rotation_deg[1].abs());
+        ensure!(
+            r <= crate::fisheye_warp::MAX_ANGLE_DEG,
+            "warp sampling: rotation range {:?} reaches beyond ±{}° (an angle about one axis needs no more)",
+            self.rotation_deg,
+            crate::fisheye_warp::MAX_ANGLE_DEG
+        );
         let m = self.translation[0].abs().max(self.translation[1].abs());
         ensure!(
             3f64.sqrt() * m < 1.0,
@@ -299,6 +306,10 @@ mod tests {
                 "warps[0].rotation_deg",
             ),
             (r#"[]"#, "not an object"),
+            (
+                r#"{"seed": 1, "warps": [{"rotation_deg": [0,1e300,0], "translation": [0,0,0]}]}"#,
+                "outside [-180°, 180°]",
+            ),
         ];
         for (text, needle) in cases {
             std::fs::write(&p, text).unwrap();
@@ -314,6 +325,9 @@ mod tests {
         assert!(WarpSampling { translation: [-0.6, 0.6], ..Default::default() }.validate().is_err());
         assert!(WarpSampling { rotation_deg: [10.0, -10.0], ..Default::default() }.validate().is_err());
         assert!(WarpSampling::default().validate().is_ok());
+        let wide = WarpSampling { rotation_deg: [-1e300, 1e300], ..Default::default() };
+        assert!(wide.validate().unwrap_err().to_string().contains("±180°"));
+        assert!(WarpSampling { rotation_deg: [-180.0, 180.0], ..Default::default() }.validate().is_ok());
     }
 
     #[test]

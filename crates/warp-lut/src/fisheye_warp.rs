@@ -16,6 +16,9 @@ pub struct WarpParams {
     pub translation: [f64; 3],
 }
 
+/// The largest rotation angle about one axis a warp may hold, in degrees.
+pub const MAX_ANGLE_DEG: f64 = 180.0;
+
 impl WarpParams {
     /// No rotation, no translation.
     pub const IDENTITY: WarpParams = WarpParams { rotation_deg: [0.0; 3], translation: [0.0; 3] };
@@ -33,11 +36,20 @@ impl WarpParams {
         std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)]))
     }
 
-    /// Errors unless every value is finite and `|t| < 1` (the camera centre stays inside the unit
-    /// sphere, which makes the warp a bijection of the sphere and its inverse exact).
+    /// Errors unless every value is finite, every angle within ±[`MAX_ANGLE_DEG`] (each axis's
+    /// rotations are all reached there; larger angles only lose precision — at 1e300° not one
+    /// significant digit of the angle's sine is left) and `|t| < 1` (the camera centre stays inside
+    /// the unit sphere, which makes the warp a bijection of the sphere and its inverse exact).
     pub fn validate(&self) -> Result<()> {
         if !self.rotation_deg.iter().chain(&self.translation).all(|v| v.is_finite()) {
             bail!("warp {self:?} has a non-finite value");
+        }
+        if let Some(a) = self.rotation_deg.iter().find(|a| a.abs() > MAX_ANGLE_DEG) {
+            bail!(
+                "warp rotation_deg {:?}: {a:?}° is outside [-{MAX_ANGLE_DEG}°, {MAX_ANGLE_DEG}°] (an \
+                 angle about one axis needs no more)",
+                self.rotation_deg
+            );
         }
         let t2: f64 = self.translation.iter().map(|v| v * v).sum();
         if t2 >= 1.0 {

@@ -40,8 +40,19 @@ impl Homography {
         }
         let h_inv = h.try_inverse().filter(|m| m.iter().all(|v| v.is_finite()));
         let Some(h_inv) = h_inv else { bail!("homography {h_ab:?} is singular") };
+        // singular up to rounding: |det| against the product of the column lengths (Hadamard's
+        // bound), which a large translation — one column far longer than the others — cannot make
+        // small the way the largest entry does
         let det = h.determinant();
-        ensure!(det.abs() > 1e-12, "homography {h_ab:?} is (nearly) singular: determinant {det:e}");
+        let columns: f64 = (0..3).map(|c| h.column(c).norm()).product();
+        ensure!(
+            det.abs() > 1e-12 * columns,
+            "homography {h_ab:?} is (nearly) singular: determinant {det:e} against column lengths {:.3e}, \
+             {:.3e}, {:.3e}",
+            h.column(0).norm(),
+            h.column(1).norm(),
+            h.column(2).norm()
+        );
         Ok(Homography { h, h_inv, size_a, size_b })
     }
 
@@ -573,6 +584,10 @@ mod tests {
         assert!(e.unwrap_err().to_string().contains("singular"));
         assert!(Homography::new([[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [8, 8], [8, 8])
             .is_err());
+        // a large translation is no reason to call a homography singular
+        let far =
+            Homography::new([[1.0, 0.0, 1e4], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [8, 8], [8, 8]).unwrap();
+        assert!((far.forward([1.0, 2.0]).unwrap()[0] - 10001.0).abs() < 1e-9);
     }
 
     /// Without artefacts, every pixel of B comes from inside A (the patch never leaves the image).

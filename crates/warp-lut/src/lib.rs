@@ -34,7 +34,6 @@ pub mod preprocess;
 mod remap;
 #[cfg(target_arch = "x86_64")]
 mod remap_simd;
-mod view_weight;
 
 #[cfg(test)]
 pub(crate) mod test_support;
@@ -55,4 +54,3 @@ pub use mask::Mask;
 pub use pixel_map::{to_f32, PixelMap, PixelMapBuf, INVALID};
 pub use points::{unwarp_points, unwarp_points_inside, warp_points, warp_points_inside};
 pub use remap::{remap_f32, remap_into, remap_u8, GrayF32, Sample};
-pub use view_weight::ViewWeight;

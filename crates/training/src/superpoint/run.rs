@@ -1,9 +1,9 @@
-//! The SuperPoint training loop: pairs from the background data thread, [`Trainer::losses`]
-//! (detector loss on both images, descriptor loss through the mapping), backward, the crate's
-//! [`Adam`] (state saved with every checkpoint), a JSON-lines log with periodic validation, a
-//! progress bar, atomic checkpoints and exact resume: batch `s` depends only on `(seed, s)` and the
-//! checkpoint holds the weights (batch-norm statistics included) and both Adam moments, so a resumed
-//! run repeats an uninterrupted one step for step.
+//! The SuperPoint stage: pairs from the background data thread through the one training loop
+//! ([`crate::steps`]: [`Trainer`]'s detector loss on both images and descriptor loss through the
+//! mapping, backward, its Adam, whose state every checkpoint saves), a JSON-lines log with periodic
+//! validation, progress, atomic checkpoints and exact resume: batch `s` depends only on `(seed, s)`
+//! and the checkpoint holds the weights (batch-norm statistics included) and both Adam moments, so a
+//! resumed run repeats an uninterrupted one step for step.
 //!
 //! Run directory: `config.json` (what the run depends on), `log.jsonl`, `checkpoints/`,
 //! `superpoint.safetensors`, `loss_curve.png`, `report.json`.
@@ -13,12 +13,12 @@ use super::config::SuperPointConfig;
 use super::images::TrainImage;
 use super::pairs::{step_pairs, Warper};
 use super::validate::{ValidationScores, Validator};
-use crate::adam::Adam;
 use crate::checkpoint;
 use crate::data::Prefetch;
 use crate::log::{self, LogWriter, Stepped};
 use crate::run::RunOptions;
 use crate::skeleton;
+use crate::steps::{run_steps, StepDone, Steps};
 use anyhow::{bail, ensure, Context, Result};
 use fisheye_camera::FisheyeCamera;
 use serde::{Deserialize, Serialize};
@@ -237,25 +237,22 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
     skeleton::start_run(run, &identity, cfg.threads)?;
     let device = job.device;
     let log_path = run.join("log.jsonl");
-    let (net, mut adam, start) = match &state {
+    let (trainer, start) = match &state {
         Some(s) if opts.resume => {
-            let (net, adam) = checkpoint::load_as(run, s, device, cfg.lr)?;
+            let (net, adam) = checkpoint::load(run, s, device, cfg.lr)?;
             log::truncate_as::<StepRecord>(&log_path, s.step)?;
-            (net, adam, s.step)
+            (Trainer::with_adam(net, adam, cfg.loss), s.step)
         }
         _ => {
             let net = initial_net(&cfg, identity.arch, job.detector.as_deref(), device)?;
-            let adam = Adam::new(&net, cfg.lr);
             log::truncate_as::<StepRecord>(&log_path, 0)?;
-            (net, adam, 0)
+            (Trainer::new(net, cfg.lr, cfg.loss), 0)
         }
     };
-    let trainer = Trainer::new(net, cfg.lr, cfg.loss)?;
     let trainer = if cfg.channels_last { trainer.with_channels_last() } else { trainer };
-    let trainer = trainer.with_precision(precision);
+    let mut trainer = trainer.with_precision(precision);
     let t0 = Instant::now();
     let mut writer = LogWriter::open(&log_path)?;
-    let bar = skeleton::progress_bar(opts, cfg.steps, start, "superpoint ");
     let (mut train_s, mut wait_s, mut n_steps) = (0.0f64, 0.0f64, 0u64);
     let mut last_validation = None;
     if start < cfg.steps {
@@ -287,33 +284,37 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
                 ))
             })
         };
-        for step in start..cfg.steps {
-            let ts = Instant::now();
-            let batch: TrainBatch = producer.next()?;
-            let wait = ts.elapsed().as_secs_f64();
-            adam.lr = cfg.lr_at(step);
-            let (total, v) = trainer.losses(&batch)?;
-            if !v.total.is_finite() {
-                bail!("step {step}: non-finite loss {v:?}");
-            }
-            adam.zero_grad();
-            total.backward();
-            adam.step();
-            let step_seconds = ts.elapsed().as_secs_f64();
-            train_s += step_seconds - wait;
-            wait_s += wait;
-            n_steps += 1;
-            let last = step + 1 == cfg.steps;
-            let every = cfg.validation.every;
-            let validation = match &job.validator {
-                Some(val) if !val.is_empty() && ((every > 0 && (step + 1) % every == 0) || last) => {
-                    Some(val.run(&trainer.net)?)
-                }
-                _ => None,
-            };
-            if let Some(val) = &validation {
-                let f = |x: Option<f64>| x.map_or("–".to_string(), |x| format!("{x:.3}"));
-                bar.println(format!(
+        let mut pairs = |_step: u64| -> Result<(TrainBatch, ())> { Ok((producer.next()?, ())) };
+        let spec = Steps {
+            run,
+            start,
+            steps: cfg.steps,
+            checkpoint_every: cfg.checkpoint_every,
+            identity: &identity,
+            label: if cfg.descriptor { "superpoint" } else { "detector" },
+        };
+        let progress = opts.progress;
+        run_steps(
+            &mut trainer,
+            &mut pairs,
+            &spec,
+            |step| cfg.lr_at(step),
+            progress,
+            |s: StepDone<'_, ()>| {
+                let (step, v, wait) = (s.step, s.losses, s.data_wait_seconds);
+                train_s += s.step_seconds - wait;
+                wait_s += wait;
+                n_steps += 1;
+                let every = cfg.validation.every;
+                let validation = match &job.validator {
+                    Some(val) if !val.is_empty() && ((every > 0 && (step + 1) % every == 0) || s.last) => {
+                        Some(val.run(&s.trainer.net)?)
+                    }
+                    _ => None,
+                };
+                if let Some(val) = &validation {
+                    let f = |x: Option<f64>| x.map_or("–".to_string(), |x| format!("{x:.3}"));
+                    progress.note(&format!(
                     "step {}: held-out repeatability illum. {} viewp. {}, M_c illum. {} viewp. {} ({} pairs)",
                     step + 1,
                     f(val.repeatability_illumination),
@@ -322,33 +323,29 @@ pub fn train_superpoint(job: SuperPointJob, run: &Path, opts: RunOptions) -> Res
                     f(val.matching_score_viewpoint),
                     val.pairs
                 ));
-                last_validation = validation.clone();
-            }
-            writer.append_as(&StepRecord {
-                step,
-                loss: v.total,
-                det_a: v.det_a,
-                det_b: v.det_b,
-                desc: v.desc,
-                step_seconds,
-                data_wait_seconds: wait,
-                validation,
-            })?;
-            // the descriptor term as it enters the loss (λ_d and the hinge weighting applied)
-            bar.set_message(format!(
-                "loss {:.4} (det {:.3}/{:.3}, weighted desc {:.3})",
-                v.total,
-                v.det_a,
-                v.det_b,
-                v.total - v.det_a - v.det_b
-            ));
-            bar.inc(1);
-            if (step + 1) % cfg.checkpoint_every == 0 || last {
-                checkpoint::save_as(run, step + 1, &trainer.net, &adam, &identity)?;
-            }
-        }
+                    last_validation = validation.clone();
+                }
+                writer.append_as(&StepRecord {
+                    step,
+                    loss: v.total,
+                    det_a: v.det_a,
+                    det_b: v.det_b,
+                    desc: v.desc,
+                    step_seconds: s.step_seconds,
+                    data_wait_seconds: wait,
+                    validation,
+                })?;
+                // the descriptor term as it enters the loss (λ_d and the hinge weighting applied)
+                Ok(format!(
+                    "loss {:.4} (det {:.3}/{:.3}, weighted desc {:.3})",
+                    v.total,
+                    v.det_a,
+                    v.det_b,
+                    v.total - v.det_a - v.det_b
+                ))
+            },
+        )?;
     }
-    bar.finish_and_clear();
     let weights = run.join(cfg.weights_name());
     trainer.net.save(&weights)?;
     let records: Vec<StepRecord> = log::read_as(&log_path)?;
@@ -431,7 +428,7 @@ mod tests {
     fn resumed_runs_repeat_the_uninterrupted_loss_curve() {
         let _rng = TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner());
         let d = tempfile::tempdir().unwrap();
-        let opts = RunOptions { resume: false, progress: false };
+        let opts = RunOptions::default();
         for mode in [WarpMode::Fisheye, WarpMode::Homographic] {
             let full = d.path().join(format!("{mode:?}-full"));
             let report = train_superpoint(job(mode, 5), &full, opts).unwrap();
@@ -440,7 +437,7 @@ mod tests {
             train_superpoint(job(mode, 3), &part, opts).unwrap();
             // a run directory is never silently overwritten
             assert!(train_superpoint(job(mode, 5), &part, opts).is_err());
-            train_superpoint(job(mode, 5), &part, RunOptions { resume: true, progress: false }).unwrap();
+            train_superpoint(job(mode, 5), &part, RunOptions { resume: true, ..Default::default() }).unwrap();
             let (a, b) = (losses(&full), losses(&part));
             assert_eq!(a.len(), 5);
             assert_eq!(a, b, "{mode:?}: resumed loss curve differs");
@@ -453,8 +450,8 @@ mod tests {
             // different data is refused on resume
             let mut other = job(mode, 6);
             other.images.pop();
-            let err =
-                train_superpoint(other, &part, RunOptions { resume: true, progress: false }).unwrap_err();
+            let err = train_superpoint(other, &part, RunOptions { resume: true, ..Default::default() })
+                .unwrap_err();
             assert!(err.to_string().contains("differ"), "{err}");
         }
     }
@@ -463,8 +460,7 @@ mod tests {
     fn a_learning_rate_decay_added_on_resume_changes_only_the_steps_after_the_checkpoint() {
         let _rng = TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner());
         let d = tempfile::tempdir().unwrap();
-        let (fresh, resume) =
-            (RunOptions { resume: false, progress: false }, RunOptions { resume: true, progress: false });
+        let (fresh, resume) = (RunOptions::default(), RunOptions { resume: true, ..Default::default() });
         let mode = WarpMode::Homographic;
         let constant = d.path().join("constant");
         train_superpoint(job(mode, 6), &constant, fresh).unwrap();
@@ -502,7 +498,7 @@ mod tests {
         tch::manual_seed(3);
         let mp = SuperPointNet::new(Arch::magicpoint(Layout::Rpautrat), Device::Cpu);
         mp.save(&detector).unwrap();
-        let opts = RunOptions { resume: false, progress: false };
+        let opts = RunOptions::default();
         for mode in [WarpMode::Fisheye, WarpMode::Homographic] {
             let mut j = job(mode, 3);
             j.config.descriptor = false;

@@ -72,7 +72,8 @@ impl Validator {
         let mut rep = [Vec::new(), Vec::new()];
         let mut mc = [Vec::new(), Vec::new()];
         let mask = self.mask.as_deref();
-        let detect = |img: &GrayImage| KeypointMask::top_k_allowed(mask, k, |n| det.detect(img, nms, n));
+        // every allowed point: the metrics keep the top k of the shared view (the protocol's order)
+        let detect = |img: &GrayImage| KeypointMask::allowed(mask, |n| det.detect(img, nms, n));
         for p in &self.pairs {
             let (a, b) = (detect(&p.image_a)?, detect(&p.image_b)?);
             let m = metrics::WithinMask::restrict(p.mapping()?, self.mask.as_ref());

@@ -1,16 +1,15 @@
-//! All-or-nothing output folders: a folder is built as a temporary sibling and renamed into place, so a
-//! failure halfway leaves the old folder (or nothing), never a partial one.
+//! All-or-nothing output folders, by the files' scheme: a folder is built as a temporary sibling
+//! (`.<name>.tmp-<pid>-<n>`) and renamed into place, so a failure halfway leaves the old folder (or
+//! nothing), never a partial one.
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
+/// The sibling `.<name>.<tag>-<pid>-<n>` of the folder `dest` (its temporary build, `tmp`, or the
+/// old folder moved aside, `old`).
 fn sibling(dest: &Path, tag: &str) -> Result<PathBuf> {
-    let name = dest.file_name().with_context(|| format!("{}: not a folder name", dest.display()))?;
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    Ok(dest.with_file_name(format!(".{}.{tag}-{}-{n}", name.to_string_lossy(), std::process::id())))
+    dest.file_name().with_context(|| format!("{}: not a folder name", dest.display()))?;
+    Ok(crate::sibling(dest, tag))
 }
 
 /// Whether `dest` may be replaced: absent, an empty folder, or a folder holding `signature` (a file
@@ -47,7 +46,7 @@ pub fn replace_dir_unless(
 ) -> Result<()> {
     check_replaceable(dest, signature)?;
     if let Some(parent) = dest.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        crate::create_folder(parent)?;
     }
     let tmp = sibling(dest, "tmp")?;
     std::fs::create_dir(&tmp).with_context(|| format!("creating {}", tmp.display()))?;

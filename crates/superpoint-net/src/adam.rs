@@ -1,11 +1,12 @@
 //! Adam (PyTorch's update rule, no weight decay) whose state — step count and both moment
 //! estimates of every trainable variable — can be saved and restored exactly, so a resumed run
 //! continues bit for bit. (`tch::nn::Optimizer` keeps its state inside libtorch, out of reach.)
+//! The optimiser of every training stage, inside [`crate::Trainer`].
 
+use crate::SuperPointNet;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
-use superpoint_net::tch::{self, Kind, Tensor};
-use superpoint_net::SuperPointNet;
+use tch::{Kind, Tensor};
 
 /// `β₁ = 0.9, β₂ = 0.999, ε = 1e-8`, as `torch.optim.Adam`.
 pub struct Adam {
@@ -71,9 +72,14 @@ impl Adam {
         out
     }
 
-    /// Restore the moments from a file written from [`Adam::state_tensors`] and the step count `t`.
+    /// Write the moments ([`Adam::state_tensors`]) to the safetensors file `path`, atomically.
+    pub fn save_state(&self, path: &Path) -> Result<()> {
+        crate::weights::write_safetensors(path, &self.state_tensors())
+    }
+
+    /// Restore the moments from a file written by [`Adam::save_state`] and the step count `t`.
     pub fn load_state(&mut self, path: &Path, t: u64) -> Result<()> {
-        let tensors = superpoint_net::weights::read_safetensors(path)?;
+        let tensors = crate::weights::read_safetensors(path)?;
         if tensors.len() != 2 * self.vars.len() {
             bail!("{}: {} tensors, expected {}", path.display(), tensors.len(), 2 * self.vars.len());
         }

@@ -1,7 +1,7 @@
 //! How much one view's detections count where it saw a pixel, in an average over views.
 
-use crate::PixelMap;
 use serde::{Deserialize, Serialize};
+use warp_lut::PixelMap;
 
 /// The weight `w_i(x)` of mapping `i`'s detection at pixel `x` of A in the adaptation average
 /// `P(x) = Σ_i w_i(x)·M_i(x)·p_i(F_i(x)) / Σ_i w_i(x)·M_i(x)` (`docs/conventions.md` §7).
@@ -46,7 +46,7 @@ impl ViewWeight {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Homography, PixelMapBuf};
+    use warp_lut::{Homography, PixelMapBuf};
 
     #[test]
     fn resolution_counts_a_shrinking_view_by_its_area_and_caps_a_magnified_one_at_one() {

@@ -1,71 +1,39 @@
-//! The whole training pipeline's configuration: MagicPoint on synthetic shapes, then `rounds`
-//! rounds of (adaptation of the training images with the current detector → training on those
-//! labels): the first `detector.rounds` rounds train the detector only (the paper's first round,
-//! MagicPoint architecture), the others the full SuperPoint. One JSON document holds every hyperparameter; a config file overrides any field
-//! of a preset (objects merge key by key, everything else replaces), and unknown fields are errors.
+//! The whole training pipeline's configuration (`config.json` of a run): MagicPoint on synthetic
+//! shapes, then `rounds` rounds of (adaptation of the training images with the current detector →
+//! training on those labels): the first `detector.rounds` rounds train the detector only (the
+//! paper's first round, MagicPoint architecture), the others the full SuperPoint. One JSON document
+//! holds every hyperparameter; a config file overrides any field of a preset (objects merge key by
+//! key, everything else replaces), and unknown fields are errors.
+//!
+//! Each stage's section is that stage's own configuration type: `magicpoint` is
+//! `training::TrainConfig`, `adaptation` is `adaptation::AdaptationConfig` with the detector's
+//! precision beside it, `superpoint` is `training::superpoint::SuperPointConfig`.
 
-use crate::config::{apply_overrides, load_overrides, TrainConfig};
-use crate::superpoint::config::{LrMilestone, SuperPointConfig, ValidationConfig};
+/// Adaptation's own configuration, the `params` of the adaptation stage.
+pub use adaptation::AdaptationConfig;
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use warp_lut::ViewWeight;
+use superpoint_net::PrecisionChoice;
+use training::config::{apply_overrides, load_overrides, EvalConfig, TrainConfig};
+/// The warp mode of a run: what a job of this crate trains or adapts under.
+pub use training::superpoint::WarpMode;
+use training::superpoint::{LrMilestone, SuperPointConfig, ValidationConfig};
 
-/// The adaptation stage (`docs/conventions.md` §7): `num` mappings per image (identity included), probability maps
-/// averaged, label keypoints above `threshold` after box NMS of side `nms` px. Fisheye mode draws
-/// its warps from the SuperPoint stage's training bank.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+/// The adaptation stage (`docs/conventions.md` §7): adaptation's configuration — `num` mappings
+/// per image (identity included), `batch` images per forward pass, probability maps averaged, label
+/// keypoints above `threshold` after box NMS of side `nms` px, the homographies of homographic
+/// mode, the view weighting — and the compute precision of the detector's forward passes. In JSON
+/// one object: the fields of [`AdaptationConfig`] and `precision`. Fisheye mode draws its warps
+/// from the SuperPoint stage's training bank.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AdaptStageConfig {
-    pub num: usize,
-    /// Images per forward pass.
-    pub batch: usize,
-    pub threshold: f32,
-    pub nms: u32,
-    /// Seed of the homographies and of the bank subsets chosen per image.
-    pub seed: u64,
+    #[serde(flatten)]
+    pub params: AdaptationConfig,
     /// Compute precision of the detector's forward passes (`docs/precision.md`).
-    pub precision: superpoint_net::PrecisionChoice,
-    /// Homographic mode: the random homographies (default: rpautrat's label-export settings,
-    /// [`rpautrat_export_homographies`]).
-    pub homography: warp_lut::HomographyConfig,
-    /// How the mappings' detections are weighted in the average (`equal`, the paper's, or
-    /// `resolution`: by how much of a view a pixel covers, at most 1; `docs/conventions.md` §7).
-    pub view_weight: ViewWeight,
-}
-
-/// rpautrat `magic-point_coco_export.yaml` `homography_adaptation.homographies`: translation,
-/// rotation, scaling and perspective on, scaling amplitude 0.2, perspective amplitudes 0.2 / 0.2,
-/// patch ratio 0.85, artifacts allowed; the sampler's other parameters (5 scales, 25 angles within
-/// ±π/2, no translation overflow) at their defaults, as there.
-pub fn rpautrat_export_homographies() -> warp_lut::HomographyConfig {
-    warp_lut::HomographyConfig {
-        perspective: true,
-        scaling: true,
-        rotation: true,
-        translation: true,
-        scaling_amplitude: 0.2,
-        perspective_amplitude_x: 0.2,
-        perspective_amplitude_y: 0.2,
-        patch_ratio: 0.85,
-        allow_artifacts: true,
-        ..warp_lut::HomographyConfig::default()
-    }
-}
-
-impl Default for AdaptStageConfig {
-    fn default() -> Self {
-        AdaptStageConfig {
-            num: 100,
-            batch: 10,
-            threshold: 0.015,
-            nms: 4,
-            seed: 0,
-            precision: superpoint_net::PrecisionChoice::Auto,
-            homography: rpautrat_export_homographies(),
-            view_weight: ViewWeight::Equal,
-        }
-    }
+    #[serde(default)]
+    pub precision: PrecisionChoice,
 }
 
 /// rpautrat `magic-point_coco_train.yaml` `augmentation.homographic`: the homographies a detector
@@ -78,7 +46,7 @@ pub fn rpautrat_detector_homographies() -> warp_lut::HomographyConfig {
         perspective_amplitude_x: 0.4,
         perspective_amplitude_y: 0.3,
         max_angle: 3.14,
-        ..rpautrat_export_homographies()
+        ..adaptation::rpautrat_export_homographies()
     }
 }
 
@@ -212,10 +180,13 @@ impl PipelineConfig {
                 steps: 100,
                 batch: 8,
                 checkpoint_every: 50,
-                eval: crate::config::EvalConfig { count: 50, ..paper.magicpoint.eval.clone() },
+                eval: EvalConfig { count: 50, ..paper.magicpoint.eval.clone() },
                 ..paper.magicpoint
             },
-            adaptation: AdaptStageConfig { num: 10, ..AdaptStageConfig::default() },
+            adaptation: AdaptStageConfig {
+                params: AdaptationConfig { num: 10, ..AdaptationConfig::default() },
+                ..AdaptStageConfig::default()
+            },
             detector: DetectorRoundConfig { steps: 40, batch: 2, ..DetectorRoundConfig::default() },
             superpoint: SuperPointConfig {
                 steps: 100,
@@ -240,7 +211,10 @@ impl PipelineConfig {
             rounds: 2,
             images: CPU_IMAGES,
             magicpoint: committed_magicpoint(),
-            adaptation: AdaptStageConfig { num: CPU_ADAPTATION_NUM, ..AdaptStageConfig::default() },
+            adaptation: AdaptStageConfig {
+                params: AdaptationConfig { num: CPU_ADAPTATION_NUM, ..AdaptationConfig::default() },
+                ..AdaptStageConfig::default()
+            },
             detector: DetectorRoundConfig {
                 steps: CPU_DETECTOR_STEPS,
                 batch: CPU_DETECTOR_BATCH,
@@ -302,12 +276,7 @@ impl PipelineConfig {
             d.homography.validate().context("detector.homography")?;
             self.round_stage(1).validate().context("detector round")?;
         }
-        ensure!(
-            self.adaptation.num >= 1 && self.adaptation.batch >= 1,
-            "adaptation.num and .batch must be ≥ 1"
-        );
-        ensure!(self.adaptation.threshold.is_finite(), "adaptation.threshold must be finite");
-        self.adaptation.homography.validate().context("adaptation.homography")?;
+        self.adaptation.params.validate().context("adaptation")?;
         self.magicpoint.validate().context("magicpoint")?;
         self.superpoint.validate().context("superpoint")?;
         Ok(())
@@ -317,6 +286,7 @@ impl PipelineConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use adaptation::ViewWeight;
 
     #[test]
     fn presets_round_trip_and_overrides_touch_only_their_fields() {
@@ -328,7 +298,7 @@ mod tests {
             assert_eq!(PipelineConfig::with_overrides(p, "{}", "t").unwrap(), c);
         }
         let paper = PipelineConfig::paper();
-        assert_eq!((paper.rounds, paper.adaptation.num, paper.superpoint.bank_warps), (2, 100, 2000));
+        assert_eq!((paper.rounds, paper.adaptation.params.num, paper.superpoint.bank_warps), (2, 100, 2000));
         // the paper's schedule: round 1 trains the detector only, round 2 the full SuperPoint
         let (r1, r2) = (paper.round_stage(1), paper.round_stage(2));
         assert!(!r1.descriptor && r1.init_from_detector && r2.descriptor);
@@ -358,7 +328,7 @@ mod tests {
         );
         assert_eq!(paper.superpoint.sampling, warp_lut::WarpSampling::default());
         // homographic adaptation as rpautrat's label export (magic-point_coco_export.yaml)
-        let h = &paper.adaptation.homography;
+        let h = &paper.adaptation.params.homography;
         assert_eq!((h.patch_ratio, h.scaling_amplitude), (0.85, 0.2));
         assert_eq!((h.perspective_amplitude_x, h.perspective_amplitude_y), (0.2, 0.2));
         assert!(h.allow_artifacts && h.translation && h.rotation && h.scaling && h.perspective);
@@ -384,7 +354,7 @@ mod tests {
     #[test]
     fn adaptation_weighs_views_equally_unless_told_and_names_a_bad_weighting() {
         for p in [Preset::Paper, Preset::Demo, Preset::Cpu] {
-            assert_eq!(PipelineConfig::preset(p).adaptation.view_weight, ViewWeight::Equal);
+            assert_eq!(PipelineConfig::preset(p).adaptation.params.view_weight, ViewWeight::Equal);
         }
         let c = PipelineConfig::with_overrides(
             Preset::Cpu,
@@ -392,9 +362,9 @@ mod tests {
             "t",
         )
         .unwrap();
-        assert_eq!(c.adaptation.view_weight, ViewWeight::Resolution);
+        assert_eq!(c.adaptation.params.view_weight, ViewWeight::Resolution);
         let mut want = PipelineConfig::cpu();
-        want.adaptation.view_weight = ViewWeight::Resolution;
+        want.adaptation.params.view_weight = ViewWeight::Resolution;
         assert_eq!(c, want, "nothing else changes");
         // a configuration written before the field existed reads as the paper's mean
         let mut old = serde_json::to_value(PipelineConfig::cpu()).unwrap();
@@ -409,5 +379,59 @@ mod tests {
         .unwrap_err();
         let msg = format!("{err:#}");
         assert!(msg.contains("w.json") && msg.contains("area"), "{msg}");
+    }
+    #[test]
+    fn adaptation_is_one_object_of_adaptations_fields_and_the_precision() {
+        let c = PipelineConfig::with_overrides(
+            Preset::Demo,
+            r#"{"adaptation": {"num": 7, "batch": 3, "erosion_radius": 2, "precision": "fp32"}}"#,
+            "t",
+        )
+        .unwrap();
+        let a = &c.adaptation;
+        assert_eq!((a.params.num, a.params.batch, a.params.erosion_radius), (7, 3, 2));
+        assert_eq!(a.precision, PrecisionChoice::Fp32);
+        // one default: adaptation's (10 images per forward pass)
+        assert_eq!(PipelineConfig::paper().adaptation.params, AdaptationConfig::default());
+        assert_eq!(AdaptationConfig::default().batch, 10);
+        let err = PipelineConfig::with_overrides(Preset::Demo, r#"{"adaptation": {"nmss": 2}}"#, "a.json")
+            .unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(msg.contains("nmss") && msg.contains("a.json"), "{msg}");
+        let err = PipelineConfig::with_overrides(Preset::Demo, r#"{"adaptation": {"batch": 0}}"#, "b.json")
+            .unwrap_err();
+        assert!(format!("{err:#}").contains("batch"), "{err:#}");
+    }
+
+    #[test]
+    fn run_configurations_written_before_keep_reading_as_they_were() {
+        // the shipped runs' config.json: written by an earlier version (adaptation without the
+        // fields it kept to itself then: erosion_radius, min_count, top_k)
+        for run in ["fisheye-superpoint", "superpoint-homographic"] {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data").join(run).join("config.json");
+            let text = std::fs::read_to_string(&path).unwrap();
+            let old: serde_json::Value = serde_json::from_str(&text).unwrap();
+            assert!(old["adaptation"].get("erosion_radius").is_none(), "{run}: an old file");
+            let cfg: PipelineConfig = serde_json::from_str(&text).unwrap();
+            let a = &cfg.adaptation.params;
+            assert_eq!(
+                (a.erosion_radius, a.min_count, a.top_k),
+                (3, 0, 0),
+                "{run}: what adaptation used then"
+            );
+            // every field it had is written back as it was (through the text: `to_value` would
+            // widen the f32 threshold)
+            let back: serde_json::Value =
+                serde_json::from_str(&serde_json::to_string(&cfg).unwrap()).unwrap();
+            for (k, v) in old.as_object().unwrap() {
+                if k == "adaptation" {
+                    for (k2, v2) in v.as_object().unwrap() {
+                        assert_eq!(&back[k][k2], v2, "{run}: adaptation.{k2}");
+                    }
+                } else {
+                    assert_eq!(&back[k], v, "{run}: {k}");
+                }
+            }
+        }
     }
 }

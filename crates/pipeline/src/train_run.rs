@@ -11,6 +11,7 @@
 //! and lets adaptation skip the images it already labelled.
 
 use crate::adapt::{adapt_images, AdaptJob, AdaptTiming, Shard};
+use crate::config::{PipelineConfig, Preset, WarpMode};
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
 use datasets::mask_source::MaskSource;
@@ -21,11 +22,12 @@ use serde::Serialize;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use superpoint_net::{DeviceChoice, PrecisionChoice};
-use training::pipeline::{PipelineConfig, Preset};
+/// Redraw a training stage's figure (`loss_curve.png`) from its run directory.
+pub use training::replot;
 use training::superpoint::images::{load_training_set, screen_images};
 use training::superpoint::pairs::training_bank;
 use training::superpoint::validate::Validator;
-use training::superpoint::{train_superpoint, SuperPointJob, WarpMode};
+use training::superpoint::{train_superpoint, SuperPointJob};
 use training::RunOptions;
 
 /// Which part of the pipeline to run.
@@ -108,7 +110,8 @@ pub struct TrainRequest {
     pub labels: Option<PathBuf>,
     /// Leave unusable training images out (they are listed) instead of stopping.
     pub skip_bad: bool,
-    /// No progress bars in the training stages.
+    /// No progress from the training stages (their steps, losses and validation scores); the
+    /// run's own notes still go to `progress`.
     pub quiet: bool,
     /// The command line, recorded in `run.json`.
     pub command: Vec<String>,
@@ -205,6 +208,12 @@ impl Run<'_> {
     /// Run-level files: the configuration, versions, seeds, data and the command line.
     fn write_run_files(&self, data: &TrainData) -> Result<()> {
         let (req, cfg, out) = (self.req, self.cfg, &self.req.out);
+        // name, picture count and manifest hash (fisheye-set splits) of the folder; none for
+        // `Stage::Magicpoint`, which reads no images
+        let summary = match data.folder.as_os_str().is_empty() {
+            true => None,
+            false => Some(datasets::fisheye_set::DataSummary::of_folder(&data.folder)?),
+        };
         let cfg_path = out.join("config.json");
         let cfg_json = serde_json::to_vec_pretty(cfg)?;
         // a resumed run was checked by `check_resume` before anything was built
@@ -227,7 +236,7 @@ impl Run<'_> {
             "seeds": {
                 "magicpoint": cfg.magicpoint.seed,
                 "magicpoint_eval": cfg.magicpoint.eval.seed,
-                "adaptation": cfg.adaptation.seed,
+                "adaptation": cfg.adaptation.params.seed,
                 "superpoint": cfg.superpoint.seed,
                 "train_bank": cfg.superpoint.bank_seed,
                 "validation": cfg.superpoint.validation.seed,
@@ -241,15 +250,16 @@ impl Run<'_> {
                 "training_images": data.train.len(),
                 "held_out_images": data.held_out.len(),
                 "camera": data.camera.as_ref().map(|c| c.0.clone()),
-                // name, picture count and manifest hash (fisheye-set splits) of the folder
-                "summary": datasets::fisheye_set::DataSummary::of_folder(&data.folder)?,
+                "summary": summary,
             },
         });
         atomic_file::write_bytes(&out.join("run.json"), &serde_json::to_vec_pretty(&run)?)
     }
 
-    fn options(&self, resume: bool) -> RunOptions {
-        RunOptions { resume, progress: !self.req.quiet }
+    /// A training stage's options: its progress (steps, loss, validation scores) goes where the
+    /// run's does, or nowhere with `quiet`.
+    fn options(&self, resume: bool) -> RunOptions<'_> {
+        RunOptions { resume, progress: if self.req.quiet { &progress::Hidden } else { self.progress } }
     }
 
     /// The MagicPoint stage in `dir` (skipped when finished, resumed when interrupted).
@@ -534,7 +544,7 @@ pub fn train(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainOutcome
     }
     let run = Run { req, cfg, progress };
     if req.stage == Stage::Magicpoint {
-        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        atomic_file::create_folder(out)?;
         run.write_run_files(&TrainData::none())?;
         let w = run.magicpoint_stage(&out.join("magicpoint"))?;
         let outcome = TrainOutcome {
@@ -546,7 +556,7 @@ pub fn train(req: &TrainRequest, progress: &dyn Progress) -> Result<TrainOutcome
         return finish(out, outcome, progress);
     }
     let data = data(req, progress)?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    atomic_file::create_folder(out)?;
     run.write_run_files(&data)?;
     let bank_path = out.join("train_bank.json");
     let bank = match cfg.superpoint.mode {
@@ -604,4 +614,39 @@ fn finish(out: &Path, outcome: TrainOutcome, progress: &dyn Progress) -> Result<
         progress.note(&format!("weights: {}", w.display()));
     }
     Ok(outcome)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `--stage magicpoint` reads no training images: its `run.json` has no data summary, and the
+    /// stage trains and writes its weights.
+    #[test]
+    fn the_magicpoint_stage_alone_needs_no_training_images() {
+        let dir = tempfile::tempdir().unwrap();
+        let overrides = r#"{"magicpoint": {"steps": 2, "batch": 1, "checkpoint_every": 1, "threads": 1,
+            "data": {"height": 32, "width": 32}, "eval": {"count": 2, "baselines": []}}}"#;
+        let config = crate::config::PipelineConfig::with_overrides(Preset::Demo, overrides, "t").unwrap();
+        let req = TrainRequest {
+            stage: Stage::Magicpoint,
+            config,
+            folder: ImageFolder { every: 1, ..Default::default() },
+            out: dir.path().join("run"),
+            resume: false,
+            device: DeviceChoice::Cpu,
+            magicpoint: None,
+            weights: None,
+            labels: None,
+            skip_bad: false,
+            quiet: true,
+            command: vec![],
+        };
+        let outcome = train(&req, &progress::Hidden).unwrap();
+        assert!(outcome.weights.unwrap().is_file());
+        let run: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("run/run.json")).unwrap()).unwrap();
+        assert!(run["data"]["summary"].is_null(), "{}", run["data"]);
+        assert_eq!(run["stage"], "magicpoint");
+    }
 }
