@@ -1,12 +1,14 @@
 //! Score-map baselines (`docs/conventions.md` §5): Harris, Shi–Tomasi and FAST on the 8-bit grey image, then the
-//! shared box NMS and top-k ([`keypoints::select_from_score_map`], no border removal).
+//! shared box NMS and top-k ([`keypoints::select_from_score_map`], no border removal). With
+//! sub-pixel refinement on, Harris and Shi–Tomasi points are moved by OpenCV's `cornerSubPix` on the
+//! image, at most ±0.5 px per axis; FAST has no refinement and keeps its pixels.
 
 use crate::mat::{gray_to_mat, mat_to_f32};
 use crate::shi_tomasi;
 use anyhow::{Context, Result};
 use image::GrayImage;
 use keypoints::{select_from_score_map, Detections, Detector};
-use opencv::core::{KeyPoint, Mat, Vector, BORDER_DEFAULT};
+use opencv::core::{KeyPoint, Mat, Point2f, Size, TermCriteria, TermCriteria_Type, Vector, BORDER_DEFAULT};
 use opencv::features2d::{FastFeatureDetector, FastFeatureDetector_DetectorType};
 use opencv::prelude::*;
 
@@ -25,6 +27,35 @@ pub enum DenseKind {
 #[derive(Clone, Copy, Debug)]
 pub struct DenseDetector {
     pub kind: DenseKind,
+    /// Refine the kept Harris and Shi–Tomasi points with [`corner_sub_pix`] (FAST: no effect).
+    pub subpixel: bool,
+}
+
+/// Half side of `cornerSubPix`'s search window: a 7×7 window, the scale of the recipes' 4×4 Harris
+/// block and 3×3 Sobel aperture.
+pub const CORNER_SUB_PIX_HALF_WINDOW: i32 = 3;
+
+/// The corners `points` (`[x, y]` pixels, `docs/conventions.md` §1 — OpenCV's convention too) moved
+/// by OpenCV's `cornerSubPix` on `image` (window [`CORNER_SUB_PIX_HALF_WINDOW`], no dead zone, at
+/// most 40 iterations or a move below 0.001 px), each move clamped to ±0.5 px per axis so that a
+/// point stays in the pixel it was selected at (`keypoints::subpixel::MAX_OFFSET`).
+pub fn corner_sub_pix(image: &GrayImage, points: &mut [[f32; 2]]) -> Result<()> {
+    if points.is_empty() {
+        return Ok(());
+    }
+    let src = gray_to_mat(image)?;
+    let mut corners: Vector<Point2f> = points.iter().map(|p| Point2f::new(p[0], p[1])).collect();
+    let w = CORNER_SUB_PIX_HALF_WINDOW;
+    let criteria =
+        TermCriteria::new(TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32, 40, 0.001)?;
+    opencv::imgproc::corner_sub_pix(&src, &mut corners, Size::new(w, w), Size::new(-1, -1), criteria)
+        .context("cornerSubPix")?;
+    let m = keypoints::subpixel::MAX_OFFSET;
+    for (p, c) in points.iter_mut().zip(corners.iter()) {
+        let step = |to: f32, from: f32| if to.is_finite() { (to - from).clamp(-m, m) } else { 0.0 };
+        *p = [p[0] + step(c.x, p[0]), p[1] + step(c.y, p[1])];
+    }
+    Ok(())
 }
 
 impl DenseDetector {
@@ -77,12 +108,25 @@ impl Detector for DenseDetector {
     fn has_descriptors(&self) -> bool {
         false
     }
+    fn subpixel(&self) -> &str {
+        match self.kind {
+            DenseKind::Harris | DenseKind::ShiTomasi if self.subpixel => {
+                "OpenCV cornerSubPix (7×7 window), move clamped to ±0.5 px"
+            }
+            _ => "none",
+        }
+    }
     fn detect(&self, image: &GrayImage, nms: u32, k: usize) -> Result<Detections> {
-        let map = self.score_map(image).with_context(|| format!("{} score map", self.name()))?;
-        Ok(select_from_score_map(&map, image.width() as usize, image.height() as usize, nms, k, 0))
+        self.detect_inside(image, nms, k, 0)
     }
     fn detect_inside(&self, image: &GrayImage, nms: u32, k: usize, border: u32) -> Result<Detections> {
         let map = self.score_map(image).with_context(|| format!("{} score map", self.name()))?;
-        Ok(select_from_score_map(&map, image.width() as usize, image.height() as usize, nms, k, border))
+        let mut det =
+            select_from_score_map(&map, image.width() as usize, image.height() as usize, nms, k, border);
+        if self.subpixel && self.kind != DenseKind::Fast {
+            corner_sub_pix(image, &mut det.points)
+                .with_context(|| format!("{} sub-pixel refinement", self.name()))?;
+        }
+        Ok(det)
     }
 }

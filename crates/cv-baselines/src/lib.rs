@@ -18,7 +18,7 @@ mod mat;
 pub mod shi_tomasi;
 mod sparse;
 
-pub use dense::{DenseDetector, DenseKind};
+pub use dense::{corner_sub_pix, DenseDetector, DenseKind, CORNER_SUB_PIX_HALF_WINDOW};
 pub use sparse::{round_to_pixels, SparseDetector, SparseKind};
 
 use anyhow::{bail, Result};
@@ -27,14 +27,21 @@ use keypoints::Detector;
 /// Names accepted by [`baseline`].
 pub const BASELINE_NAMES: [&str; 5] = ["fast", "harris", "shi-tomasi", "sift", "orb"];
 
-/// The baseline called `name` (one of [`BASELINE_NAMES`]).
+/// The baseline called `name` (one of [`BASELINE_NAMES`]), its points on integer pixels.
 pub fn baseline(name: &str) -> Result<Box<dyn Detector>> {
+    baseline_with(name, false)
+}
+
+/// The baseline called `name`; `subpixel` refines its points where OpenCV has a refinement
+/// (Harris and Shi–Tomasi: `cornerSubPix`; SIFT: its own positions; FAST and ORB: none), each at
+/// most ±0.5 px from its pixel (`docs/conventions.md` §5).
+pub fn baseline_with(name: &str, subpixel: bool) -> Result<Box<dyn Detector>> {
     Ok(match name {
-        "fast" => Box::new(DenseDetector { kind: DenseKind::Fast }),
-        "harris" => Box::new(DenseDetector { kind: DenseKind::Harris }),
-        "shi-tomasi" | "shi" => Box::new(DenseDetector { kind: DenseKind::ShiTomasi }),
-        "sift" => Box::new(SparseDetector { kind: SparseKind::Sift }),
-        "orb" => Box::new(SparseDetector { kind: SparseKind::Orb }),
+        "fast" => Box::new(DenseDetector { kind: DenseKind::Fast, subpixel }),
+        "harris" => Box::new(DenseDetector { kind: DenseKind::Harris, subpixel }),
+        "shi-tomasi" | "shi" => Box::new(DenseDetector { kind: DenseKind::ShiTomasi, subpixel }),
+        "sift" => Box::new(SparseDetector { kind: SparseKind::Sift, subpixel }),
+        "orb" => Box::new(SparseDetector { kind: SparseKind::Orb, subpixel }),
         other => bail!("unknown baseline {other:?} (expected one of {})", BASELINE_NAMES.join(", ")),
     })
 }

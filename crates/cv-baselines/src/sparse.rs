@@ -1,12 +1,14 @@
 //! Keypoint + descriptor baselines (`docs/conventions.md` §5, §8): SIFT (float descriptors, L2) and ORB (binary,
 //! Hamming), `nfeatures 1500`, keypoints moved to the nearest pixel `floor(x + 0.5)` (clamped into
 //! the image), one keypoint per pixel (the higher response keeps it and its descriptor), then the
-//! shared box NMS and top-k ([`keypoints::select_points`]).
+//! shared box NMS and top-k ([`keypoints::select_points`]). With sub-pixel positions on, SIFT keeps
+//! its own (OpenCV's sub-pixel extremum fit) within the pixel it was rounded to; ORB has none and
+//! keeps the pixels.
 
 use crate::mat::{descriptor_rows, gray_to_mat, MatRows};
 use anyhow::{Context, Result};
 use image::GrayImage;
-use keypoints::{select_points, Descriptors, Detections, Detector};
+use keypoints::{gather_detections, select_indices, Descriptors, Detections, Detector};
 use opencv::core::{KeyPoint, Mat, Vector};
 use opencv::features2d::{ORB_ScoreType, ORB, SIFT};
 use opencv::prelude::*;
@@ -25,6 +27,9 @@ pub enum SparseKind {
 #[derive(Clone, Copy, Debug)]
 pub struct SparseDetector {
     pub kind: SparseKind,
+    /// SIFT: report OpenCV's sub-pixel positions (within ±0.5 px of the pixel the point is
+    /// assigned to) instead of the pixel. ORB: no effect.
+    pub subpixel: bool,
 }
 
 /// Keypoints at the nearest pixel, one per pixel: input `(x, y, response)` in OpenCV's order;
@@ -51,8 +56,14 @@ pub fn round_to_pixels(kps: &[(f32, f32, f32)], width: u32, height: u32) -> Vec<
 }
 
 impl SparseDetector {
-    /// All keypoints (one per pixel, not NMS-filtered) with descriptors.
+    /// All keypoints (one per pixel, not NMS-filtered) with descriptors, at their pixels.
     pub fn keypoints(&self, image: &GrayImage) -> Result<Detections> {
+        Ok(self.keypoints_and_positions(image)?.0)
+    }
+
+    /// [`SparseDetector::keypoints`] and, aligned with them, OpenCV's own position of each
+    /// (clamped to within ±0.5 px of its pixel).
+    pub fn keypoints_and_positions(&self, image: &GrayImage) -> Result<(Detections, Vec<[f32; 2]>)> {
         let src = gray_to_mat(image)?;
         let mut kps: Vector<KeyPoint> = Vector::new();
         let mut desc = Mat::default();
@@ -73,6 +84,11 @@ impl SparseDetector {
         let raw: Vec<(f32, f32, f32)> = kps.iter().map(|k| (k.pt().x, k.pt().y, k.response())).collect();
         let kept = round_to_pixels(&raw, image.width(), image.height());
         let idx: Vec<usize> = kept.iter().map(|k| k.0).collect();
+        let m = keypoints::subpixel::MAX_OFFSET;
+        let own = kept
+            .iter()
+            .map(|&(i, p)| [raw[i].0.clamp(p[0] - m, p[0] + m), raw[i].1.clamp(p[1] - m, p[1] + m)]);
+        let own = own.collect();
         let binary = self.kind == SparseKind::Orb;
         let rows = descriptor_rows(&desc, if binary { 32 } else { 128 }, binary)?;
         let all = match rows {
@@ -80,11 +96,12 @@ impl SparseDetector {
             MatRows::U8(bytes, data) => Descriptors::Binary { bytes, data },
         };
         anyhow::ensure!(all.len() == raw.len(), "{} descriptors for {} keypoints", all.len(), raw.len());
-        Ok(Detections {
+        let det = Detections {
             points: kept.iter().map(|k| k.1).collect(),
             scores: idx.iter().map(|&i| raw[i].2).collect(),
             descriptors: Some(keypoints::gather_descriptors(&all, &idx)),
-        })
+        };
+        Ok((det, own))
     }
 }
 
@@ -98,9 +115,27 @@ impl Detector for SparseDetector {
     fn has_descriptors(&self) -> bool {
         true
     }
+    fn subpixel(&self) -> &str {
+        match self.kind {
+            SparseKind::Sift if self.subpixel => "SIFT's own (OpenCV's fit of the scale-space extremum)",
+            _ => "none",
+        }
+    }
     fn detect(&self, image: &GrayImage, nms: u32, k: usize) -> Result<Detections> {
-        let all = self.keypoints(image).with_context(|| format!("{} keypoints", self.name()))?;
-        Ok(select_points(all, nms, k))
+        self.detect_inside(image, nms, k, 0)
+    }
+    /// The selection (NMS, border, top k) is made at the pixels, as without sub-pixel positions;
+    /// SIFT's own positions then replace the chosen pixels.
+    fn detect_inside(&self, image: &GrayImage, nms: u32, k: usize, border: u32) -> Result<Detections> {
+        let (all, own) =
+            self.keypoints_and_positions(image).with_context(|| format!("{} keypoints", self.name()))?;
+        let size = [image.width(), image.height()];
+        let idx = select_indices(&all.points, &all.scores, nms, k, size, border);
+        let mut det = gather_detections(&all, &idx);
+        if self.subpixel && self.kind == SparseKind::Sift {
+            det.points = idx.iter().map(|&i| own[i]).collect();
+        }
+        Ok(det)
     }
 }
 

@@ -73,7 +73,7 @@ fn every_baseline_returns_k_points_inside_with_finite_scores() {
 #[test]
 fn shi_tomasi_equals_600_good_features_to_track_calls() {
     let img = textured(96, 72, 9);
-    let fast = DenseDetector { kind: DenseKind::ShiTomasi }.score_map(&img).unwrap();
+    let fast = DenseDetector { kind: DenseKind::ShiTomasi, subpixel: false }.score_map(&img).unwrap();
     // The reference recipe, literally.
     let (w, h) = (img.width() as usize, img.height() as usize);
     let src = Mat::new_rows_cols_with_data(h as i32, w as i32, img.as_raw()).unwrap();

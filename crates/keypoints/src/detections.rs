@@ -48,6 +48,11 @@ pub trait Detector: Send + Sync {
     fn name(&self) -> &str;
     /// Whether [`Detections::descriptors`] is filled.
     fn has_descriptors(&self) -> bool;
+    /// The sub-pixel refinement this detector applies to its points, in words, for reports;
+    /// `"none"` when its points stay on integer pixels (`docs/conventions.md` §5).
+    fn subpixel(&self) -> &str {
+        "none"
+    }
     /// Detect on an 8-bit grey image: box NMS of side `nms` px (`docs/conventions.md` §5), then at most `k` points,
     /// best first.
     fn detect(&self, image: &GrayImage, nms: u32, k: usize) -> Result<Detections>;

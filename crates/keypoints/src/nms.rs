@@ -241,6 +241,26 @@ pub fn keep_inside_border(det: &Detections, size: [u32; 2], border: u32, k: usiz
     gather_detections(det, &kept)
 }
 
+/// The indices of the points that box NMS (side `nms`, IoU 0.1) keeps, then the first `k` of them
+/// at least `border` px inside a `size = [W, H]` image, best first: what [`select_points`] followed
+/// by [`keep_inside_border`] keeps, for a detector that reports other positions for the chosen
+/// points than it selected them at (SIFT's sub-pixel positions, chosen at their pixels).
+pub fn select_indices(
+    points: &[[f32; 2]],
+    scores: &[f32],
+    nms: u32,
+    k: usize,
+    size: [u32; 2],
+    border: u32,
+) -> Vec<usize> {
+    let (w, h) = (size[0] as usize, size[1] as usize);
+    box_nms(points, scores, nms, NMS_IOU)
+        .into_iter()
+        .filter(|&i| inside_border(points[i], w, h, border))
+        .take(k)
+        .collect()
+}
+
 /// Box NMS (side `nms`, IoU 0.1) and top-`k` for sparse detectors (SIFT, ORB, imported features):
 /// returns the kept points best first, their descriptors kept aligned.
 pub fn select_points(det: Detections, nms: u32, k: usize) -> Detections {
@@ -319,6 +339,28 @@ mod tests {
             }
         }
         kept
+    }
+
+    #[test]
+    fn select_indices_keeps_what_select_points_and_the_border_rule_keep() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..50 {
+            let n = rng.random_range(0..300);
+            let pts: Vec<[f32; 2]> =
+                (0..n).map(|_| [rng.random_range(0..64) as f32, rng.random_range(0..48) as f32]).collect();
+            let det = Detections {
+                scores: (0..n).map(|_| rng.random_range(0.0..1.0f32)).collect(),
+                points: pts,
+                descriptors: None,
+            };
+            let (k, border) = (rng.random_range(0..100), rng.random_range(0..6));
+            let idx = select_indices(&det.points, &det.scores, 4, k, [64, 48], border);
+            let want = keep_inside_border(&select_points(det.clone(), 4, usize::MAX), [64, 48], border, k);
+            assert_eq!(gather_detections(&det, &idx), want);
+            if border == 0 {
+                assert_eq!(gather_detections(&det, &idx), select_points(det.clone(), 4, k));
+            }
+        }
     }
 
     #[test]

@@ -19,6 +19,7 @@ pub mod epipolar;
 mod homography_accuracy;
 pub mod matching;
 mod matching_score;
+pub mod pose;
 pub mod ransac;
 pub mod region;
 mod repeatability;
