@@ -342,3 +342,414 @@ fn a_folder_with_an_undecodable_image_sorted_last_writes_nothing() {
     assert!(!o.status.success() && e.contains("z.png") && !e.contains("panicked"), "{e}");
     assert!(!m.exists(), "match left its output folder behind");
 }
+
+// ---- issue T, second sweep: silent empty results, late failures, closed descriptors, unclear messages
+
+/// A textured grey image (`k` varies the texture).
+fn textured(w: u32, h: u32, k: u32) -> image::GrayImage {
+    image::GrayImage::from_fn(w, h, |x, y| {
+        let v = ((x / 6 + y / 6 + k) % 2) * 150 + (x * (7 + k) + y * 13) % 60;
+        image::Luma([v as u8])
+    })
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+#[test]
+fn a_mask_that_allows_nothing_is_refused_and_a_16_bit_mask_is_read_at_its_depth() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    textured(96, 64, 0).save(p("a.png")).unwrap();
+    image::GrayImage::new(96, 64).save(p("zeros.png")).unwrap();
+    refused(
+        &["detect", "--image", &p("a.png"), "--mask", &p("zeros.png"), "--out", &p("z")],
+        "zeros.png allows no pixel",
+    );
+    assert!(!d.path().join("z.json").exists());
+    // 0/1 in 16 bits, the right half allowed: nonzero allows, at the file's own depth
+    let m16 = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(96, 64, |x, _| {
+        image::Luma([(x >= 48) as u16])
+    });
+    image::DynamicImage::ImageLuma16(m16).save(p("m16.png")).unwrap();
+    let o = fsp(&["detect", "--image", &p("a.png"), "--mask", &p("m16.png"), "--out", &p("m"), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let points = json(&d.path().join("m.json"))["keypoints"].as_array().unwrap().clone();
+    assert!(!points.is_empty(), "a 16-bit 0/1 mask was read as all zero");
+    assert!(points.iter().all(|q| q[0].as_f64().unwrap() >= 47.5), "a point on the masked half: {points:?}");
+}
+
+#[test]
+fn numbers_the_metrics_cannot_use_are_refused_with_the_flag_named() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    textured(96, 64, 0).save(p("a.png")).unwrap();
+    textured(96, 64, 1).save(p("b.png")).unwrap();
+    let (a, b) = (p("a.png"), p("b.png"));
+    for (flag, value) in [("--top-k", "0"), ("--nms", "0"), ("--threshold", "1"), ("--batch", "0")] {
+        refused(&["detect", "--image", &a, "--out", &p("o"), flag, value], flag);
+    }
+    refused(&["match", "--image", &a, "--image", &b, "--out", &p("o"), "--ratio", "0"], "--ratio");
+    refused(&["match", "--image", &a, "--image", &b, "--out", &p("o"), "--ratio", "1.5"], "--ratio");
+    // a border that leaves no pixel of the image the network sees: refused naming the image
+    refused(&["detect", "--image", &a, "--out", &p("o"), "--border", "100000"], "a.png");
+    refused(&["bench-hpatches", "--out", &p("h"), "--jobs", "0"], "--jobs");
+    refused(
+        &["bench-hpatches", "--out", &p("h"), "--border", "500", "--methods", "harris"],
+        "border of 500 px",
+    );
+    common::write_frame_camera(d.path());
+    refused(
+        &["make-luts", "--camera", &p("cam.json"), "--out", &p("l"), "--max-rotation-deg", "1e300"],
+        "--max-rotation-deg",
+    );
+    for out in ["o.json", "o", "h", "l"] {
+        assert!(!d.path().join(out).exists(), "{out} was written by a refused command");
+    }
+}
+
+#[test]
+fn a_black_frame_yields_no_keypoint_and_a_match_of_two_black_frames_is_unsupported() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    image::GrayImage::new(128, 96).save(p("black.png")).unwrap();
+    image::GrayImage::new(128, 96).save(p("black2.png")).unwrap();
+    let o = fsp(&["detect", "--image", &p("black.png"), "--out", &p("b"), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        json(&d.path().join("b.json"))["keypoints"].as_array().unwrap().len(),
+        0,
+        "keypoints on black"
+    );
+    let args = ["match", "--image", &p("black.png"), "--image", &p("black2.png"), "--out", &p("m")];
+    let o = fsp(&[&args[..], &["--verify", "homography", "--quiet"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = json(&d.path().join("m.json"));
+    assert_eq!(m["inliers"].as_u64(), Some(0), "{m}");
+    assert_eq!(m["verdict"]["supported"], false, "{}", m["verdict"]);
+    // and a required verdict fails the run
+    let o = fsp(&[&args[..], &["--verify", "homography", "--min-inliers", "15", "--quiet"]].concat());
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+}
+
+#[test]
+fn frames_whose_square_leaves_no_pixel_to_measure_are_refused_before_any_work() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    let images = d.path().join("thin");
+    std::fs::create_dir(&images).unwrap();
+    for k in 0..2 {
+        textured(1, 2000, k).save(images.join(format!("{k}.png"))).unwrap();
+    }
+    let cam = fisheye_camera::FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [0.0, 999.5], 1.0, [1, 2000])
+        .unwrap();
+    fisheye_camera::io::write_camera_json(&d.path().join("thin.json"), &cam, &serde_json::Map::new())
+        .unwrap();
+    let args = ["eval-robotcar", "--images", images.to_str().unwrap(), "--camera", &p("thin.json")];
+    let rest = ["--methods", "harris", "--count", "2", "--quiet", "--out", &p("r")];
+    refused(&[&args[..], &["--crop", "none"], &rest[..]].concat(), "1×2000 frames, padded to 2000×2000");
+    refused(&[&args[..], &rest[..]].concat(), "frames, centre-cropped (--crop square) to a 1×1 square");
+    assert!(!d.path().join("r").exists(), "a report of nothing was written");
+    // adaptation at a size the frames' square cannot reach names the image and the crop
+    let weights = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/magicpoint/magicpoint.safetensors");
+    let adapt =
+        ["adapt", "--weights", weights, "--images", images.to_str().unwrap(), "--mode", "homographic"];
+    refused(
+        &[&adapt[..], &["--num", "2", "--size", "64", "--out", &p("labels")]].concat(),
+        "0.png is 1×2000, centre-cropped (--crop square) to a 1×1 square",
+    );
+    assert!(!d.path().join("labels").exists());
+}
+
+/// An HPatches-layout folder of one viewpoint sequence of 160×120 images (image `small` replaced
+/// by an 8×8 one when given), identity homographies.
+fn hpatches(root: &Path, small: Option<usize>) -> String {
+    let seq = root.join("v_test");
+    std::fs::create_dir_all(&seq).unwrap();
+    for n in 1..=6usize {
+        let (w, h) = if small == Some(n) { (8, 8) } else { (160, 120) };
+        image::DynamicImage::ImageLuma8(textured(w, h, n as u32))
+            .to_rgb8()
+            .save(seq.join(format!("{n}.ppm")))
+            .unwrap();
+        if n > 1 {
+            datasets::hpatches::write_homography(
+                &seq.join(format!("H_1_{n}")),
+                &nalgebra::Matrix3::identity(),
+            )
+            .unwrap();
+        }
+    }
+    root.to_str().unwrap().to_string()
+}
+
+/// `features=DIR` files for the six images of [`hpatches`] at 160×120, each from `file(n)`.
+fn features(dir: &Path, file: impl Fn(usize) -> Vec<(&'static str, keypoints::npz::NpyArray)>) -> String {
+    std::fs::create_dir_all(dir).unwrap();
+    for n in 1..=6 {
+        keypoints::npz::write_npz(&dir.join(format!("v_test_{n}_160x120.npz")), &file(n), false).unwrap();
+    }
+    format!("features={}", dir.display())
+}
+
+fn arrays(
+    points: usize,
+    scores: Vec<f32>,
+    dim: Option<usize>,
+) -> Vec<(&'static str, keypoints::npz::NpyArray)> {
+    use keypoints::npz::{NpyArray, NpyData};
+    let kp: Vec<f32> =
+        (0..points).flat_map(|i| [20.0 + (i % 10) as f32 * 12.0, 20.0 + (i / 10) as f32 * 9.0]).collect();
+    let mut v = vec![
+        ("keypoints", NpyArray::new(vec![points, 2], NpyData::F32(kp)).unwrap()),
+        ("scores", NpyArray::new(vec![points], NpyData::F32(scores)).unwrap()),
+    ];
+    if let Some(dim) = dim {
+        let data = (0..points * dim).map(|i| (i % 7) as f32).collect();
+        v.push(("descriptors", NpyArray::new(vec![points, dim], NpyData::F32(data)).unwrap()));
+    }
+    v
+}
+
+#[test]
+fn imported_features_that_cannot_be_measured_are_refused_naming_the_file() {
+    let d = tempfile::tempdir().unwrap();
+    let root = hpatches(&d.path().join("hp"), None);
+    let out = d.path().join("report");
+    let bench = |methods: &str| {
+        let sizes = ["--rep-size", "160x120", "--hc-size", "160x120", "--figures", "0", "--quiet"];
+        let args =
+            ["bench-hpatches", "--hpatches", &root, "--methods", methods, "--out", out.to_str().unwrap()];
+        fsp(&[&args[..], &sizes[..]].concat())
+    };
+    let check = |methods: String, want: &str| {
+        let o = bench(&format!("harris,{methods}"));
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{methods}: {e}");
+        assert!(e.contains(want) && !e.contains("panicked"), "{methods}: {e}");
+        assert!(!out.exists(), "{methods}: a report was written");
+    };
+    // zero-width descriptors, an infinite score: the file is named
+    check(
+        features(&d.path().join("n0"), |_| arrays(40, vec![0.5; 40], Some(0))),
+        "v_test_1_160x120.npz: array 'descriptors'",
+    );
+    check(
+        features(&d.path().join("inf"), |n| {
+            let mut s = vec![0.5; 40];
+            if n == 4 {
+                s[7] = f32::INFINITY;
+            }
+            arrays(40, s, Some(8))
+        }),
+        "v_test_4_160x120.npz: array 'scores': score 7 is inf",
+    );
+    // no keypoint in any file: nothing to measure
+    check(features(&d.path().join("empty"), |_| arrays(0, vec![], Some(8))), "none of the 6 feature files");
+    // descriptors in some files only
+    check(
+        features(&d.path().join("mixed"), |n| arrays(40, vec![0.5; 40], (n != 3).then_some(8))),
+        "has none",
+    );
+    // a file given as the folder
+    check(format!("features={}", d.path().join("hp/v_test/H_1_2").display()), "this is a file");
+    // one image without keypoints is legitimate
+    let one_empty = features(&d.path().join("one-empty"), |n| {
+        if n == 2 {
+            arrays(0, vec![], Some(8))
+        } else {
+            arrays(40, vec![0.5; 40], Some(8))
+        }
+    });
+    let o = bench(&format!("harris,{one_empty}"));
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn comparisons_that_cannot_be_made_and_images_too_small_for_the_protocol_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let root = hpatches(&d.path().join("hp"), None);
+    let out = d.path().join("report");
+    let args =
+        ["bench-hpatches", "--hpatches", &root, "--figures", "0", "--quiet", "--out", out.to_str().unwrap()];
+    refused(
+        &[&args[..], &["--methods", "harris,fast", "--compare", "harris:harris"]].concat(),
+        "compared with itself",
+    );
+    refused(
+        &[&args[..], &["--methods", "harris,fast", "--compare", "harris:sift"]].concat(),
+        "no method named sift",
+    );
+    // one 8×8 image in the folder: named, with the smallest size the protocol can use
+    let small = hpatches(&d.path().join("hp8"), Some(4));
+    let args8 = [
+        "bench-hpatches",
+        "--hpatches",
+        &small,
+        "--methods",
+        "harris",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    refused(&args8, "4.ppm is 8×8");
+    refused(&args8, "at least 80×60");
+    assert!(!out.exists());
+}
+
+#[test]
+fn homography_files_say_what_is_wrong_with_them() {
+    let d = tempfile::tempdir().unwrap();
+    let root = hpatches(&d.path().join("hp"), None);
+    let h = d.path().join("hp/v_test/H_1_3");
+    let out = d.path().join("report");
+    let args = [
+        "bench-hpatches",
+        "--hpatches",
+        &root,
+        "--methods",
+        "harris",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    std::fs::write(&h, "one two\n").unwrap();
+    refused(&args, "(`one`) is not a number");
+    // a translation of 10 000 px is a homography, but the pair shares no view
+    std::fs::write(&h, "1 0 10000\n0 1 0\n0 0 1\n").unwrap();
+    let o = fsp(&args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("share no view") && e.contains("H_1_3") && !e.contains("singular"), "{e}");
+}
+
+#[test]
+fn a_warp_bank_rotation_beyond_half_a_turn_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    common::write_frame_camera(d.path());
+    textured(1280, 966, 0).save(p("frame.png")).unwrap();
+    std::fs::write(
+        p("bank.json"),
+        r#"{"seed": 1, "warps": [{"rotation_deg": [0, 1e300, 0], "translation": [0.1, 0, 0]}]}"#,
+    )
+    .unwrap();
+    let args = ["warp-image", "--camera", &p("cam.json"), "--bank", &p("bank.json"), "--index", "0"];
+    refused(&[&args[..], &["--image", &p("frame.png"), "--out", &p("w.png")]].concat(), "warps[0]");
+    refused(
+        &[&args[..], &["--image", &p("frame.png"), "--out", &p("w.png")]].concat(),
+        "outside [-180°, 180°]",
+    );
+    assert!(!d.path().join("w.png").exists());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_broken_or_looping_link_in_an_image_folder_is_an_error_naming_it() {
+    let d = tempfile::tempdir().unwrap();
+    for (k, link) in [(0, "nowhere.png"), (1, "loop.png")] {
+        let frames = d.path().join(format!("frames{k}"));
+        std::fs::create_dir(&frames).unwrap();
+        textured(96, 64, 0).save(frames.join("a.png")).unwrap();
+        textured(96, 64, 1).save(frames.join("b.png")).unwrap();
+        let name = if k == 0 { "c.png" } else { "loop.png" };
+        std::os::unix::fs::symlink(link, frames.join(name)).unwrap();
+        let out = d.path().join(format!("out{k}"));
+        let o =
+            fsp(&["detect", "--image", frames.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{e}");
+        assert!(e.contains(name) && e.contains("symbolic link"), "{e}");
+        assert!(!out.exists(), "outputs written despite the broken link");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_standard_output_closed_by_the_shell_is_an_error_not_a_silent_success() {
+    let d = tempfile::tempdir().unwrap();
+    let cam = camera(d.path());
+    let bin = env!("CARGO_BIN_EXE_fsp-e2e");
+    for args in ["completions bash", "--help", &format!("camera-info --camera {cam}")] {
+        let o =
+            Command::new("sh").arg("-c").arg(format!("exec \"$0\" {args} >&-")).arg(bin).output().unwrap();
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args} with stdout closed: {e}");
+        assert!(e.contains("standard output") && e.trim().lines().count() == 1, "{args}: {e}");
+    }
+    // > /dev/null is an ordinary, successful destination
+    let null = std::fs::OpenOptions::new().write(true).open("/dev/null").unwrap();
+    let o = Command::new(bin).args(["completions", "bash"]).stdout(null).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn messages_name_the_file_the_field_and_what_was_expected() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    // a principal point far outside: blamed on `principal_point`, not on `coefficients`
+    common::write_frame_camera(d.path());
+    let mut cam = json(&d.path().join("cam.json"));
+    cam["principal_point"] = serde_json::json!([640.0, -5000.0]);
+    std::fs::write(p("pp.json"), cam.to_string()).unwrap();
+    let o = fsp(&["camera-info", "--camera", &p("pp.json")]);
+    let e = stderr(&o);
+    assert!(
+        e.contains("pp.json") && e.contains("field `principal_point`") && !e.contains("coefficients"),
+        "{e}"
+    );
+    assert!(e.contains("expected x in"), "{e}");
+    // WoodScape: the offsets that make the principal point
+    let ws = serde_json::json!({"intrinsic": {"k1": 339.7, "k2": -32.0, "k3": 48.3, "k4": -7.2, "width": 1280,
+        "height": 966, "aspect_ratio": 1.0, "cx_offset": 99999.0, "cy_offset": 2.0}});
+    std::fs::write(p("ws.json"), ws.to_string()).unwrap();
+    refused(&["camera-info", "--camera", &p("ws.json")], "`intrinsic.cx_offset`");
+    // a file where a folder is needed, a folder where a file is: said so, not as a bare os error
+    std::fs::write(p("file"), "").unwrap();
+    textured(96, 64, 0).save(p("a.png")).unwrap();
+    textured(96, 64, 1).save(p("b.png")).unwrap();
+    for (args, want) in [
+        (
+            vec!["detect", "--image", &p("a.png"), "--image", &p("b.png"), "--out", &p("file/sub")],
+            "file is a file, not a folder",
+        ),
+        (
+            vec!["bench-hpatches", "--methods", "harris", "--out", &p("file"), "--max-sequences", "1"],
+            "file is a file, not a folder",
+        ),
+        (vec!["make-mask", "--image", &p("a.png"), "--out", d.path().to_str().unwrap()], "is a folder"),
+        (
+            vec!["detect", "--image", &p("a.png"), "--out", &format!("{}/", d.path().display())],
+            "names a folder",
+        ),
+        (
+            vec!["bench-hpatches", "--methods", &format!("features={}", p("a.png")), "--out", &p("r")],
+            "a.png: this is a file",
+        ),
+    ] {
+        let o = fsp(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(e.contains(want) && !e.contains("os error"), "{args:?}: {e}");
+    }
+    assert!(!d.path().join(".json").exists(), "detect wrote .json beside the folder");
+    // a mask of another size than one of the images: the image is named, before anything is written
+    let frames = d.path().join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    textured(96, 64, 0).save(frames.join("a.png")).unwrap();
+    textured(48, 32, 1).save(frames.join("z.png")).unwrap();
+    image::GrayImage::from_pixel(96, 64, image::Luma([255])).save(p("mask.png")).unwrap();
+    let out = d.path().join("det");
+    let args = [
+        "detect",
+        "--image",
+        frames.to_str().unwrap(),
+        "--mask",
+        &p("mask.png"),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    refused(&args, "z.png is 48×32");
+    assert!(!out.exists());
+}

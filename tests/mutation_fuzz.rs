@@ -232,7 +232,7 @@ fn every_loader_survives_truncations_and_byte_flips() {
     )
     .unwrap();
     fn load_config(p: &Path) -> anyhow::Result<()> {
-        training::pipeline::PipelineConfig::load(training::pipeline::Preset::Cpu, p).map(drop)
+        pipeline::config::PipelineConfig::load(pipeline::config::Preset::Cpu, p).map(drop)
     }
     total += fuzz("training config", &cfg, load_config, 60, 120).0;
 

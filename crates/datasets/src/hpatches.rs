@@ -122,6 +122,41 @@ pub fn resize_transform(size: [u32; 2], target: [u32; 2], mode: ResizeMode) -> R
     }
 }
 
+/// The most an image may be enlarged (per axis) to reach a protocol size. Beyond it one pixel of
+/// the image spans more than 4 of the protocol's, so the correct distance ε (3 px), the NMS boxes
+/// and the 4 px border measure interpolation rather than the image: such a pair's number would be
+/// averaged in as if it meant something.
+pub const MAX_ENLARGEMENT: u32 = 4;
+
+/// Check, before anything is evaluated, that every image of `seqs` reaches `target` (`[W, H]`;
+/// `flag` names the option that set it, e.g. `--hc-size`) enlarged at most [`MAX_ENLARGEMENT`]×
+/// on each axis — under either [`ResizeMode`] the larger of `W/w` and `H/h`. Errors name the first
+/// image too small, its size and the smallest size the protocol can use.
+pub fn check_image_sizes(seqs: &[Sequence], target: [u32; 2], flag: &str) -> Result<()> {
+    let min = target.map(|t| t.div_ceil(MAX_ENLARGEMENT));
+    for seq in seqs {
+        for n in 1..=IMAGES_PER_SEQUENCE {
+            let path = seq.image_path(n);
+            let (w, h) = image::image_dimensions(&path)
+                .with_context(|| format!("reading the size of image {}", path.display()))?;
+            if w < min[0] || h < min[1] {
+                let factor = (target[0] as f64 / w as f64).max(target[1] as f64 / h as f64);
+                bail!(
+                    "HPatches image {} is {w}×{h}: the protocol brings it to {}×{} ({flag}), enlarging \
+                     it {factor:.1}×; images must be at least {}×{} (enlarged at most {MAX_ENLARGEMENT}×) \
+                     for its ε, NMS and border to measure the image",
+                    path.display(),
+                    target[0],
+                    target[1],
+                    min[0],
+                    min[1]
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A resized image pair (1, n) of a sequence, as the benchmarks use it.
 #[derive(Clone, Debug)]
 pub struct Pair {
@@ -200,22 +235,40 @@ pub fn read_homography(path: &Path) -> Result<Matrix3<f64>> {
 
 fn parse_homography(text: &str) -> Result<Matrix3<f64>> {
     let vals: Vec<&str> = text.split_whitespace().collect();
+    // a token that is no number is named first: counting it as a number would mislead
+    if let Some((i, bad)) = vals.iter().enumerate().find(|(_, s)| s.parse::<f64>().is_err()) {
+        let shown: String = bad.chars().take(40).collect();
+        bail!(
+            "token {} of {} (`{shown}`) is not a number; expected 9 numbers (3×3, row by row, \
+             whitespace separated)",
+            i + 1,
+            vals.len()
+        );
+    }
     if vals.len() != 9 {
-        bail!("expected 9 numbers (3×3, whitespace separated), found {}", vals.len());
+        bail!("expected 9 numbers (3×3, row by row, whitespace separated), found {}", vals.len());
     }
     let mut m = [0.0; 9];
     for (i, (v, s)) in m.iter_mut().zip(&vals).enumerate() {
-        *v = s
-            .parse::<f64>()
-            .with_context(|| format!("entry ({}, {}) `{s}` is not a number", i / 3, i % 3))?;
+        *v = s.parse::<f64>()?;
         if !v.is_finite() {
-            bail!("entry ({}, {}) is not finite ({s})", i / 3, i % 3);
+            bail!("entry ({}, {}) is not finite ({s}); expected a finite number", i / 3, i % 3);
         }
     }
     let h = Matrix3::from_row_slice(&m);
-    let scale = h.abs().max();
-    if h.determinant().abs() <= 1e-12 * scale.powi(3) {
-        bail!("the matrix is singular (determinant {})", h.determinant());
+    // singular up to rounding: |det| against the product of the column lengths (Hadamard's bound,
+    // 1 for orthogonal columns), which no column's own scale — a large translation, pixels against
+    // ratios — can make small
+    let columns: f64 = (0..3).map(|c| h.column(c).norm()).product();
+    if columns == 0.0 || h.determinant().abs() <= 1e-12 * columns {
+        bail!(
+            "the matrix is singular (determinant {:e}, columns of lengths {:.3e}, {:.3e}, {:.3e}): \
+             not a homography",
+            h.determinant(),
+            h.column(0).norm(),
+            h.column(1).norm(),
+            h.column(2).norm()
+        );
     }
     Ok(h)
 }
@@ -340,6 +393,14 @@ mod tests {
         assert!(parse_homography("1 0 0 0 1 0 0 0 x").unwrap_err().to_string().contains("`x`"));
         assert!(parse_homography("1 0 0 0 1 0 0 0 nan").unwrap_err().to_string().contains("not finite"));
         assert!(parse_homography("1 2 3 2 4 6 0 0 1").unwrap_err().to_string().contains("singular"));
+        // tokens that are not numbers are named, not counted as numbers
+        let e = parse_homography("foo bar").unwrap_err().to_string();
+        assert!(e.contains("token 1 of 2 (`foo`) is not a number") && !e.contains("found 2"), "{e}");
+        // a large translation is a homography, however small |det| is against its largest entry
+        let t = parse_homography("1 0 10000\n0 1 0\n0 0 1\n").unwrap();
+        assert_eq!(t[(0, 2)], 10000.0);
+        assert!(parse_homography("1 0 10000 0 0 0 0 0 1").unwrap_err().to_string().contains("singular"));
+        assert!(parse_homography("2 4 1e4 1 2 5e3 0 0 1").unwrap_err().to_string().contains("singular"));
         let h = parse_homography("0.9 0.01 12\n-0.02 1.1 -3\n1e-5 2e-5 1\n").unwrap();
         assert_eq!(h[(0, 2)], 12.0);
         assert_eq!(h[(2, 0)], 1e-5);

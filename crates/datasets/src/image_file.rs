@@ -12,11 +12,10 @@ pub fn open(path: &Path) -> Result<DynamicImage> {
     decode(&bytes).with_context(|| format!("reading image {}", path.display()))
 }
 
-/// Read a keypoint mask for frames of `size = [W, H]`: any image file of that size, read as grey;
-/// pixels of value 0 never yield keypoints, all others may. Errors name the file.
+/// Read a keypoint mask for frames of `size = [W, H]`: any image file of that size, read as grey
+/// ([`mask_pixels`]); pixels of value 0 never yield keypoints, all others may. Errors name the file.
 pub fn open_mask(path: &Path, size: [u32; 2]) -> Result<image::GrayImage> {
-    let mask =
-        open(path).with_context(|| format!("reading the keypoint mask {}", path.display()))?.to_luma8();
+    let mask = read_mask(path)?;
     if [mask.width(), mask.height()] != size {
         bail!(
             "keypoint mask {} is {}×{}, the images are {}×{}: a mask is drawn on the camera's full frame",
@@ -28,6 +27,28 @@ pub fn open_mask(path: &Path, size: [u32; 2]) -> Result<image::GrayImage> {
         );
     }
     Ok(mask)
+}
+
+/// Read a keypoint mask file of any size ([`mask_pixels`]). Errors name the file.
+pub fn read_mask(path: &Path) -> Result<image::GrayImage> {
+    let img = open(path).with_context(|| format!("reading the keypoint mask {}", path.display()))?;
+    Ok(mask_pixels(&img))
+}
+
+/// A mask image as 8-bit grey: 8-bit images keep their grey levels (a colour image its luma); an
+/// image of more bits per sample (16-bit PNG, float) becomes 255 wherever its grey value at its own
+/// depth is nonzero and 0 elsewhere — a 16-bit 0/1 mask would otherwise scale to all zero.
+pub fn mask_pixels(img: &DynamicImage) -> image::GrayImage {
+    use image::DynamicImage as D;
+    match img {
+        D::ImageLuma8(_) | D::ImageLumaA8(_) | D::ImageRgb8(_) | D::ImageRgba8(_) => img.to_luma8(),
+        deeper => {
+            let grey = deeper.to_luma32f();
+            image::GrayImage::from_fn(grey.width(), grey.height(), |x, y| {
+                image::Luma([if grey.get_pixel(x, y)[0] != 0.0 { 255 } else { 0 }])
+            })
+        }
+    }
 }
 
 /// Decode an image held in memory (format from its magic bytes), checking that it is complete.
@@ -69,6 +90,29 @@ mod tests {
         let mut png = std::io::Cursor::new(Vec::new());
         DynamicImage::ImageLuma8(image::GrayImage::new(9, 7)).write_to(&mut png, ImageFormat::Png).unwrap();
         assert_eq!(decode(png.get_ref()).unwrap().width(), 9);
+    }
+
+    #[test]
+    fn a_16_bit_mask_allows_its_nonzero_pixels() {
+        // 0/1 in 16 bits: to_luma8 would scale 1 to 0 and the mask would forbid everything
+        let m16 = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(6, 4, |x, _| {
+            image::Luma([if x < 2 {
+                0
+            } else if x < 4 {
+                1
+            } else {
+                65535
+            }])
+        });
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("m16.png");
+        DynamicImage::ImageLuma16(m16).save(&p).unwrap();
+        let m = open_mask(&p, [6, 4]).unwrap();
+        let row: Vec<u8> = (0..6).map(|x| m.get_pixel(x, 2)[0]).collect();
+        assert_eq!(row, [0, 0, 255, 255, 255, 255]);
+        // 8-bit masks keep their levels
+        let m8 = image::GrayImage::from_fn(6, 4, |x, _| image::Luma([x as u8 * 10]));
+        assert_eq!(mask_pixels(&DynamicImage::ImageLuma8(m8.clone())), m8);
     }
 
     #[test]

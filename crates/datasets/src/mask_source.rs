@@ -87,10 +87,9 @@ impl MaskSource {
             MaskSource::File(path) => {
                 let image = match frame {
                     Some(size) => crate::image_file::open_mask(path, size)?,
-                    None => crate::image_file::open(path)
-                        .with_context(|| format!("reading the keypoint mask {}", path.display()))?
-                        .to_luma8(),
+                    None => crate::image_file::read_mask(path)?,
                 };
+                ensure_allows_a_pixel(&image, &path.display().to_string())?;
                 Ok(LoadedMask { image, name: path.display().to_string(), auto: None })
             }
             MaskSource::Auto => {
@@ -111,6 +110,8 @@ impl MaskSource {
                 }
                 let found = image_circle(&grey, camera, DEFAULT_EROSION_PX)
                     .with_context(|| format!("--mask auto from {}", first.display()))?;
+                let name = format!("auto ({})", first.display());
+                ensure_allows_a_pixel(&found.mask.to_image(), &name)?;
                 Ok(LoadedMask {
                     image: found.mask.to_image(),
                     name: format!("auto ({})", first.display()),
@@ -119,6 +120,20 @@ impl MaskSource {
             }
         }
     }
+}
+
+/// A mask that allows no pixel would make every command that uses it measure or write nothing:
+/// refused, naming it.
+pub fn ensure_allows_a_pixel(mask: &GrayImage, name: &str) -> Result<()> {
+    if mask.pixels().all(|p| p[0] == 0) {
+        bail!(
+            "keypoint mask {name} allows no pixel: all its {}×{} pixels are 0 (0 = no keypoint there), \
+             so no keypoint could be kept; a mask allows keypoints where it is nonzero",
+            mask.width(),
+            mask.height()
+        );
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -170,5 +185,12 @@ mod tests {
         assert_eq!((file.note(), file.name), (None, first.display().to_string()));
         let e = MaskSource::File(first).load(Some([12, 10]), None, ImageKind::Plain, None).unwrap_err();
         assert!(e.to_string().contains("a mask is drawn on the camera's full frame"), "{e}");
+        // a mask of zeros only is refused, with or without the frame size
+        let zeros = dir.path().join("zeros.png");
+        GrayImage::new(120, 100).save(&zeros).unwrap();
+        for frame in [Some([120, 100]), None] {
+            let e = MaskSource::File(zeros.clone()).load(frame, None, ImageKind::Plain, None).unwrap_err();
+            assert!(e.to_string().contains("zeros.png allows no pixel"), "{e}");
+        }
     }
 }

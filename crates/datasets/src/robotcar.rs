@@ -28,6 +28,9 @@ pub enum ImageKind {
 
 /// Image files (`png`, `jpg`, `jpeg`, any case) directly in `dir`, sorted by timestamp: names whose
 /// stem is an integer sort numerically, before any other names, which sort lexicographically.
+/// A name with an image extension that cannot be read as a file — a symbolic link to nothing or a
+/// loop of links, or anything the system refuses to describe — is an error naming it, as an
+/// undecodable image is (never skipped in silence); a folder so named is not an image and is left out.
 pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries =
         std::fs::read_dir(dir).with_context(|| format!("reading image folder {}", dir.display()))?;
@@ -35,8 +38,24 @@ pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>> {
     for e in entries {
         let p = e.with_context(|| format!("reading image folder {}", dir.display()))?.path();
         let ext = p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
-        if p.is_file() && matches!(ext.as_deref(), Some("png" | "jpg" | "jpeg")) {
-            files.push(p);
+        if !matches!(ext.as_deref(), Some("png" | "jpg" | "jpeg")) {
+            continue;
+        }
+        match std::fs::metadata(&p) {
+            Ok(meta) if meta.is_dir() => {}
+            Ok(_) => files.push(p),
+            Err(err) => {
+                let link = std::fs::read_link(&p).ok();
+                match link {
+                    Some(target) => bail!(
+                        "image {} is a symbolic link that leads to no file ({} → {}: {err})",
+                        p.display(),
+                        p.display(),
+                        target.display()
+                    ),
+                    None => bail!("image {}: {err}", p.display()),
+                }
+            }
         }
     }
     if files.is_empty() {
@@ -55,18 +74,25 @@ pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>> {
 /// such a folder is refused with both files named.
 pub fn list_keyed_images(dir: &Path) -> Result<Vec<PathBuf>> {
     let files = list_images(dir)?;
+    ensure_distinct_stems(&files)?;
+    Ok(files)
+}
+
+/// The one check that outputs named by file stem cannot collide: the first two of `paths` that
+/// share a stem (`a/x.jpg`, `b/x.png`) are refused, both named.
+pub fn ensure_distinct_stems(paths: &[PathBuf]) -> Result<()> {
     let mut seen: std::collections::HashMap<String, &PathBuf> = std::collections::HashMap::new();
-    for f in &files {
+    for f in paths {
         let stem = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         if let Some(other) = seen.insert(stem.clone(), f) {
             bail!(
-                "{} and {} share the name {stem:?}: their outputs ({stem}.npz) would overwrite each other; rename one",
+                "{} and {} share the name {stem:?}: their outputs ({stem}.*) would overwrite each other; rename one",
                 other.display(),
                 f.display()
             );
         }
     }
-    Ok(files)
+    Ok(())
 }
 
 /// Every `n`-th item starting with the first (training subsampling). `n = 0` is treated as 1.
@@ -107,6 +133,31 @@ pub fn read_grey(path: &Path, kind: ImageKind) -> Result<GrayF32> {
 pub fn square_images(grey: &GrayF32, sides: &[u32], framing: SquareFraming) -> Result<Vec<GrayImage>> {
     let sq = square_frame(grey, framing);
     sides.iter().map(|&s| Ok(round_to_u8(&resize_area(&sq, [s, s])?))).collect()
+}
+
+/// Check, before any work, that every image of `paths` framed by `framing` gives a square of at
+/// least `side` px: images are only ever shrunk ([`square_images`]). Sizes come from the file
+/// headers; errors name the first image too small, its size, the square the framing makes of it
+/// and `what` asked for `side` (e.g. "the labels' size (--size)").
+pub fn check_square_sizes(paths: &[PathBuf], framing: SquareFraming, side: u32, what: &str) -> Result<()> {
+    for p in paths {
+        let (w, h) = image::image_dimensions(p)
+            .or_else(|_| crate::image_file::open(p).map(|i| (i.width(), i.height())))
+            .with_context(|| format!("reading the size of image {}", p.display()))?;
+        let square = framing.square([w, h]).1;
+        if square < side {
+            let how = match framing {
+                SquareFraming::Crop => "centre-cropped (--crop square) to",
+                SquareFraming::Pad => "padded (--crop none) to",
+            };
+            bail!(
+                "image {} is {w}×{h}, {how} a {square}×{square} square: smaller than {what}, \
+                 {side}×{side} (images are only ever shrunk, never enlarged)",
+                p.display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Pixels next to the padding of a padded frame where keypoints are not kept either: the frame's
@@ -154,10 +205,28 @@ pub fn square_mask(
     };
     let ((xl, xh), (yl, yh)) = (span(x0, frame[0]), span(y0, frame[1]));
     let inside = |u: u32, (lo, hi): (f64, f64)| u as f64 >= lo && u as f64 + 1.0 <= hi;
-    Ok(Some(GrayImage::from_fn(side, side, |x, y| {
+    let out = GrayImage::from_fn(side, side, |x, y| {
         let ok = small.get_pixel(x, y)[0] > 0.5 && inside(x, (xl, xh)) && inside(y, (yl, yh));
         image::Luma([if ok { 255 } else { 0 }])
-    })))
+    });
+    if out.pixels().all(|p| p[0] == 0) {
+        let how = match framing {
+            SquareFraming::Crop => format!("centre-cropped to {sq}×{sq}"),
+            SquareFraming::Pad => format!("padded to {sq}×{sq} (--crop none)"),
+        };
+        let why = if mask.is_some() {
+            "the keypoint mask allows nothing there"
+        } else {
+            "the frame covers less than half of every pixel, or lies within the 4 px kept off the padding"
+        };
+        bail!(
+            "the {}×{} frames, {how} and resized to {side}×{side}, leave no pixel where a keypoint may \
+             be kept ({why}): nothing could be measured or learnt",
+            frame[0],
+            frame[1]
+        );
+    }
+    Ok(Some(out))
 }
 
 /// The fraction of each `side × side` output pixel's area that `allowed` (0 / 1 per frame pixel)
@@ -297,6 +366,24 @@ impl FisheyeFolder {
 mod tests {
     use super::*;
 
+    #[cfg(unix)]
+    #[test]
+    fn a_broken_or_looping_link_is_an_error_naming_it_and_a_folder_named_png_is_left_out() {
+        let d = tempfile::tempdir().unwrap();
+        GrayImage::new(4, 4).save(d.path().join("a.png")).unwrap();
+        std::fs::create_dir(d.path().join("dir.png")).unwrap();
+        assert_eq!(list_images(d.path()).unwrap(), [d.path().join("a.png")]);
+        std::os::unix::fs::symlink(d.path().join("a.png"), d.path().join("b.png")).unwrap();
+        assert_eq!(list_images(d.path()).unwrap().len(), 2, "a link to an image is an image");
+        std::os::unix::fs::symlink(d.path().join("gone.png"), d.path().join("dangling.png")).unwrap();
+        let e = format!("{:#}", list_images(d.path()).unwrap_err());
+        assert!(e.contains("dangling.png") && e.contains("gone.png") && e.contains("symbolic link"), "{e}");
+        std::fs::remove_file(d.path().join("dangling.png")).unwrap();
+        std::os::unix::fs::symlink("loop.png", d.path().join("loop.png")).unwrap();
+        let e = format!("{:#}", list_images(d.path()).unwrap_err());
+        assert!(e.contains("loop.png") && e.contains("symbolic link"), "{e}");
+    }
+
     #[test]
     fn a_mask_follows_the_crop_and_resize_of_its_frames() {
         // a 12×8 frame: the crop keeps columns 2..10; the bottom two rows (an ego-vehicle) and the
@@ -314,6 +401,32 @@ mod tests {
         assert!(square_mask(None, [12, 8], SquareFraming::Crop, 4).unwrap().is_none(), "nothing masked");
         let err = square_mask(Some(&mask), [12, 9], SquareFraming::Crop, 4).unwrap_err().to_string();
         assert!(err.contains("12×8") && err.contains("12×9"), "{err}");
+        // a mask allowing only what the crop cuts away leaves nothing: refused
+        let edge = GrayImage::from_fn(12, 8, |x, _| image::Luma([if x < 2 { 255 } else { 0 }]));
+        let err = square_mask(Some(&edge), [12, 8], SquareFraming::Crop, 4).unwrap_err().to_string();
+        assert!(err.contains("12×8 frames, centre-cropped to 8×8") && err.contains("no pixel"), "{err}");
+    }
+
+    #[test]
+    fn images_whose_square_is_smaller_than_the_side_are_named() {
+        let d = tempfile::tempdir().unwrap();
+        let (thin, wide) = (d.path().join("thin.png"), d.path().join("wide.png"));
+        GrayImage::new(1, 2000).save(&thin).unwrap();
+        GrayImage::new(300, 200).save(&wide).unwrap();
+        check_square_sizes(std::slice::from_ref(&wide), SquareFraming::Crop, 200, "the size").unwrap();
+        let e =
+            check_square_sizes(&[wide.clone(), thin.clone()], SquareFraming::Crop, 64, "the labels' size")
+                .unwrap_err()
+                .to_string();
+        assert!(e.contains("thin.png is 1×2000") && e.contains("a 1×1 square") && e.contains("64×64"), "{e}");
+        check_square_sizes(&[thin], SquareFraming::Pad, 64, "the size").unwrap();
+    }
+
+    #[test]
+    fn a_frame_too_thin_for_its_padded_square_is_refused() {
+        // 1×2000 padded to 2000²: at 256² the frame is 0.13 px wide
+        let err = square_mask(None, [1, 2000], SquareFraming::Pad, 256).unwrap_err().to_string();
+        assert!(err.contains("1×2000 frames, padded to 2000×2000") && err.contains("256×256"), "{err}");
     }
 
     #[test]

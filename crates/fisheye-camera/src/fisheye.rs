@@ -30,6 +30,39 @@ impl PartialEq for FisheyeCamera {
 /// Largest image side (pixels) a camera may declare: beyond it, grids of rays run to gigabytes.
 pub const MAX_IMAGE_SIDE: u32 = 16_384;
 
+/// The part of a camera a validation error of [`FisheyeCamera::new`] or
+/// [`FisheyeCamera::from_model`] is about, so that a file reader can name its own field for it
+/// (`principal_point`, `intrinsic.cx_offset`, …) instead of one field for every error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CameraPart {
+    /// The radial polynomial's coefficients.
+    Coefficients,
+    /// The principal point (OCam: the distortion centre).
+    PrincipalPoint,
+    AspectRatio,
+    /// The image size.
+    Size,
+}
+
+/// A validation error about one [`CameraPart`]; its text says what was found and what was expected.
+#[derive(Debug)]
+pub struct InvalidCamera {
+    pub part: CameraPart,
+    pub message: String,
+}
+
+impl std::fmt::Display for InvalidCamera {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for InvalidCamera {}
+
+fn invalid(part: CameraPart, message: String) -> anyhow::Error {
+    InvalidCamera { part, message }.into()
+}
+
 /// A model compiled for evaluation: what projection and unprojection need, precomputed.
 #[derive(Clone, Debug)]
 enum Kernel {
@@ -86,16 +119,21 @@ impl FisheyeCamera {
     /// coefficient non-finite or beyond [`RadialPoly::MAX_COEFF`], a non-positive k1, a principal
     /// point more than an image size outside the image, a non-positive aspect ratio, or a side of 0
     /// or above [`MAX_IMAGE_SIDE`].
+    /// Each error is an [`InvalidCamera`] naming the part it is about.
     pub fn new(coeffs: &[f64], principal_point: [f64; 2], aspect_ratio: f64, size: [u32; 2]) -> Result<Self> {
-        let poly = RadialPoly::new(coeffs)?;
+        let poly =
+            RadialPoly::new(coeffs).map_err(|e| invalid(CameraPart::Coefficients, format!("{e:#}")))?;
         if !principal_point.iter().all(|v| v.is_finite()) {
-            bail!("principal point {principal_point:?} is not finite");
+            let m = format!("principal point {principal_point:?} is not finite; expected finite pixels");
+            return Err(invalid(CameraPart::PrincipalPoint, m));
         }
         if !(aspect_ratio.is_finite() && aspect_ratio > 0.0) {
-            bail!("aspect ratio {aspect_ratio} must be finite and > 0");
+            let m = format!("aspect ratio {aspect_ratio} must be finite and > 0");
+            return Err(invalid(CameraPart::AspectRatio, m));
         }
         if !(1e-3..=1e3).contains(&aspect_ratio) {
-            bail!("aspect ratio {aspect_ratio} is outside [0.001, 1000]: not a camera");
+            let m = format!("aspect ratio {aspect_ratio} is outside [0.001, 1000]: not a camera");
+            return Err(invalid(CameraPart::AspectRatio, m));
         }
         let model = CameraModel::RadialPoly { coefficients: coeffs.to_vec(), principal_point, aspect_ratio };
         Self::check_frame(&model, size)?;
@@ -129,19 +167,28 @@ impl FisheyeCamera {
 
     fn check_frame(model: &CameraModel, size: [u32; 2]) -> Result<()> {
         if size[0] == 0 || size[1] == 0 {
-            bail!("image size {size:?} must be positive");
+            return Err(invalid(CameraPart::Size, format!("image size {size:?} must be positive")));
         }
         if size.iter().any(|&s| s > MAX_IMAGE_SIDE) {
-            bail!("image size {size:?} is beyond the {MAX_IMAGE_SIDE} px per side this library handles");
+            let m = format!(
+                "image size {size:?} is beyond the {MAX_IMAGE_SIDE} px per side this library handles"
+            );
+            return Err(invalid(CameraPart::Size, m));
         }
         let (w, h) = (size[0] as f64, size[1] as f64);
         let principal_point @ [cx, cy] = model.principal_point();
         if !((-w..=2.0 * w).contains(&cx) && (-h..=2.0 * h).contains(&cy)) {
-            bail!(
-                "principal point {principal_point:?} is more than an image size outside the {}×{} image",
+            let m = format!(
+                "principal point {principal_point:?} is more than an image size outside the {}×{} image \
+                 (expected x in [{}, {}] and y in [{}, {}] px)",
                 size[0],
-                size[1]
+                size[1],
+                -w,
+                2.0 * w,
+                -h,
+                2.0 * h
             );
+            return Err(invalid(CameraPart::PrincipalPoint, m));
         }
         Ok(())
     }

@@ -35,7 +35,7 @@ mod poly;
 
 pub use angle::incidence_angle;
 pub use camera::{inside_image, Camera};
-pub use fisheye::{FisheyeCamera, SquareFraming, MAX_IMAGE_SIDE, PROJECT_BLOCK};
+pub use fisheye::{CameraPart, FisheyeCamera, InvalidCamera, SquareFraming, MAX_IMAGE_SIDE, PROJECT_BLOCK};
 pub use fit::{fit_lut, FitReport};
 pub use fov::FieldOfView;
 pub use io::load_camera;

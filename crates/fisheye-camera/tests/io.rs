@@ -161,3 +161,30 @@ fn degenerate_cameras_are_refused_with_the_field_named() {
     assert!(e(FisheyeCamera::new(&[330.0], [1e9, 512.0], 1.0, [1024, 1024])).contains("principal point"));
     assert!(e(FisheyeCamera::new(&[330.0], [512.0, 512.0], 1.0, [u32::MAX, u32::MAX])).contains("image size"));
 }
+
+/// Each validation error names the field of the file that holds the offending value — not one
+/// field for every error of the model.
+#[test]
+fn a_bad_principal_point_aspect_or_size_is_blamed_on_its_own_field() {
+    let mut doc = project_doc();
+    doc["principal_point"] = json!([99999.0, 480.0]);
+    let e = load_error("cam.json", &doc.to_string());
+    assert!(e.contains("field `principal_point`") && !e.contains("`coefficients`"), "{e}");
+    assert!(e.contains("expected x in [-1024, 2048]"), "{e}");
+    let mut doc = project_doc();
+    doc["aspect_ratio"] = json!(1e9);
+    let e = load_error("cam.json", &doc.to_string());
+    assert!(e.contains("field `aspect_ratio`") && e.contains("[0.001, 1000]"), "{e}");
+    let mut doc = project_doc();
+    doc["coefficients"] = json!([-5.0]);
+    assert!(load_error("cam.json", &doc.to_string()).contains("field `coefficients`: coefficient k1"));
+    let doc = json!({"model": "double_sphere", "focal": [300.0, 300.0], "principal_point": [320.0, -9000.0],
+        "xi": -0.2, "alpha": 0.6, "size": [640, 480]});
+    let e = load_error("ds.json", &doc.to_string());
+    assert!(e.contains("field `principal_point`") && e.contains("principal point"), "{e}");
+    // WoodScape: the offsets that make the principal point are named
+    let mut ws = woodscape_doc();
+    ws["intrinsic"]["cx_offset"] = json!(99999.0);
+    let e = load_error("ws.json", &ws.to_string());
+    assert!(e.contains("`intrinsic.cx_offset`") && !e.contains("`intrinsic.k1`"), "{e}");
+}

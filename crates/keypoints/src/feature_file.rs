@@ -160,8 +160,8 @@ impl Detections {
         if scores.len() != n || sc.shape.len() > 2 || (sc.shape.len() == 2 && sc.shape[1] != 1) {
             bail!("{}: expected shape ({n},) to match keypoints, got {:?}", ctx("scores"), sc.shape);
         }
-        if scores.iter().any(|v| v.is_nan()) {
-            bail!("{}: NaN score", ctx("scores"));
+        if let Some(i) = scores.iter().position(|v| !v.is_finite()) {
+            bail!("{}: score {i} is {}; expected finite numbers", ctx("scores"), scores[i]);
         }
 
         let descriptors = match get("descriptors") {
@@ -175,6 +175,15 @@ impl Detections {
                     );
                 }
                 let dim = d.shape[1];
+                if dim == 0 {
+                    // N×0: every point would have the same empty descriptor, so no match means anything
+                    bail!(
+                        "{}: shape {:?} has zero columns; expected N×D with D ≥ 1 (or no \
+                         'descriptors' array for features without descriptors)",
+                        ctx("descriptors"),
+                        d.shape
+                    );
+                }
                 Some(match &d.data {
                     NpyData::U8(v) => Descriptors::Binary { bytes: dim, data: v.clone() },
                     NpyData::F32(_) | NpyData::F64(_) => {
@@ -250,6 +259,30 @@ mod tests {
             d.write_npz(&p).unwrap();
             assert_eq!(&Detections::read_npz(&p).unwrap(), d);
         }
+    }
+
+    #[test]
+    fn infinite_scores_and_zero_width_descriptors_are_refused_and_no_points_is_fine() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("f.npz");
+        let kp = NpyArray::new(vec![2, 2], NpyData::F32(vec![1.0; 4])).unwrap();
+        for bad in [f32::INFINITY, f32::NEG_INFINITY, f32::NAN] {
+            let sc = NpyArray::new(vec![2], NpyData::F32(vec![0.5, bad])).unwrap();
+            write_npz(&p, &[("keypoints", kp.clone()), ("scores", sc)], false).unwrap();
+            let e = format!("{:#}", Detections::read_npz(&p).unwrap_err());
+            assert!(e.contains("f.npz") && e.contains("'scores'") && e.contains("score 1"), "{e}");
+        }
+        let sc = NpyArray::new(vec![2], NpyData::F32(vec![0.5, 0.4])).unwrap();
+        let de = NpyArray::new(vec![2, 0], NpyData::F32(vec![])).unwrap();
+        write_npz(&p, &[("keypoints", kp), ("scores", sc), ("descriptors", de)], false).unwrap();
+        let e = format!("{:#}", Detections::read_npz(&p).unwrap_err());
+        assert!(e.contains("'descriptors'") && e.contains("zero columns"), "{e}");
+        // an image with no keypoint (0×2, 0 scores, 0×D descriptors) is a legitimate file
+        let kp = NpyArray::new(vec![0, 2], NpyData::F32(vec![])).unwrap();
+        let sc = NpyArray::new(vec![0], NpyData::F32(vec![])).unwrap();
+        let de = NpyArray::new(vec![0, 128], NpyData::F32(vec![])).unwrap();
+        write_npz(&p, &[("keypoints", kp), ("scores", sc), ("descriptors", de)], false).unwrap();
+        assert!(Detections::read_npz(&p).unwrap().is_empty());
     }
 
     #[test]

@@ -15,7 +15,7 @@
 use super::tree::{self, At, Node};
 use crate::model::{CameraModel, MODEL_NAMES};
 use crate::poly::MAX_COEFFS;
-use crate::FisheyeCamera;
+use crate::{CameraPart, FisheyeCamera};
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;
 use serde_json::{Map, Value};
@@ -91,8 +91,11 @@ pub(crate) fn camera_from_tree(doc: &At) -> Result<FisheyeCamera> {
             if aspect_ratio <= 0.0 {
                 bail!("field `aspect_ratio`: {aspect_ratio} must be > 0");
             }
-            return FisheyeCamera::new(&coefficients, principal_point, aspect_ratio, size)
-                .context("field `coefficients`");
+            return FisheyeCamera::new(&coefficients, principal_point, aspect_ratio, size).map_err(|e| {
+                super::blame(e, "fields of model `radial_poly`", |part| {
+                    Some(format!("field `{}`", field(part, "principal_point")))
+                })
+            });
         }
         "kannala_brandt" => CameraModel::KannalaBrandt {
             focal: pair("focal")?,
@@ -132,7 +135,23 @@ pub(crate) fn camera_from_tree(doc: &At) -> Result<FisheyeCamera> {
         },
         other => bail!("field `model`: expected one of {}, found \"{other}\"", MODEL_NAMES.join(", ")),
     };
-    FisheyeCamera::from_model(model, size).with_context(|| format!("fields of model `{name}`"))
+    let centre = if name == "ocam" { "centre" } else { "principal_point" };
+    FisheyeCamera::from_model(model, size).map_err(|e| {
+        super::blame(e, &format!("fields of model `{name}`"), |part| {
+            matches!(part, CameraPart::PrincipalPoint | CameraPart::Size)
+                .then(|| format!("field `{}`", field(part, centre)))
+        })
+    })
+}
+
+/// The field of the project's file that holds `part` (`centre`: the principal point's name).
+fn field(part: CameraPart, centre: &str) -> &str {
+    match part {
+        CameraPart::Coefficients => "coefficients",
+        CameraPart::PrincipalPoint => centre,
+        CameraPart::AspectRatio => "aspect_ratio",
+        CameraPart::Size => "size",
+    }
 }
 
 /// The file's text: pretty-printed JSON with a trailing newline.

@@ -154,6 +154,18 @@ impl FromStr for CameraFormat {
     }
 }
 
+/// `e`, a camera's validation error, with the file's field it is about: `field(part)` for an
+/// [`crate::InvalidCamera`] whose part the format names, else `default` (fields given as shown in
+/// messages, e.g. "field `principal_point`").
+pub(crate) fn blame(
+    e: anyhow::Error,
+    default: &str,
+    field: impl Fn(crate::CameraPart) -> Option<String>,
+) -> anyhow::Error {
+    let named = e.downcast_ref::<crate::InvalidCamera>().and_then(|c| field(c.part));
+    e.context(named.unwrap_or_else(|| default.to_string()))
+}
+
 /// One camera of a multi-camera file: `#cam1` (a key) or `#1` (an index).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) enum Selector {

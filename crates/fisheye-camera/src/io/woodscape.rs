@@ -6,7 +6,7 @@
 
 use super::tree::{self, At, Node};
 use crate::poly::MAX_COEFFS;
-use crate::{Camera, FisheyeCamera};
+use crate::{Camera, CameraPart, FisheyeCamera};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use serde_json::Value;
@@ -55,8 +55,19 @@ pub(crate) fn camera_from_tree(doc: &At) -> Result<FisheyeCamera> {
     }
     let cx = width as f64 / 2.0 + intr.get("cx_offset")?.number()? - 0.5;
     let cy = height as f64 / 2.0 + intr.get("cy_offset")?.number()? - 0.5;
-    FisheyeCamera::new(&coeffs, [cx, cy], aspect, [width, height])
-        .with_context(|| format!("fields `intrinsic.k1`…`intrinsic.k{given}`"))
+    FisheyeCamera::new(&coeffs, [cx, cy], aspect, [width, height]).map_err(|e| {
+        let coefficients = format!("fields `intrinsic.k1`…`intrinsic.k{given}`");
+        super::blame(e, &coefficients, |part| {
+            Some(match part {
+                CameraPart::Coefficients => coefficients.clone(),
+                CameraPart::PrincipalPoint => "fields `intrinsic.cx_offset`, `intrinsic.cy_offset` \
+                     (principal point = width/2 + cx_offset − 0.5, height/2 + cy_offset − 0.5)"
+                    .into(),
+                CameraPart::AspectRatio => "field `intrinsic.aspect_ratio`".into(),
+                CameraPart::Size => "fields `intrinsic.width`, `intrinsic.height`".into(),
+            })
+        })
+    })
 }
 
 /// Read a WoodScape calibration file. Errors name the file and the field.
