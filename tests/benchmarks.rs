@@ -60,7 +60,8 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     // HPatches layout, small sizes.
     let hp_out = tmp.path().join("hp");
     let hp = samples.join("hpatches-sequences-release");
-    let args = ["bench-hpatches", "--hpatches", hp.to_str().unwrap(), "--methods", "harris,orb"];
+    // ORB's 31 px border leaves almost nothing of an 80×64 image: SIFT is the descriptor method here.
+    let args = ["bench-hpatches", "--hpatches", hp.to_str().unwrap(), "--methods", "harris,sift"];
     let sizes =
         ["--rep-size", "80x64", "--hc-size", "96x72", "--figures", "1", "--out", hp_out.to_str().unwrap()];
     fsp(&[&args[..], &sizes[..]].concat());
@@ -69,7 +70,7 @@ fn hpatches_and_robotcar_on_tiny_samples() {
     for f in ["report.md", "pairs.csv", "timing.json"] {
         assert!(hp_out.join(f).is_file(), "{f} missing");
     }
-    assert!(value(&r, "orb", "viewpoint", "H_c", 8).is_finite());
+    assert!(value(&r, "sift", "viewpoint", "H_c", 8).is_finite());
     let md = std::fs::read_to_string(hp_out.join("report.md")).unwrap();
     assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("**"), "{md}");
 
@@ -250,7 +251,8 @@ fn whole_frames_are_padded_not_cropped() {
 /// its own tool wrote: WoodScape's JSON (radial polynomial), OpenCV's fisheye YAML and Kalibr's
 /// camchain (Kannala–Brandt), OCamCalib's calib_results.txt and Basalt's Double Sphere JSON. The
 /// 640×480 Double Sphere frame is smaller than the 512² M_c square, so it is measured at 480², said
-/// in the report.
+/// in the report. One photograph per camera gives two pairs of each subset (`--pairs-per-image 2`,
+/// two distinct warps), every per-pair value finite.
 #[test]
 fn eval_robotcar_runs_on_every_real_camera_with_its_original_calibration_file() {
     let cases = [
@@ -285,6 +287,8 @@ fn eval_robotcar_runs_on_every_real_camera_with_its_original_calibration_file() 
             "harris,fast",
             "--count",
             "1",
+            "--pairs-per-image",
+            "2",
             "--figures",
             "0",
             "--quiet",
@@ -292,6 +296,18 @@ fn eval_robotcar_runs_on_every_real_camera_with_its_original_calibration_file() 
             out.to_str().unwrap(),
         ]);
         let r = report(&out);
+        assert_eq!(r["config"]["pairs_per_image"], 2);
+        let viewpoint: Vec<&Value> = r["per_pair"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| p["subset"] == "viewpoint" && p["metric"] == "repeatability" && p["nms"] == 4)
+            .collect();
+        assert_eq!(viewpoint.len(), 4, "2 methods × 2 warps of the one photograph: {viewpoint:?}");
+        assert!(viewpoint.iter().all(|p| p["value"].as_f64().is_some_and(f64::is_finite)), "{viewpoint:?}");
+        let warps: std::collections::BTreeSet<&str> =
+            viewpoint.iter().map(|p| p["pair"].as_str().unwrap()).collect();
+        assert_eq!(warps.len(), 2, "two distinct pairs: {warps:?}");
         let cam = &r["config"]["camera"];
         assert_eq!(cam["size"], serde_json::json!(size), "{}: {cam}", calib.display());
         let rep = value(&r, "harris", "viewpoint", "repeatability", 4);

@@ -84,10 +84,12 @@ fn bf16_evaluates_like_fp32_on_the_sample_set() {
     for (x, y) in a.iter().zip(&b) {
         assert_eq!((&x["subset"], &x["metric"], &x["nms"]), (&y["subset"], &y["metric"], &y["nms"]));
         let metric = x["metric"].as_str().unwrap();
-        if metric == "RMSE" {
+        let (u, v) = (x["value"].as_f64().unwrap(), y["value"].as_f64().unwrap());
+        if metric.starts_with("RMSE") {
+            // Localisation errors are in pixels, not shares: within 5 % of each other.
+            assert!((u - v).abs() <= 0.05 * u.max(v), "{} {metric}: fp32 {u} px vs bf16 {v} px", x["subset"]);
             continue;
         }
-        let (u, v) = (x["value"].as_f64().unwrap(), y["value"].as_f64().unwrap());
         eprintln!("{} {metric} NMS {}: fp32 {u:.4}, bf16 {v:.4}", x["subset"], x["nms"]);
         assert!((u - v).abs() <= 0.01, "{} {metric}: fp32 {u} vs bf16 {v}", x["subset"]);
         compared += 1;

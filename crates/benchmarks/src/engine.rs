@@ -35,16 +35,20 @@ pub struct EvalPair {
     pub mask: Option<std::sync::Arc<keypoints::KeypointMask>>,
     /// Rings of field angle of both images' camera: repeatability is also reported per ring.
     pub zones: Option<std::sync::Arc<crate::zones::FieldAngleZones>>,
+    /// What the pair was made from, for the comparisons' clustered bootstrap: the source
+    /// photographs of a rendered picture, the base frame of a folder, the HPatches sequence
+    /// (`metrics::clustered_difference`; empty: the pair is its own cluster).
+    pub clusters: Vec<String>,
 }
 
 impl EvalPair {
-    /// `method` on image A (`second` false) or B of the pair: the top `k` points at least `border`
-    /// px inside the image, chosen among those the pair's mask allows.
-    fn detect(&self, method: &Method, second: bool, nms: u32, k: usize, border: u32) -> Result<Detections> {
+    /// `method` on image A (`second` false) or B of the pair: every point at least `border` px
+    /// inside the image that the pair's mask allows, best first. Not cut to a top k: the metrics
+    /// keep the top k of the points in the view both images share (the protocol's order,
+    /// `docs/protocol.md`), for every method alike.
+    fn detect(&self, method: &Method, second: bool, nms: u32, border: u32) -> Result<Detections> {
         let (image, key) = if second { (&self.image_b, &self.key_b) } else { (&self.image_a, &self.key_a) };
-        keypoints::KeypointMask::top_k_allowed(self.mask.as_deref(), k, |n| {
-            method.detect(image, key, nms, n, border)
-        })
+        keypoints::KeypointMask::allowed(self.mask.as_deref(), |n| method.detect(image, key, nms, n, border))
     }
 }
 
@@ -100,12 +104,26 @@ pub struct Clock {
     by_method: BTreeMap<String, (Duration, usize)>,
 }
 
+impl Clock {
+    /// Count one pair's time: `detect` spent in `method`'s detection of `images` images, `total`
+    /// on the pair in all (detection included).
+    pub(crate) fn add(&mut self, method: &str, detect: Duration, total: Duration, images: usize) {
+        self.detect += detect;
+        self.total += total;
+        let m = self.by_method.entry(method.to_string()).or_default();
+        m.0 += detect;
+        m.1 += images;
+    }
+}
+
 /// What one [`Task`] produced.
 #[derive(Default)]
 pub struct Outcome {
     pub results: Vec<ResultRecord>,
     pub per_pair: Vec<PairRecord>,
     pub figures: Vec<(String, RgbImage)>,
+    /// Pair name → its clusters ([`EvalPair::clusters`]).
+    pub clusters: BTreeMap<String, Vec<String>>,
 }
 
 enum PairValues {
@@ -125,6 +143,7 @@ pub fn evaluate(
 ) -> Result<Outcome> {
     let mut out = Outcome::default();
     let Some(first) = pairs.first() else { return Ok(out) };
+    out.clusters = pairs.iter().map(|p| (p.name.clone(), p.clusters.clone())).collect();
     let size = [first.image_a.width(), first.image_a.height()];
     for method in methods.iter() {
         if task.measure != Measure::Repeatability && !method.has_descriptors() {
@@ -137,8 +156,8 @@ pub fn evaluate(
                 .par_iter()
                 .map(|p| {
                     let t0 = Instant::now();
-                    let det_a = p.detect(method, false, nms, task.k, task.border)?;
-                    let det_b = p.detect(method, true, nms, task.k, task.border)?;
+                    let det_a = p.detect(method, false, nms, task.border)?;
+                    let det_b = p.detect(method, true, nms, task.border)?;
                     let t_det = t0.elapsed();
                     let v = measure(task, &det_a, &det_b, p)
                         .with_context(|| format!("pair {} with method {}", p.name, method.name()))?;
@@ -317,8 +336,8 @@ fn figure(
     border: u32,
     eps: f64,
 ) -> Result<RgbImage> {
-    let a = p.detect(method, false, nms, k, border)?;
-    let b = p.detect(method, true, nms, k, border)?;
+    let a = p.detect(method, false, nms, border)?;
+    let b = p.detect(method, true, nms, border)?;
     let grey = Rgb([230, 230, 230]);
     let title = (format!("{} on {} (NMS {nms}, top {k})", method.name(), p.name), grey);
     if a.descriptors.is_none() || b.descriptors.is_none() {
@@ -456,10 +475,12 @@ impl Session {
         let mut results = Vec::new();
         let mut per_pair = Vec::new();
         let mut figures = Vec::new();
+        let mut pair_clusters = BTreeMap::new();
         for p in parts {
             results.extend(p.results);
             per_pair.extend(p.per_pair);
             figures.extend(p.figures);
+            pair_clusters.extend(p.clusters);
         }
         let timing = timing(&self.clock, self.start.elapsed(), threads);
         let mut md = format!("# {command} — {}\n\n{opening}\n\n", data.name);
@@ -472,6 +493,9 @@ impl Session {
             rules.push(format!(
                 "points within {b} px of the image edge dropped for every method before the top k"
             ));
+        }
+        if let Some(on) = config["subpixel"]["on"].as_bool() {
+            rules.push(crate::method::subpixel_rule(on));
         }
         if let Some(r) = config.get("resize").and_then(|r| r.as_str()) {
             let how = if r == "crop" {
@@ -504,6 +528,8 @@ impl Session {
             config,
             results,
             per_pair,
+            pair_clusters,
+            seed_studies: vec![],
             comparisons: vec![],
         };
         BenchReport { report, markdown: md, timing, figures }
@@ -537,10 +563,13 @@ pub(crate) fn col(
 }
 
 /// What the fisheye pairs of a report are, for its headings: "RobotCar" for RobotCar frames, else
-/// "fisheye pairs of <data name>" (the fisheye set's test split, or any `--images` folder).
+/// "fisheye pairs of <data name>" (a split of the fisheye set, named with its role — the
+/// development split, the sealed test split — or any `--images` folder).
 pub(crate) fn fisheye_data_label(config: &serde_json::Value) -> String {
     let name = config["data"]["name"].as_str().unwrap_or("the fisheye images");
-    if !name.starts_with("fisheye-set") && !config["camera_fit"].is_null() {
+    if let Some(split) = config["data_split"].as_str() {
+        format!("fisheye pairs of {name}, the {split}")
+    } else if !name.starts_with("fisheye-set") && !config["camera_fit"].is_null() {
         format!("RobotCar ({name})")
     } else {
         format!("fisheye pairs of {name}")
@@ -570,6 +599,54 @@ pub(crate) fn sample_paths(seed: u64, progress: &dyn Progress) -> Result<dataset
     Ok(datasets::samples::ensure(&root, &datasets::samples::SampleConfig::new(seed))?.0)
 }
 
+/// A protocol's values the metrics can use, checked before anything is evaluated (each error
+/// names the value and what was expected): ε finite and > 0; for each table (`name`, `[W, H]`, its
+/// NMS sides, k) sides of at least 8 px, NMS sides ≥ 1, k ≥ 1, and a `border` that leaves pixels
+/// inside the image (`2·border < min(W, H)`) — otherwise every number would come from no point.
+pub(crate) fn check_protocol(
+    eps: f64,
+    border: u32,
+    tables: &[(&str, [u32; 2], &[u32], usize)],
+) -> Result<()> {
+    anyhow::ensure!(eps.is_finite() && eps > 0.0, "ε = {eps} px: expected a finite distance > 0");
+    for &(name, size, nms, k) in tables {
+        let side = size[0].min(size[1]);
+        anyhow::ensure!(side >= 8, "{name}: the size {}×{} is below 8 px", size[0], size[1]);
+        anyhow::ensure!(
+            2 * u64::from(border) < u64::from(side),
+            "{name}: a border of {border} px leaves no pixel of the {}×{} images (expected a border below {} px)",
+            size[0],
+            size[1],
+            side.div_ceil(2)
+        );
+        anyhow::ensure!(
+            !nms.is_empty() && nms.iter().all(|&n| n >= 1),
+            "{name}: NMS sides {nms:?}: expected each ≥ 1"
+        );
+        anyhow::ensure!(k >= 1, "{name}: k = 0 keeps no point; expected k ≥ 1");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod protocol_tests {
+    use super::*;
+
+    #[test]
+    fn protocols_whose_numbers_could_not_mean_anything_are_refused() {
+        let ok = |eps, border, size, nms: &[u32], k| check_protocol(eps, border, &[("t", size, nms, k)]);
+        assert!(ok(3.0, 4, [320, 240], &[4, 8], 300).is_ok());
+        assert!(ok(3.0, 119, [320, 240], &[4], 300).is_ok());
+        let err = |r: Result<()>| r.unwrap_err().to_string();
+        assert!(err(ok(3.0, 120, [320, 240], &[4], 300)).contains("border of 120 px leaves no pixel"));
+        assert!(err(ok(f64::NAN, 4, [320, 240], &[4], 300)).contains("ε"));
+        assert!(err(ok(0.0, 4, [320, 240], &[4], 300)).contains("ε"));
+        assert!(err(ok(3.0, 4, [320, 240], &[0], 300)).contains("NMS"));
+        assert!(err(ok(3.0, 4, [320, 240], &[4], 0)).contains("k = 0"));
+        assert!(err(ok(3.0, 0, [4, 240], &[4], 1)).contains("below 8 px"));
+    }
+}
+
 #[cfg(test)]
 mod mask_tests {
     use super::*;
@@ -592,7 +669,7 @@ mod mask_tests {
     }
 
     #[test]
-    fn a_pairs_mask_picks_the_top_k_among_the_points_it_allows() {
+    fn a_pairs_mask_leaves_every_allowed_point_to_the_metric() {
         let method =
             Method::Detector { name: "diagonal".into(), detector: Box::new(Diagonal), network: None };
         // the mask forbids the top-left quarter: the best (small-i) points are masked out
@@ -614,11 +691,52 @@ mod mask_tests {
             ),
             mask: mask.map(|m| std::sync::Arc::new(KeypointMask::new(m))),
             zones: None,
+            clusters: vec![],
         };
-        let plain = pair(None).detect(&method, false, 4, 5, 4).unwrap();
-        assert_eq!(plain.points.first(), Some(&[4.0, 4.0]), "the border rule alone");
-        let masked = pair(Some(mask)).detect(&method, true, 4, 5, 4).unwrap();
+        let plain = pair(None).detect(&method, false, 4, 4).unwrap();
+        let xs: Vec<f32> = plain.points.iter().map(|p| p[0]).collect();
+        assert_eq!(xs, (4..36).map(|i| i as f32).collect::<Vec<_>>(), "the border rule alone, no top k");
+        let masked = pair(Some(mask)).detect(&method, true, 4, 4).unwrap();
         let xs: Vec<f32> = masked.points.iter().map(|p| p[0]).collect();
-        assert_eq!(xs, vec![20.0, 21.0, 22.0, 23.0, 24.0], "k points, all allowed, best first");
+        assert_eq!(xs, (20..36).map(|i| i as f32).collect::<Vec<_>>(), "every allowed point, best first");
+    }
+
+    /// The protocol's order: each image's points are filtered to the shared view, then cut to the
+    /// top k. A shifts by (−20, −20) into B, so A's shared points are those with i ≥ 20 and B's
+    /// those with j < 20; the best points of both images (small i) lie where A is not shared.
+    #[test]
+    fn repeatability_keeps_the_top_k_of_the_shared_view_not_of_the_image() {
+        let method =
+            Method::Detector { name: "diagonal".into(), detector: Box::new(Diagonal), network: None };
+        let shift = [[1.0, 0.0, -20.0], [0.0, 1.0, -20.0], [0.0, 0.0, 1.0]];
+        let p = EvalPair {
+            name: "p".into(),
+            subset: Subset::Viewpoint,
+            image_a: GrayImage::new(40, 40),
+            image_b: GrayImage::new(40, 40),
+            key_a: "a".into(),
+            key_b: "b".into(),
+            mapping: Box::new(warp_lut::Homography::new(shift, [40, 40], [40, 40]).unwrap()),
+            mask: None,
+            zones: None,
+            clusters: vec![],
+        };
+        let task = Task {
+            dataset: "test",
+            label: "test",
+            measure: Measure::Repeatability,
+            nms: &[4],
+            k: 5,
+            border: 4,
+            eps: 1.0,
+            figures: 0,
+        };
+        let (a, b) = (p.detect(&method, false, 4, 4).unwrap(), p.detect(&method, true, 4, 4).unwrap());
+        let PairValues::Rep(r, _) = measure(&task, &a, &b, &p).unwrap() else { panic!("repeatability") };
+        // By hand: A keeps i = 20..24 (in B: (0,0)…(4,4)), B keeps j = 4..8; only (4,4) meets
+        // within 1 px, once from each side: 2 / 10. Cutting to the top 5 first would have left A
+        // with i = 4..8, none of them shared: n1 = 0 and a repeatability of 0.
+        assert_eq!((r.n1, r.n2, r.count1, r.count2), (5, 5, 1, 1));
+        assert_eq!(r.repeatability, Some(0.2));
     }
 }

@@ -57,6 +57,21 @@ impl Default for HpatchesProtocol {
     }
 }
 
+impl HpatchesProtocol {
+    /// Every value the metrics can use: ε finite and > 0, NMS sides ≥ 1, k ≥ 1, sizes of at least
+    /// 16 px, and a border that leaves pixels inside both sizes. Errors name the value.
+    pub fn validate(&self) -> Result<()> {
+        crate::engine::check_protocol(
+            self.eps,
+            self.border,
+            &[
+                ("repeatability", self.rep_size, &self.rep_nms, self.rep_k),
+                ("H_c", self.hc_size, &[self.hc_nms], self.hc_k),
+            ],
+        )
+    }
+}
+
 /// The sequences to evaluate.
 pub struct HpatchesData {
     pub root: PathBuf,
@@ -93,12 +108,14 @@ impl HpatchesData {
         Ok(HpatchesData { root, sample, sequences, available })
     }
 
-    /// The data's own name: `HPatches` for the official release folder, `hpatches-sample` for the
-    /// embedded sample set, else the folder's name.
+    /// The data's own name: `HPatches` for the official release folder, for the embedded sample set
+    /// what it is ("HPatches-layout sample from N test-split photographs",
+    /// [`datasets::samples::hpatches_sample_name`]), else the folder's name.
     pub fn name(&self) -> String {
         let folder = self.root.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         if self.sample {
-            "hpatches-sample".into()
+            datasets::samples::hpatches_sample_name(&self.root)
+                .unwrap_or_else(|| "HPatches-layout sample".into())
         } else if folder == "hpatches-sequences-release" || folder.is_empty() {
             "HPatches".into()
         } else {
@@ -110,16 +127,20 @@ impl HpatchesData {
 /// Imported features for HPatches are `DIR/<sequence>_<n>_<W>x<H>.npz` (`…_<W>x<H>_stretch.npz` with
 /// stretch resizing), computed on image n of the sequence brought to W×H (320×240 for repeatability,
 /// 640×480 for H_c).
-fn hpatches_pairs(seqs: &[Sequence], size: [u32; 2], resize: ResizeMode) -> Result<Vec<EvalPair>> {
+///
+/// `photos`: the photograph each sequence of the embedded sample shows (its pairs' cluster, as
+/// several sequences may show one photograph); any other sequence is its own cluster.
+fn hpatches_pairs(
+    seqs: &[Sequence],
+    size: [u32; 2],
+    resize: ResizeMode,
+    photos: Option<&std::collections::BTreeMap<String, String>>,
+) -> Result<Vec<EvalPair>> {
     let pairs = datasets::hpatches::load_pairs(seqs, size, resize)?;
-    let suffix = match resize {
-        ResizeMode::Crop => "",
-        ResizeMode::Stretch => "_stretch",
-    };
     pairs
         .into_iter()
         .map(|p| {
-            let key = |n: usize| format!("{}_{}_{}x{}{suffix}", p.sequence, n, size[0], size[1]);
+            let key = |n: usize| feature_key(&p.sequence, n, size, resize);
             let h = [
                 [p.h[(0, 0)], p.h[(0, 1)], p.h[(0, 2)]],
                 [p.h[(1, 0)], p.h[(1, 1)], p.h[(1, 2)]],
@@ -129,6 +150,7 @@ fn hpatches_pairs(seqs: &[Sequence], size: [u32; 2], resize: ResizeMode) -> Resu
             let sb = [p.image_b.width(), p.image_b.height()];
             let mapping =
                 Homography::new(h, sa, sb).with_context(|| format!("ground truth of {}", p.name()))?;
+            ensure_shared_view(&mapping, &p)?;
             Ok(EvalPair {
                 name: p.name(),
                 subset: p.subset,
@@ -139,9 +161,66 @@ fn hpatches_pairs(seqs: &[Sequence], size: [u32; 2], resize: ResizeMode) -> Resu
                 mapping: Box::new(mapping),
                 mask: None,
                 zones: None,
+                // the five pairs of a sequence share its first image and its scene (and the sample's
+                // sequences of one photograph share that)
+                clusters: vec![photos.and_then(|m| m.get(&p.sequence)).unwrap_or(&p.sequence).clone()],
             })
         })
         .collect()
+}
+
+/// A pair whose ground truth sends no pixel of image 1 (sampled on a 33 × 33 grid) into image n
+/// shares no view: no metric has a point to count there, so its homography file is refused
+/// rather than the pair silently dropped from every mean.
+fn ensure_shared_view(mapping: &Homography, p: &datasets::hpatches::Pair) -> Result<()> {
+    use warp_lut::ImageMapping;
+    let ([wa, ha], [wb, hb]) = (mapping.size_a(), mapping.size_b());
+    let inside =
+        |q: [f64; 2]| q[0] >= -0.5 && q[1] >= -0.5 && q[0] < wb as f64 - 0.5 && q[1] < hb as f64 - 0.5;
+    let grid = (0..=32).flat_map(|i| (0..=32).map(move |j| [i as f64 / 32.0, j as f64 / 32.0]));
+    let shared = grid
+        .map(|[u, v]| [u * (wa as f64 - 1.0), v * (ha as f64 - 1.0)])
+        .any(|a| mapping.forward(a).is_some_and(inside));
+    anyhow::ensure!(
+        shared,
+        "pair {}: its homography (H_1_{} of sequence {}) sends every pixel of image 1 outside image {}: \
+         the images share no view, so the pair cannot be measured",
+        p.name(),
+        p.index,
+        p.sequence,
+        p.index
+    );
+    Ok(())
+}
+
+/// The key of image `n` of `sequence` brought to `size` by `resize` (see [`hpatches_pairs`]).
+fn feature_key(sequence: &str, n: usize, size: [u32; 2], resize: ResizeMode) -> String {
+    let suffix = match resize {
+        ResizeMode::Crop => "",
+        ResizeMode::Stretch => "_stretch",
+    };
+    format!("{sequence}_{n}_{}x{}{suffix}", size[0], size[1])
+}
+
+/// Before anything is evaluated: the protocol's values ([`HpatchesProtocol::validate`]), every
+/// image large enough for both sizes, and every imported feature file both tables read.
+fn check_inputs(p: &HpatchesProtocol, methods: &Methods, data: &HpatchesData) -> Result<()> {
+    p.validate()?;
+    for (size, what) in
+        [(p.rep_size, "the repeatability size, --rep-size"), (p.hc_size, "the H_c size, --hc-size")]
+    {
+        datasets::hpatches::check_image_sizes(&data.sequences, size, what)?;
+        let keys: Vec<(String, [u32; 2])> = data
+            .sequences
+            .iter()
+            .flat_map(|s| {
+                (1..=datasets::hpatches::IMAGES_PER_SEQUENCE)
+                    .map(move |n| (feature_key(&s.name, n, size, p.resize), size))
+            })
+            .collect();
+        methods.check_features(&keys)?;
+    }
+    Ok(())
 }
 
 /// Run the HPatches benchmark: every method, repeatability then H_c.
@@ -151,6 +230,7 @@ pub fn bench_hpatches(
     data: &HpatchesData,
     exec: &Execution,
 ) -> Result<BenchReport> {
+    check_inputs(protocol, methods, data)?;
     let session = Session::start();
     let pool = exec.pool()?;
     let p = protocol;
@@ -168,7 +248,8 @@ pub fn bench_hpatches(
     let hc_nms = [p.hc_nms];
     let hc_task = Task { measure: Measure::Homography, nms: &hc_nms, k: p.hc_k, ..rep_task };
     let (rep, hc, used) = pool.install(|| -> Result<(Outcome, Outcome, DataUsed)> {
-        let rep_pairs = hpatches_pairs(&data.sequences, p.rep_size, p.resize)?;
+        let photos = datasets::samples::hpatches_sequence_photos(&data.root);
+        let rep_pairs = hpatches_pairs(&data.sequences, p.rep_size, p.resize, photos.as_ref())?;
         let files: Vec<PathBuf> = data
             .sequences
             .iter()
@@ -180,7 +261,7 @@ pub fn bench_hpatches(
         }
         let rep = evaluate(methods, &rep_pairs, &rep_task, &session.clock, exec.progress)?;
         drop(rep_pairs);
-        let hc_pairs = hpatches_pairs(&data.sequences, p.hc_size, p.resize)?;
+        let hc_pairs = hpatches_pairs(&data.sequences, p.hc_size, p.resize, photos.as_ref())?;
         let hc = evaluate(methods, &hc_pairs, &hc_task, &session.clock, exec.progress)?;
         Ok((rep, hc, used))
     })?;
@@ -191,6 +272,7 @@ pub fn bench_hpatches(
         "sequences": data.sequences.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
         "methods": methods.specs(),
         "networks": methods.networks(),
+        "subpixel": methods.subpixel_record(),
         "eps": p.eps,
         "border": p.border,
         "seed": p.seed,
@@ -212,14 +294,17 @@ fn hpatches_opening(used: &DataUsed, data: &HpatchesData) -> String {
     };
     let (illum, view) = (of(Subset::Illumination), of(Subset::Viewpoint));
     let list = |names: &[String]| crate::data_used::image_list(names);
-    let sample = if data.sample {
-        " (the embedded sample set in HPatches' layout: photographs under photometric changes for `i_*`, \
-         seen through random homographies for `v_*`)"
+    // the sample set by its name alone (it says what it is), a folder by its name in code style
+    let name = if data.sample { format!("the {name}") } else { format!("`{name}`") };
+    let sample = if let Some(how) = datasets::samples::hpatches_sample_description(&data.root) {
+        format!(" (the embedded sample set in HPatches' layout, not HPatches itself: {how})")
+    } else if data.sample {
+        " (the embedded sample set in HPatches' layout, not HPatches itself)".to_string()
     } else {
-        ""
+        String::new()
     };
     format!(
-        "**What was measured.** Every pair is image 1 of a sequence of `{name}`{sample} against one of \
+        "**What was measured.** Every pair is image 1 of a sequence of {name}{sample} against one of \
          its images 2 to 6 (five pairs per sequence), with the sequence's homography as the true \
          correspondence: `i_*` sequences keep the camera still and change the illumination, `v_*` \
          sequences change the viewpoint of a planar scene. Table 1 measures *repeatability* — how many \
@@ -227,7 +312,7 @@ fn hpatches_opening(used: &DataUsed, data: &HpatchesData) -> String {
          correctness* H_c — on how many pairs its descriptor matches give a homography within ε of the \
          true one. The tables are numbered as in the FisheyeSuperPoint paper (Konrad et al.), whose \
          HPatches benchmark this is.\n\n\
-         Images used: {} sequences of the {} in `{name}` ({}), {} images each ({} images): {} illumination \
+         Images used: {} sequences of the {} in {name} ({}), {} images each ({} images): {} illumination \
          ({}) and {} viewpoint ({}).",
         data.sequences.len(),
         used.available,
@@ -313,7 +398,7 @@ mod tests {
             available: 3,
         };
         assert_eq!(data("/d/hpatches-sequences-release", false).name(), "HPatches");
-        assert_eq!(data("/d/hpatches-sequences-release", true).name(), "hpatches-sample");
+        assert_eq!(data("/d/hpatches-sequences-release", true).name(), "HPatches-layout sample");
         let mine = data("/data/my-planar", false);
         assert_eq!(mine.name(), "my-planar");
         let used =

@@ -10,6 +10,8 @@
 //!   `timing.json`, figures ([`BenchReport::write`]).
 //! - [`Progress`]: how a caller follows the run (the library draws no progress bar).
 //! - [`data_used`]: the data of a report in words — its name, the images used, copies among them.
+//! - [`sealed`]: the log of the sealed test split — every evaluation on it recorded, weights
+//!   evaluated once.
 //! - [`shipped`]: the networks the project ships (`data/`), which `--methods` names
 //!   `fisheye-superpoint`, `superpoint` and `magicpoint`.
 //! - [`figure3`]: the paper's Figure 3 for one warp (in `eval-robotcar`'s report, and `warp-figure`).
@@ -33,17 +35,22 @@ pub mod data_used;
 pub mod engine;
 mod hpatches;
 mod method;
+pub mod pose;
 mod progress;
 pub mod report;
 mod robotcar;
+pub mod sealed;
 pub mod shipped;
 mod warp_figure;
 pub mod zones;
 
+pub use self::progress::{Execution, Hidden, Progress, Quiet};
 pub use engine::DEFAULT_BORDER;
 pub use hpatches::{bench_hpatches, HpatchesData, HpatchesProtocol};
-pub use method::{Method, Methods, Network, DEFAULT_METHODS, METHODS_HELP};
-pub use progress::{Execution, Progress, Quiet};
+pub use method::{Method, MethodOptions, Methods, Network, DEFAULT_METHODS, DEFAULT_SUBPIXEL, METHODS_HELP};
+/// The protocols' correct distance ε in pixels (`docs/protocol.md`), the default of `--eps`.
+pub use metrics::DEFAULT_EPS;
+pub use pose::{eval_pose, PoseData, PoseInputs, PoseProtocol};
 pub use report::{shown_path, BenchReport};
 pub use robotcar::{eval_robotcar, FisheyeSource, RobotcarData, RobotcarInputs, RobotcarProtocol};
 pub use warp_figure::figure3;

@@ -21,6 +21,28 @@ bits; reported as the folder's name)";
 /// FisheyeSuperPoint.
 pub const DEFAULT_METHODS: &str = "fast,harris,shi,sift,orb,fisheye-superpoint";
 
+/// Whether the commands refine keypoints to sub-pixel positions unless told otherwise
+/// (`--subpixel`; `docs/conventions.md` §5): on, chosen on the validation split for the networks'
+/// better-localised matches and relative poses (`docs/protocol.md`). `false` is the paper's protocol.
+pub const DEFAULT_SUBPIXEL: bool = true;
+
+/// How every method of a run detects, beside its own recipe: where the networks run, and whether
+/// points are refined to sub-pixel positions where the method has a refinement (networks: a
+/// quadratic fit on the logarithm of the probability map; Harris, Shi–Tomasi: `cornerSubPix`; SIFT:
+/// its own; FAST, ORB: none; imported features: as imported), each within ±0.5 px of the pixel it
+/// was chosen at. Every benchmark parses its methods with it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MethodOptions {
+    pub compute: ComputeChoice,
+    pub subpixel: bool,
+}
+
+impl Default for MethodOptions {
+    fn default() -> Self {
+        MethodOptions { compute: ComputeChoice::default(), subpixel: DEFAULT_SUBPIXEL }
+    }
+}
+
 /// The weights of a network method, where and how it runs, and which shipped network it is.
 #[derive(Clone, Debug)]
 pub struct Network {
@@ -36,48 +58,60 @@ pub enum Method {
     /// the network runs (`None` for classical methods).
     Detector { name: String, detector: Box<dyn Detector>, network: Option<Network> },
     /// Reads detections computed elsewhere, one feature file per image key
-    /// (`docs/formats.md` §2).
-    Features { name: String, dir: PathBuf },
+    /// (`docs/formats.md` §2). `descriptors`: whether its files hold descriptors, known once
+    /// [`Methods::check_features`] has read them.
+    Features { name: String, dir: PathBuf, descriptors: std::sync::OnceLock<bool> },
 }
 
 impl Method {
-    /// A classical baseline by name (`fast`, `harris`, `shi`, `sift`, `orb`).
-    pub fn classical(name: &str) -> Result<Method> {
+    /// A classical baseline by name (`fast`, `harris`, `shi`, `sift`, `orb`); `subpixel` as
+    /// [`MethodOptions::subpixel`].
+    pub fn classical(name: &str, subpixel: bool) -> Result<Method> {
         Ok(Method::Detector {
             name: name.to_string(),
-            detector: cv_baselines::baseline(name)?,
+            detector: cv_baselines::baseline_with(name, subpixel)?,
             network: None,
         })
     }
 
-    /// A network from safetensors weights (either layout), reported as `name`, run on `compute`.
-    pub fn network(name: &str, weights: &Path, compute: Compute) -> Result<Method> {
-        Self::load_network(name, Network { weights: weights.to_path_buf(), compute, shipped: None })
+    /// A network from safetensors weights (either layout), reported as `name`, run on `compute`;
+    /// `subpixel` as [`MethodOptions::subpixel`].
+    pub fn network(name: &str, weights: &Path, compute: Compute, subpixel: bool) -> Result<Method> {
+        let network = Network { weights: weights.to_path_buf(), compute, shipped: None };
+        Self::load_network(name, network, subpixel)
     }
 
     /// A network the project ships (`data/`), under its method name, run on `compute`; the weights
     /// are found by [`ShippedModel::require`], as `detect` finds its default.
-    pub fn shipped(model: ShippedModel, compute: Compute) -> Result<Method> {
+    pub fn shipped(model: ShippedModel, compute: Compute, subpixel: bool) -> Result<Method> {
         let weights = model.require()?;
-        Self::load_network(model.method_name(), Network { weights, compute, shipped: Some(model) })
+        let network = Network { weights, compute, shipped: Some(model) };
+        Self::load_network(model.method_name(), network, subpixel)
     }
 
-    fn load_network(name: &str, network: Network) -> Result<Method> {
+    fn load_network(name: &str, network: Network, subpixel: bool) -> Result<Method> {
         let net = InferenceNet::load_for(&network.weights, LayoutChoice::Auto, network.compute)
             .with_context(|| format!("loading weights of method {name}"))?;
-        Ok(Method::Detector {
-            name: name.to_string(),
-            detector: Box::new(SuperPointDetector::new(name, net)),
-            network: Some(network),
-        })
+        let mut detector = SuperPointDetector::new(name, net);
+        detector.decode.subpixel = subpixel;
+        Ok(Method::Detector { name: name.to_string(), detector: Box::new(detector), network: Some(network) })
     }
 
     /// Imported features in `dir`, reported as the folder's name.
     pub fn features(dir: &Path) -> Result<Method> {
-        if !dir.is_dir() {
-            bail!("features folder {} does not exist", dir.display());
+        match std::fs::metadata(dir) {
+            Ok(m) if m.is_dir() => {}
+            Ok(_) => bail!(
+                "features={}: this is a file; expected a folder of feature files (<image key>.npz)",
+                dir.display()
+            ),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                bail!("features={}: the folder does not exist", dir.display())
+            }
+            Err(e) => bail!("features={}: {e}", dir.display()),
         }
-        Ok(Method::Features { name: folder_name(dir), dir: dir.to_path_buf() })
+        let descriptors = std::sync::OnceLock::new();
+        Ok(Method::Features { name: folder_name(dir), dir: dir.to_path_buf(), descriptors })
     }
 
     pub fn name(&self) -> &str {
@@ -86,12 +120,21 @@ impl Method {
         }
     }
 
-    /// Whether the method yields descriptors (imported features: whether the first file read has them,
-    /// unknown until then, so `true`).
+    /// The sub-pixel refinement of its points, in words ([`Detector::subpixel`]; imported features:
+    /// `"as imported"`).
+    pub fn subpixel(&self) -> &str {
+        match self {
+            Method::Detector { detector, .. } => detector.subpixel(),
+            Method::Features { .. } => "as imported",
+        }
+    }
+
+    /// Whether the method yields descriptors (imported features: whether their files hold them, as
+    /// [`Methods::check_features`] found; `true` until they were checked).
     pub fn has_descriptors(&self) -> bool {
         match self {
             Method::Detector { detector, .. } => detector.has_descriptors(),
-            Method::Features { .. } => true,
+            Method::Features { descriptors, .. } => descriptors.get().copied().unwrap_or(true),
         }
     }
 
@@ -120,9 +163,11 @@ impl Method {
     }
 }
 
-/// The methods of one benchmark run, with the entries they were parsed from (recorded in the report).
+/// The methods of one benchmark run, with the entries they were parsed from and the options they
+/// were made with (recorded in the report).
 pub struct Methods {
     specs: Vec<String>,
+    subpixel: bool,
     list: Vec<Method>,
 }
 
@@ -130,7 +175,8 @@ impl Methods {
     /// Parse method entries: a classical name, the name of a shipped network
     /// (`fisheye-superpoint`, `superpoint`, `magicpoint`), `NAME=WEIGHTS.safetensors` or
     /// `features=DIR` ([`METHODS_HELP`]). Names must be unique.
-    pub fn parse(specs: &[String], compute: ComputeChoice) -> Result<Methods> {
+    pub fn parse(specs: &[String], options: MethodOptions) -> Result<Methods> {
+        let MethodOptions { compute, subpixel } = options;
         let mut list: Vec<Method> = Vec::new();
         // resolved once, and only when a network is listed (classical runs need no libtorch device)
         let mut resolved = None;
@@ -143,8 +189,8 @@ impl Methods {
         for spec in specs.iter().map(|s| s.trim()).filter(|s| !s.is_empty()) {
             let method = match spec.split_once('=') {
                 None => match ShippedModel::from_method_name(spec) {
-                    Some(model) => Method::shipped(model, device()?)?,
-                    None => Method::classical(spec).map_err(|_| {
+                    Some(model) => Method::shipped(model, device()?, subpixel)?,
+                    None => Method::classical(spec, subpixel).map_err(|_| {
                         anyhow::anyhow!(
                             "unknown method {spec:?} in --methods: expected a classical method (fast, \
                              harris, shi, sift, orb), a shipped network ({}), NAME=WEIGHTS.safetensors \
@@ -154,7 +200,7 @@ impl Methods {
                     })?,
                 },
                 Some(("features", dir)) => Method::features(Path::new(dir))?,
-                Some((name, weights)) => Method::network(name, Path::new(weights), device()?)?,
+                Some((name, weights)) => Method::network(name, Path::new(weights), device()?, subpixel)?,
             };
             if list.iter().any(|m| m.name() == method.name()) {
                 bail!("method name {:?} is given twice in --methods", method.name());
@@ -164,7 +210,89 @@ impl Methods {
         if list.is_empty() {
             bail!("--methods is empty");
         }
-        Ok(Methods { specs: specs.to_vec(), list })
+        Ok(Methods { specs: specs.to_vec(), subpixel, list })
+    }
+
+    /// What `report.json` records of the sub-pixel setting: `{"on": bool, "methods": {name: the
+    /// refinement each method applied, "none" where it has none or the setting is off}}`.
+    pub fn subpixel_record(&self) -> serde_json::Value {
+        let methods: serde_json::Map<String, serde_json::Value> =
+            self.list.iter().map(|m| (m.name().to_string(), m.subpixel().into())).collect();
+        serde_json::json!({"on": self.subpixel, "methods": methods})
+    }
+
+    /// Whether sub-pixel refinement was asked for ([`MethodOptions::subpixel`]).
+    pub fn subpixel(&self) -> bool {
+        self.subpixel
+    }
+
+    /// `--compare a:b` names two different methods of this run (checked before anything is
+    /// evaluated; whether the two have values to compare is known only after, see
+    /// [`crate::BenchReport::add_comparison`]).
+    pub fn check_comparison(&self, a: &str, b: &str) -> Result<()> {
+        anyhow::ensure!(
+            a != b,
+            "--compare {a}:{b}: a method compared with itself; expected two different methods"
+        );
+        for m in [a, b] {
+            anyhow::ensure!(
+                self.list.iter().any(|x| x.name() == m),
+                "--compare {a}:{b}: no method named {m} among --methods"
+            );
+        }
+        Ok(())
+    }
+
+    /// Read every feature file of one table — `images` lists each image key with the size of the
+    /// image it belongs to — before anything is evaluated, so that a bad file fails the run at
+    /// once, naming it. A folder whose files hold no keypoint at all cannot be measured and is
+    /// refused (one image without keypoints is legitimate and scores as such); its files must all
+    /// have descriptors or none (without them the method is left out of the descriptor tables,
+    /// like a classical detector). Networks and classical methods need no check.
+    pub fn check_features(&self, images: &[(String, [u32; 2])]) -> Result<()> {
+        for method in &self.list {
+            let Method::Features { dir, descriptors, .. } = method else { continue };
+            let (mut points, mut with, mut without) = (0usize, None, None);
+            for (key, size) in images {
+                let path = feature_file::key_path(dir, key);
+                let det = feature_file::read_for_image(&path, (size[0], size[1]))?;
+                points += det.len();
+                let slot = if det.descriptors.is_some() { &mut with } else { &mut without };
+                slot.get_or_insert(path);
+            }
+            anyhow::ensure!(
+                points > 0,
+                "features={}: none of the {} feature files this run reads holds a keypoint (e.g. {}): \
+                 there is nothing to measure",
+                dir.display(),
+                images.len(),
+                images
+                    .first()
+                    .map(|(k, _)| feature_file::key_path(dir, k).display().to_string())
+                    .unwrap_or_default()
+            );
+            if let (Some(a), Some(b)) = (&with, &without) {
+                bail!(
+                    "features={}: {} has descriptors but {} has none; expected all files with a \
+                     'descriptors' array or none",
+                    dir.display(),
+                    a.display(),
+                    b.display()
+                );
+            }
+            let has = with.is_some();
+            if descriptors.get().is_some_and(|&before| before != has) {
+                let example = with.or(without).map(|p| p.display().to_string()).unwrap_or_default();
+                bail!(
+                    "features={}: {example} {} descriptors, unlike the files of the other table; \
+                     expected all files with a 'descriptors' array or none",
+                    dir.display(),
+                    if has { "has" } else { "has no" }
+                );
+            }
+            let _ = descriptors.set(has);
+        }
+        Ok(())
     }
 
     /// The entries as given.
@@ -197,6 +325,18 @@ impl Methods {
     }
 }
 
+/// The protocol line's words for the sub-pixel setting (`report.md`).
+pub(crate) fn subpixel_rule(on: bool) -> String {
+    if on {
+        "sub-pixel keypoints (--subpixel true: networks refined on their probability map, Harris and \
+         Shi–Tomasi by cornerSubPix, SIFT at its own positions, each within ±0.5 px of its pixel; FAST \
+         and ORB on pixels)"
+            .into()
+    } else {
+        "keypoints on integer pixels (--subpixel false)".into()
+    }
+}
+
 fn folder_name(dir: &Path) -> String {
     dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "features".into())
 }
@@ -205,11 +345,12 @@ fn folder_name(dir: &Path) -> String {
 mod tests {
     use super::*;
 
-    fn cpu() -> ComputeChoice {
-        ComputeChoice {
+    fn cpu() -> MethodOptions {
+        let compute = ComputeChoice {
             device: superpoint_net::DeviceChoice::Cpu,
             precision: superpoint_net::PrecisionChoice::Fp32,
-        }
+        };
+        MethodOptions { compute, subpixel: false }
     }
 
     #[test]

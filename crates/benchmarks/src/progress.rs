@@ -1,25 +1,8 @@
-//! How a benchmark tells its caller what it is doing: one phase at a time (a method, a metric and an
-//! NMS value over all pairs), and one-line notes. The library never draws progress itself.
+//! How a benchmark runs: its worker threads, and where its progress goes — the workspace's one
+//! [`Progress`] trait (crate `progress`): one phase at a time (a method, a metric and an NMS value
+//! over all pairs), and one-line notes. The library never draws progress itself.
 
-/// Receives a benchmark's progress. Every method has a default, so an implementation overrides only
-/// what it shows; [`Quiet`] shows nothing but the notes.
-pub trait Progress: Sync {
-    /// A phase of `len` steps starts.
-    fn start(&self, _label: &str, _len: u64) {}
-    /// One step of the current phase is done (called from worker threads).
-    fn advance(&self) {}
-    /// The current phase is over.
-    fn finish(&self) {}
-    /// A one-line message for the user (standard error by default).
-    fn note(&self, message: &str) {
-        eprintln!("{message}");
-    }
-}
-
-/// No progress display; notes still go to standard error.
-pub struct Quiet;
-
-impl Progress for Quiet {}
+pub use ::progress::{Hidden, Progress, Quiet};
 
 /// How to run a benchmark: worker threads and where progress goes.
 #[derive(Clone, Copy)]

@@ -109,6 +109,13 @@ pub struct Report {
     pub config: serde_json::Value,
     pub results: Vec<ResultRecord>,
     pub per_pair: Vec<PairRecord>,
+    /// Pair name → what it was made from (source photographs, base frame, sequence): the clusters
+    /// the comparisons resample.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub pair_clusters: BTreeMap<String, Vec<String>>,
+    /// Seed studies asked for (`--compare-seeds A1:B1,A2:B2,…`); absent when none were.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub seed_studies: Vec<SeedStudy>,
     /// Paired comparisons asked for (`--compare A:B`); absent when none were.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub comparisons: Vec<Comparison>,
@@ -118,8 +125,9 @@ pub struct Report {
 pub const COMPARISON_RESAMPLES: usize = 10_000;
 pub const COMPARISON_SEED: u64 = 0x5eed_b007;
 
-/// `a − b` for one metric column over the pairs both methods define, with its 95 % paired
-/// bootstrap interval ([`metrics::paired_difference`]).
+/// `a − b` for one metric column over the pairs both methods define, with its 95 % bootstrap
+/// interval over the pairs' clusters ([`metrics::clustered_difference`]: source photographs,
+/// sequences; a pair without clusters is its own).
 #[derive(Clone, Debug, Serialize)]
 pub struct Comparison {
     pub a: String,
@@ -136,14 +144,25 @@ pub struct Comparison {
     pub caution: Option<String>,
 }
 
-/// Every metric column of `a` that `b` has too, compared pair by pair (pairs matched by name).
-pub fn compare(per_pair: &[PairRecord], a: &str, b: &str) -> Vec<Comparison> {
+/// Per-pair values that `pairs.csv` lists but comparisons leave out: eval-pose's errors, undefined
+/// (infinite) where an estimate failed, so that a mean over the pairs both methods estimated would
+/// drop each method's failures (their AUC columns compare the errors, failures included).
+pub const NOT_COMPARED: [&str; 3] = ["pose_error_deg", "rotation_error_deg", "translation_error_deg"];
+
+/// Every metric column of `a` that `b` has too, compared pair by pair (pairs matched by name),
+/// resampling the clusters `clusters` gives each pair (absent: the pair alone).
+pub fn compare(
+    per_pair: &[PairRecord],
+    clusters: &BTreeMap<String, Vec<String>>,
+    a: &str,
+    b: &str,
+) -> Vec<Comparison> {
     type Column = (String, String, String, u32, usize);
     let key =
         |p: &PairRecord| -> Column { (p.dataset.clone(), p.subset.clone(), p.metric.clone(), p.nms, p.k) };
     let mut columns: Vec<Column> = Vec::new();
     let mut values: BTreeMap<(Column, String), [Option<f64>; 2]> = BTreeMap::new();
-    for p in per_pair {
+    for p in per_pair.iter().filter(|p| !NOT_COMPARED.contains(&p.metric.as_str())) {
         let side = if p.method == a {
             0
         } else if p.method == b {
@@ -160,9 +179,13 @@ pub fn compare(per_pair: &[PairRecord], a: &str, b: &str) -> Vec<Comparison> {
     columns
         .into_iter()
         .filter_map(|c| {
-            let (va, vb): (Vec<_>, Vec<_>) =
-                values.iter().filter(|((k, _), _)| *k == c).map(|(_, v)| (v[0], v[1])).unzip();
-            let d = metrics::paired_difference(&va, &vb, COMPARISON_RESAMPLES, 0.95, COMPARISON_SEED)?;
+            let column: Vec<_> = values.iter().filter(|((k, _), _)| *k == c).collect();
+            let va: Vec<_> = column.iter().map(|(_, v)| v[0]).collect();
+            let vb: Vec<_> = column.iter().map(|(_, v)| v[1]).collect();
+            let cl: Vec<Vec<String>> =
+                column.iter().map(|((_, pair), _)| clusters.get(pair).cloned().unwrap_or_default()).collect();
+            let d =
+                metrics::clustered_difference(&va, &vb, &cl, COMPARISON_RESAMPLES, 0.95, COMPARISON_SEED)?;
             let caution = small_sample_caution(d.pairs);
             Some(Comparison {
                 a: a.into(),
@@ -177,6 +200,141 @@ pub fn compare(per_pair: &[PairRecord], a: &str, b: &str) -> Vec<Comparison> {
             })
         })
         .collect()
+}
+
+/// One metric column of a seed study: `A_s − B_s` for each training seed `s` (each with its
+/// clustered interval, [`compare`]), and their mean and spread over the seeds.
+#[derive(Clone, Debug, Serialize)]
+pub struct SeedStudyColumn {
+    pub dataset: String,
+    pub subset: String,
+    pub metric: String,
+    pub nms: u32,
+    pub k: usize,
+    /// Per seed, in the order given: the comparison of that seed's two networks.
+    pub seeds: Vec<Comparison>,
+    /// Mean over the seeds of the per-seed mean differences.
+    pub mean: f64,
+    /// Sample standard deviation of the per-seed mean differences (n − 1; 0 for one seed).
+    pub sd: f64,
+    pub min: f64,
+    pub max: f64,
+    /// `higher`: every seed's interval lies above 0 (A better, for a metric where higher is
+    /// better — below 0 for the RMSEs); `lower`: every seed's lies on the other side; `no`:
+    /// otherwise. What a claim of "A beats B" needs ([`SeedStudy`]).
+    pub holds: String,
+}
+
+/// A seed study: the same comparison for networks trained with different seeds. A difference
+/// between two recipes is claimed only when it holds for every seed, each interval resampling the
+/// pairs' clusters (`docs/protocol.md`).
+#[derive(Clone, Debug, Serialize)]
+pub struct SeedStudy {
+    /// `(A_s, B_s)` per seed.
+    pub pairs: Vec<(String, String)>,
+    pub columns: Vec<SeedStudyColumn>,
+}
+
+/// The seed study of `pairs` (`(A_s, B_s)`, one per seed) over every metric column all of them have.
+pub fn seed_study(
+    per_pair: &[PairRecord],
+    clusters: &BTreeMap<String, Vec<String>>,
+    pairs: &[(String, String)],
+) -> SeedStudy {
+    let per_seed: Vec<Vec<Comparison>> =
+        pairs.iter().map(|(a, b)| compare(per_pair, clusters, a, b)).collect();
+    let mut columns = Vec::new();
+    if let Some(first) = per_seed.first() {
+        for c in first {
+            let same = |x: &&Comparison| {
+                x.dataset == c.dataset
+                    && x.subset == c.subset
+                    && x.metric == c.metric
+                    && x.nms == c.nms
+                    && x.k == c.k
+            };
+            let seeds: Vec<Comparison> =
+                per_seed.iter().filter_map(|list| list.iter().find(same).cloned()).collect();
+            if seeds.len() != per_seed.len() {
+                continue;
+            }
+            let means: Vec<f64> = seeds.iter().map(|s| s.difference.mean).collect();
+            let n = means.len() as f64;
+            let mean = means.iter().sum::<f64>() / n;
+            let sd = if means.len() > 1 {
+                (means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            } else {
+                0.0
+            };
+            let better = |s: &Comparison| {
+                let d = &s.difference;
+                d.clusters >= 2 && if higher_is_better(&s.metric) { d.low > 0.0 } else { d.high < 0.0 }
+            };
+            let worse = |s: &Comparison| {
+                let d = &s.difference;
+                d.clusters >= 2 && if higher_is_better(&s.metric) { d.high < 0.0 } else { d.low > 0.0 }
+            };
+            let holds = if seeds.iter().all(better) {
+                "higher"
+            } else if seeds.iter().all(worse) {
+                "lower"
+            } else {
+                "no"
+            };
+            columns.push(SeedStudyColumn {
+                dataset: c.dataset.clone(),
+                subset: c.subset.clone(),
+                metric: c.metric.clone(),
+                nms: c.nms,
+                k: c.k,
+                mean,
+                sd,
+                min: means.iter().copied().fold(f64::INFINITY, f64::min),
+                max: means.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                holds: holds.into(),
+                seeds,
+            });
+        }
+    }
+    SeedStudy { pairs: pairs.to_vec(), columns }
+}
+
+/// A seed study as a Markdown table: per metric, each seed's difference with its interval, the mean
+/// and spread over seeds, and whether the difference holds for every seed.
+pub fn seed_study_markdown(study: &SeedStudy, data: &str) -> String {
+    let names: Vec<String> = study.pairs.iter().map(|(a, b)| format!("{a} − {b}")).collect();
+    let mut md = format!(
+        "\n### Seed study: {} (per seed: mean difference [95 % clustered bootstrap]; over seeds: mean ± sd)\n\n\
+         | data | subset | metric | NMS | {} | mean ± sd over {} seeds | holds for every seed |\n|---|---|---|---|{}---|---|\n",
+        names.join(", "),
+        names.join(" | "),
+        study.pairs.len(),
+        "---|".repeat(names.len()),
+    );
+    for c in &study.columns {
+        let cells: Vec<String> = c
+            .seeds
+            .iter()
+            .map(|s| {
+                format!("{:+.4} [{:+.4}, {:+.4}]", s.difference.mean, s.difference.low, s.difference.high)
+            })
+            .collect();
+        let holds = match c.holds.as_str() {
+            "higher" => "yes: A better on every seed",
+            "lower" => "reversed: B better on every seed",
+            _ => "no",
+        };
+        md.push_str(&format!(
+            "| {data} | {} | {} | {} | {} | {:+.4} ± {:.4} | {holds} |\n",
+            c.subset,
+            c.metric,
+            c.nms,
+            cells.join(" | "),
+            c.mean,
+            c.sd
+        ));
+    }
+    md
 }
 
 /// The comparisons as Markdown tables, one per pair of methods; `data` names the data in the
@@ -199,19 +357,25 @@ pub fn comparisons_markdown(comparisons: &[Comparison], data: &str) -> String {
         if last != Some(pair) {
             close(&mut md, smallest.take());
             md.push_str(&format!(
-                "\n### {} − {} (mean over pairs, 95 % paired bootstrap interval)\n\n\
-                 | data | subset | metric | NMS | mean difference | interval | pairs |\n|---|---|---|---|---|---|---|\n",
+                "\n### {} − {} (mean over pairs, 95 % bootstrap interval over what the pairs were made from)\n\n\
+                 | data | subset | metric | NMS | mean difference | interval | pairs | resampled |\n|---|---|---|---|---|---|---|---|\n",
                 c.a, c.b
             ));
             last = Some(pair);
         }
         let d = &c.difference;
-        let verdict = if d.low > 0.0 {
+        let verdict = if d.clusters < 2 {
+            " (one cluster: no interval)"
+        } else if d.low > 0.0 {
             " (above 0)"
         } else if d.high < 0.0 {
             " (below 0)"
         } else {
             ""
+        };
+        let resampled = match d.resampled {
+            "pairs" => "pairs".to_string(),
+            how => format!("{} {how}", d.clusters),
         };
         let caution = match &c.caution {
             Some(_) => format!(" — n = {} < {SMALL_SAMPLE}: unreliable", d.pairs),
@@ -219,7 +383,7 @@ pub fn comparisons_markdown(comparisons: &[Comparison], data: &str) -> String {
         };
         smallest = Some(smallest.map_or(d.pairs, |s| s.min(d.pairs)));
         md.push_str(&format!(
-            "| {data} | {} | {} | {} | {:+.4} | [{:+.4}, {:+.4}]{verdict}{caution} | {} |\n",
+            "| {data} | {} | {} | {} | {:+.4} | [{:+.4}, {:+.4}]{verdict}{caution} | {} | {resampled} |\n",
             c.subset, c.metric, c.nms, d.mean, d.low, d.high, d.pairs
         ));
     }
@@ -253,9 +417,9 @@ descriptor matches of the k points, a RANSAC homography (3 px), and the four ima
 estimated and the true homography; the pair is correct when their mean distance is ≤ ε; H_c is the \
 fraction of correct pairs among the n.";
 
-/// Lower is better for the RMSEs, higher for every other metric.
+/// Lower is better for the RMSEs, errors and failure shares, higher for every other metric.
 fn higher_is_better(metric: &str) -> bool {
-    !metric.starts_with("RMSE")
+    !(metric.starts_with("RMSE") || metric.contains("error") || metric == "failures")
 }
 
 /// A Markdown table: one row per method (in first-seen order), one column per [`Column`], the best
@@ -351,7 +515,11 @@ fn pair_count_line(columns: &[Column], counts: impl Fn(&Column) -> Vec<usize>) -
 }
 
 fn fmt_value(v: f64) -> String {
-    format!("{v:.3}")
+    if v == f64::INFINITY {
+        "∞".into()
+    } else {
+        format!("{v:.3}")
+    }
 }
 
 /// `pairs.csv`: one line per pair record, its `dataset` column naming the data (`data`: the
@@ -399,16 +567,51 @@ pub struct BenchReport {
 impl BenchReport {
     /// Add the paired comparison `a − b` of every metric column to the report and its Markdown;
     /// both methods must be in the report.
+    /// A comparison that cannot be made is an error: a method with itself, a method not in the
+    /// run, or two methods with no metric that both have on one pair (a method that produced no
+    /// keypoint).
     pub fn add_comparison(&mut self, a: &str, b: &str) -> Result<()> {
+        anyhow::ensure!(
+            a != b,
+            "--compare {a}:{b}: a method compared with itself; expected two different methods"
+        );
         for m in [a, b] {
             anyhow::ensure!(
                 self.report.results.iter().any(|r| r.method == m),
                 "--compare {a}:{b}: no method named {m} in this run (its --methods)"
             );
         }
-        let new = compare(&self.report.per_pair, a, b);
+        let new = compare(&self.report.per_pair, &self.report.pair_clusters, a, b);
+        if new.is_empty() {
+            let valued = |m: &str| self.report.per_pair.iter().any(|p| p.method == m && p.value.is_some());
+            let why = match (valued(a), valued(b)) {
+                (false, _) => format!("{a} has no value on any pair (no keypoints?)"),
+                (_, false) => format!("{b} has no value on any pair (no keypoints?)"),
+                _ => "no metric has a value of both on one pair".to_string(),
+            };
+            anyhow::bail!("--compare {a}:{b} cannot be made: {why}");
+        }
         self.markdown.push_str(&comparisons_markdown(&new, &self.report.data_used.name));
         self.report.comparisons.extend(new);
+        Ok(())
+    }
+
+    /// Add a seed study ([`seed_study`]) of `pairs` (`(A_s, B_s)` per seed) to the report and its
+    /// Markdown; every method must be in the report, and at least two seeds are needed.
+    pub fn add_seed_study(&mut self, pairs: &[(String, String)]) -> Result<()> {
+        anyhow::ensure!(pairs.len() >= 2, "--compare-seeds needs at least two A:B pairs (one per seed)");
+        for (a, b) in pairs {
+            for m in [a, b] {
+                anyhow::ensure!(
+                    self.report.results.iter().any(|r| &r.method == m),
+                    "--compare-seeds {a}:{b}: no method named {m} in this run (its --methods)"
+                );
+            }
+            anyhow::ensure!(a != b, "--compare-seeds {a}:{b}: a network compared with itself");
+        }
+        let study = seed_study(&self.report.per_pair, &self.report.pair_clusters, pairs);
+        self.markdown.push_str(&seed_study_markdown(&study, &self.report.data_used.name));
+        self.report.seed_studies.push(study);
         Ok(())
     }
 
@@ -426,13 +629,10 @@ fn write_report(
     timing: &BTreeMap<String, f64>,
     figures: &[(String, image::RgbImage)],
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating report directory {}", dir.display()))?;
+    atomic_file::create_folder(dir).context("writing the report")?;
     let mut encoded = Vec::new();
     for (name, img) in figures {
-        let mut bytes = Vec::new();
-        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-            .with_context(|| format!("encoding figure {name}"))?;
-        encoded.push((name, bytes));
+        encoded.push((name, atomic_file::png_bytes(img).with_context(|| format!("encoding figure {name}"))?));
     }
     let json = serde_json::to_vec_pretty(report).context("serialising report.json")?;
     atomic_file::write_bytes(&dir.join("report.json"), &json)?;
@@ -529,6 +729,43 @@ mod tests {
         );
     }
 
+    #[test]
+    fn a_seed_study_reports_each_seed_and_holds_only_when_every_seed_agrees() {
+        // 40 pairs in 8 clusters of 5; per seed s the difference a_s − b_s on pair i is
+        // offset_s + 0.01·(i mod 8 − 3.5)/3.5 (cluster-level spread only)
+        let mut per_pair = Vec::new();
+        let mut clusters = BTreeMap::new();
+        let offsets = [("a1", "b1", 0.10), ("a2", "b2", 0.06), ("a3", "b3", -0.04)];
+        for i in 0..40 {
+            let name = format!("p{i}");
+            clusters.insert(name.clone(), vec![format!("photo {}", i % 8)]);
+            let wiggle = 0.01 * ((i % 8) as f64 - 3.5) / 3.5;
+            for (a, b, off) in offsets {
+                per_pair.push(pair(a, "viewpoint", &name, Some(0.5 + off + wiggle)));
+                per_pair.push(pair(b, "viewpoint", &name, Some(0.5)));
+            }
+        }
+        let two: Vec<(String, String)> = vec![("a1".into(), "b1".into()), ("a2".into(), "b2".into())];
+        let study = seed_study(&per_pair, &clusters, &two);
+        assert_eq!(study.columns.len(), 1);
+        let c = &study.columns[0];
+        assert_eq!(c.seeds.len(), 2);
+        assert_eq!((c.seeds[0].difference.resampled, c.seeds[0].difference.clusters), ("clusters", 8));
+        assert!((c.mean - 0.08).abs() < 1e-12, "mean of 0.10 and 0.06: {}", c.mean);
+        assert!((c.sd - 0.02 * 2f64.sqrt()).abs() < 1e-12, "sd of two values 0.04 apart: {}", c.sd);
+        assert!((c.min - 0.06).abs() < 1e-12 && (c.max - 0.10).abs() < 1e-12);
+        assert_eq!(c.holds, "higher");
+        let md = seed_study_markdown(&study, "frames");
+        assert!(
+            md.contains("a1 − b1, a2 − b2") && md.contains("+0.0800 ± 0.0283") && md.contains("yes"),
+            "{md}"
+        );
+        // a third seed that reverses: the difference no longer holds
+        let three: Vec<(String, String)> =
+            offsets.iter().map(|(a, b, _)| (a.to_string(), b.to_string())).collect();
+        assert_eq!(seed_study(&per_pair, &clusters, &three).columns[0].holds, "no");
+    }
+
     fn pair(method: &str, subset: &str, name: &str, value: Option<f64>) -> PairRecord {
         PairRecord {
             method: method.into(),
@@ -559,7 +796,7 @@ mod tests {
             per_pair.push(pair("a", "illumination", &format!("q{i}"), Some(0.1 * i as f64)));
             per_pair.push(pair("b", "illumination", &format!("q{i}"), Some(0.1 * i as f64 + 0.2)));
         }
-        let c = compare(&per_pair, "a", "b");
+        let c = compare(&per_pair, &BTreeMap::new(), "a", "b");
         assert_eq!(c.len(), 2);
         let (v, il) = (&c[0], &c[1]);
         assert_eq!((v.subset.as_str(), v.difference.pairs), ("viewpoint", 2));
@@ -576,6 +813,6 @@ mod tests {
         assert_eq!(c[0].caution.as_deref(), small_sample_caution(2).as_deref());
         let json = serde_json::to_value(&c[0]).unwrap();
         assert!(json["caution"].as_str().unwrap().contains("unreliable"), "{json}");
-        assert!(compare(&per_pair, "a", "nobody").is_empty());
+        assert!(compare(&per_pair, &BTreeMap::new(), "a", "nobody").is_empty());
     }
 }

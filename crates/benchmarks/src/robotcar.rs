@@ -12,7 +12,7 @@ use crate::report::{markdown_table, shown_path, BenchReport, ResultRecord};
 use crate::zones::{FieldAngleZones, FIELD_ANGLE_EDGES_DEG};
 use anyhow::{Context, Result};
 use datasets::mask_source::MaskSource;
-use datasets::pairs::{make_pairs, plan, TestPair};
+use datasets::pairs::{make_pairs, plan_per_image, TestPair};
 use datasets::robotcar::{even_sample, FisheyeFolder};
 use fisheye_camera::SquareFraming;
 use std::path::PathBuf;
@@ -23,6 +23,10 @@ use warp_lut::{WarpBank, WarpSampling};
 pub struct RobotcarProtocol {
     /// Base test images, sampled evenly (all images when fewer).
     pub count: usize,
+    /// Pairs of each subset per base image: distinct test-bank warps and gammas
+    /// ([`datasets::pairs::plan_per_image`]); 1 in the paper. More only for folders of few
+    /// photographs, whose pairs are then not independent.
+    pub pairs_per_image: usize,
     /// Square side for repeatability (the paper: 256).
     pub rep_side: u32,
     /// Square side for M_c and RMSE (the paper: 512).
@@ -40,7 +44,7 @@ pub struct RobotcarProtocol {
     pub seed: u64,
     /// Warps of the test bank drawn from `seed` when none is given.
     pub test_warps: usize,
-    /// Match figures per method and subset.
+    /// Match figures per method and subset; 0: no figures at all (not even the Figure 3 warp figure).
     pub figures: usize,
 }
 
@@ -48,6 +52,7 @@ impl Default for RobotcarProtocol {
     fn default() -> Self {
         RobotcarProtocol {
             count: 300,
+            pairs_per_image: 1,
             rep_side: 256,
             match_side: 512,
             rep_nms: vec![4, 8],
@@ -88,6 +93,21 @@ impl RobotcarProtocol {
     }
 }
 
+impl RobotcarProtocol {
+    /// Every value the metrics can use (as `HpatchesProtocol::validate`): ε, NMS sides, k, the
+    /// sides, and a border that leaves pixels inside both squares.
+    pub fn validate(&self) -> Result<()> {
+        crate::engine::check_protocol(
+            self.eps,
+            self.border,
+            &[
+                ("repeatability", [self.rep_side; 2], &self.rep_nms, self.rep_k),
+                ("M_c", [self.match_side; 2], &[self.match_nms], self.match_k),
+            ],
+        )
+    }
+}
+
 /// Where the fisheye images come from.
 #[derive(Clone, Debug)]
 pub enum FisheyeSource {
@@ -95,8 +115,13 @@ pub enum FisheyeSource {
     Robotcar { images: PathBuf, models: PathBuf, camera: String },
     /// Any folder of fisheye images with a camera file (any supported calibration format).
     Images { images: PathBuf, camera: PathBuf },
-    /// The test split of the fisheye set in the cache (built on first use): the default.
+    /// The development split of the fisheye set in the cache (the former test split; built on
+    /// first use): the default.
     FisheyeSet,
+    /// The sealed test split beside the fisheye set in the cache (built on first use, never
+    /// touching the set's own folder): for the final evaluation of a shipped model, each use
+    /// logged ([`crate::sealed`]).
+    SealedSet,
 }
 
 /// The inputs of `eval-robotcar` besides the protocol.
@@ -127,6 +152,10 @@ pub struct RobotcarData {
     /// The images' folder.
     pub images: PathBuf,
     pub sample: bool,
+    /// The split of the fisheye set the images are, when they are one (read from its manifest,
+    /// however the folder was given): [`Split::Sealed`](datasets::fisheye_set::Split::Sealed)
+    /// evaluations must be logged ([`crate::sealed`]).
+    pub split: Option<datasets::fisheye_set::Split>,
     pub test_bank: WarpBank,
     /// `inputs.mask`, read and checked against the camera's frame size.
     pub mask: Option<image::GrayImage>,
@@ -152,7 +181,12 @@ impl RobotcarData {
                 let test = datasets::fisheye_set::ensure_default()?.test;
                 (test.folder()?, test.images, true)
             }
+            FisheyeSource::SealedSet => {
+                let sealed = datasets::fisheye_set::ensure_default_sealed()?;
+                (sealed.folder()?, sealed.images, true)
+            }
         };
+        let split = datasets::fisheye_set::split_of_folder(&images);
         let test_bank = match &inputs.test_bank {
             Some(path) => WarpBank::load(path)?,
             None => WarpBank::sample(
@@ -179,7 +213,7 @@ impl RobotcarData {
             }
             None => (None, None),
         };
-        Ok(RobotcarData { inputs: inputs.clone(), folder, images, sample, test_bank, mask, mask_note })
+        Ok(RobotcarData { inputs: inputs.clone(), folder, images, sample, split, test_bank, mask, mask_note })
     }
 }
 
@@ -188,6 +222,12 @@ fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, data: &RobotcarData) -> Resul
     let frame = fisheye_camera::Camera::size(&data.folder.camera);
     let mask = datasets::robotcar::square_mask(data.mask.as_ref(), frame, data.folder.framing, side)?;
     let mask = mask.map(|m| std::sync::Arc::new(keypoints::KeypointMask::new(m)));
+    // a rendered picture's cluster is the photographs it shows; a frame of any other folder, itself
+    let photos = datasets::fisheye_set::picture_photos(&data.images)?;
+    let clusters_of = |base: &str| match photos.as_ref().and_then(|m| m.get(base)) {
+        Some(list) if !list.is_empty() => list.clone(),
+        _ => vec![base.to_string()],
+    };
     pairs
         .into_iter()
         .filter(|p| p.size() == [side, side])
@@ -205,6 +245,7 @@ fn robotcar_pairs(pairs: Vec<TestPair>, side: u32, data: &RobotcarData) -> Resul
                 image_b: p.image_b,
                 mask: mask.clone(),
                 zones: Some(std::sync::Arc::new(zones)),
+                clusters: clusters_of(&p.base),
             })
         })
         .collect()
@@ -223,12 +264,28 @@ pub fn eval_robotcar(
         exec.progress.note(note);
     }
     // Frames smaller than a protocol square are evaluated on the largest square that fits.
-    let frame_square = data.folder.framing.square(fisheye_camera::Camera::size(&data.folder.camera)).1;
-    let (fitted, reduced) = protocol.fitted_to(frame_square)?;
+    let frame = fisheye_camera::Camera::size(&data.folder.camera);
+    let frame_square = data.folder.framing.square(frame).1;
+    let (fitted, reduced) = protocol.fitted_to(frame_square).with_context(|| {
+        let how = match data.folder.framing {
+            SquareFraming::Crop => "centre-cropped (--crop square)",
+            SquareFraming::Pad => "padded (--crop none)",
+        };
+        format!(
+            "the camera's {}×{} frames, {how} to a {frame_square}×{frame_square} square",
+            frame[0], frame[1]
+        )
+    })?;
     if let Some(note) = &reduced {
         exec.progress.note(note);
     }
     let p = &fitted;
+    p.validate()?;
+    // frames (and a mask) that leave no pixel to keep a keypoint on are refused before any image
+    // is read: every number would come from no point
+    for side in [p.rep_side, p.match_side] {
+        datasets::robotcar::square_mask(data.mask.as_ref(), frame, data.folder.framing, side)?;
+    }
     let paths = even_sample(&data.folder.images, p.count);
     let pool = exec.pool()?;
     let summary = datasets::fisheye_set::DataSummary::of_folder(&data.images)?;
@@ -253,13 +310,26 @@ pub fn eval_robotcar(
         if let Some(w) = &used.warning {
             exec.progress.note(&format!("warning: {w}"));
         }
-        let plans = plan(bases.len(), &data.test_bank, p.seed)?;
+        let plans = plan_per_image(bases.len(), p.pairs_per_image, &data.test_bank, p.seed)?;
         let pairs = make_pairs(&bases, &sides, &data.folder.camera, data.folder.framing, &plans)?;
+        for &side in &sides {
+            let keys: Vec<(String, [u32; 2])> = pairs
+                .iter()
+                .filter(|q| q.size() == [side, side])
+                .flat_map(|q| {
+                    let (fa, fb) = q.file_names();
+                    [fa, fb].map(|f| (f.trim_end_matches(".png").to_string(), [side, side]))
+                })
+                .collect();
+            methods.check_features(&keys)?;
+        }
         if let Some(dir) = &data.inputs.export_pairs {
             datasets::pairs::export(dir, &pairs)?;
             exec.progress.note(&format!("exported {} pairs to {}", pairs.len(), shown_path(dir)));
         }
-        let warp_figure = pairs.iter().find(|q| q.warp.is_some() && q.size() == [p.rep_side; 2]).map(|q| {
+        // no figures at all with `figures = 0`: the warp figure shows the data too
+        let first_warped = pairs.iter().find(|q| q.warp.is_some() && q.size() == [p.rep_side; 2]);
+        let warp_figure = first_warped.filter(|_| p.figures > 0).map(|q| {
             let warp = warp_lut::FisheyeWarp::new(q.camera.clone(), q.warp.expect("viewpoint pair"))?;
             let (fig, mean) = crate::figure3(&q.image_a, &warp)?;
             exec.progress.note(&format!(
@@ -281,13 +351,16 @@ pub fn eval_robotcar(
     let config = serde_json::json!({
         "images": data.images,
         "data": summary,
+        "data_split": data.split.map(|s| s.description()),
         "base_images": paths.len(),
+        "pairs_per_image": p.pairs_per_image,
         "camera": fisheye_camera::io::camera_to_json(&data.folder.camera, &Default::default())?,
         "camera_fit": data.folder.fit,
         "test_bank": {"path": data.inputs.test_bank, "seed": data.test_bank.seed, "warps": data.test_bank.len()},
         "train_bank": data.inputs.train_bank,
         "methods": methods.specs(),
         "networks": methods.networks(),
+        "subpixel": methods.subpixel_record(),
         "eps": p.eps,
         "border": p.border,
         "mask": data.inputs.mask,
@@ -315,13 +388,31 @@ fn robotcar_opening(
     p: &RobotcarProtocol,
 ) -> String {
     let name = &used.name;
-    let what = if summary.manifest_sha256.is_some() {
+    let what = if let Some(split) = data.split.filter(|_| summary.manifest_sha256.is_some()) {
+        let role = match split {
+            datasets::fisheye_set::Split::Test => {
+                ": evaluated for every shipped version and so no longer held out".to_string()
+            }
+            datasets::fisheye_set::Split::Sealed => format!(
+                ": the test split's photographs in scenes of a seed stream no other split uses, evaluated \
+                 once per shipped model, every use logged in `{}`",
+                crate::sealed::DEFAULT_LOG
+            ),
+            _ => String::new(),
+        };
+        format!(
+            " (the {} of the project's generated fisheye set{role}; scenes textured with photographs, \
+             rendered through a fisheye camera)",
+            split.description()
+        )
+    } else if summary.manifest_sha256.is_some() {
         " (the project's generated fisheye set: scenes textured with photographs, rendered through a \
          fisheye camera)"
+            .to_string()
     } else if data.folder.fit.is_some() {
-        " (RobotCar raw Bayer frames; the camera model fitted to the SDK's distortion LUT)"
+        " (RobotCar raw Bayer frames; the camera model fitted to the SDK's distortion LUT)".to_string()
     } else {
-        ""
+        String::new()
     };
     let warps = match &data.inputs.test_bank {
         Some(path) => {
@@ -342,19 +433,34 @@ fn robotcar_opening(
         }
     };
     let (g0, g1) = datasets::pairs::GAMMA_RANGE;
+    let n = p.pairs_per_image;
+    let (illumination, viewpoint, per_image_note) = if n == 1 {
+        ("an *illumination* pair".to_string(), "a *viewpoint* pair".to_string(), String::new())
+    } else {
+        (
+            format!("{n} *illumination* pairs"),
+            format!("{n} *viewpoint* pairs"),
+            format!(
+                "\n\n**Note — {n} pairs per image.** Each image gives {n} pairs of each subset, {n} distinct \
+                 warps and gammas of one photograph (`--pairs-per-image {n}`): they are not independent \
+                 evidence, so n counts draws, not photographs, and intervals over pairs understate the \
+                 variance between photographs."
+            ),
+        )
+    };
     let manifest =
         summary.manifest_sha256.as_ref().map(|h| format!("; manifest sha256 {h}")).unwrap_or_default();
     format!(
         "**What was measured.** Every pair is one image of `{name}`{what} against a synthetic copy of \
-         itself, so the true position of every pixel is known: each image gives an *illumination* pair \
-         (the copy under a random gamma curve, γ drawn from U[{g0}, {g1}]; nothing moves) and a \
-         *viewpoint* pair (the copy seen by the camera after a random 6-DoF motion, {warps}, \
+         itself, so the true position of every pixel is known: each image gives {illumination} \
+         (the copy under a random gamma curve, γ drawn from U[{g0}, {g1}]; nothing moves) and \
+         {viewpoint} (the copy seen by the camera after a random 6-DoF motion, {warps}, \
          re-projected through the fisheye camera model). Table 1 measures *repeatability* — how many of \
          a detector's points it finds again in the copy — and Table 2 *matching*: M_c, the share of \
          descriptor matches that land within ε of the true point, and RMSE, how far they land. The \
          tables are numbered as in the FisheyeSuperPoint paper (Konrad et al.), whose fisheye benchmark \
          this is; the paper ran it on RobotCar frames, hence the command's name.\n\n\
-         Images used: {} of the {} in `{name}` ({}{manifest}): {}.",
+         Images used: {} of the {} in `{name}` ({}{manifest}): {}.{per_image_note}",
         used.images.len(),
         used.available,
         shown_path(&data.images),
@@ -467,6 +573,112 @@ mod tests {
         assert!(md.contains("inlier RMSE viewp.") && md.contains("outliers included"), "{md}");
         assert!(md.contains("*Repeatability*") && md.contains("*M_c*"), "{md}");
         assert!(md.contains("| method | θ < 30° NMS=4 | θ < 30° NMS=8 | 30–60° NMS=4 |"), "{md}");
+    }
+
+    /// Features computed elsewhere on the exported pairs (here SIFT's own points after its NMS of
+    /// side 8, written in the imported-features format under each exported PNG's stem) evaluate
+    /// exactly like the method that made them, at that NMS: the export's keys, the file format and
+    /// the pixel positions all round-trip. Three photographs, two pairs of each subset per image.
+    #[test]
+    fn features_written_for_the_exported_pairs_evaluate_like_their_detector() {
+        let tmp = tempfile::tempdir().unwrap();
+        let images = tmp.path().join("frames");
+        std::fs::create_dir_all(&images).unwrap();
+        for k in 0..3u32 {
+            let img = image::GrayImage::from_fn(96, 96, |x, y| {
+                let v = ((x / (6 + k) + y / 7) % 2) * 150 + ((x * y + 17 * k) % 23) * 3 + 30;
+                image::Luma([v as u8])
+            });
+            img.save(images.join(format!("{k}.png"))).unwrap();
+        }
+        let camera = tmp.path().join("camera.json");
+        std::fs::write(
+            &camera,
+            r#"{"model": "radial_poly", "coefficients": [40.0, 0.0, -2.0, 0.0], "principal_point": [47.5, 47.5],
+                "aspect_ratio": 1.0, "size": [96, 96]}"#,
+        )
+        .unwrap();
+        let export = tmp.path().join("export");
+        let inputs = RobotcarInputs {
+            source: FisheyeSource::Images { images, camera },
+            test_bank: None,
+            train_bank: None,
+            export_pairs: Some(export.clone()),
+            mask: None,
+            framing: Default::default(),
+        };
+        let protocol = RobotcarProtocol {
+            rep_side: 64,
+            match_side: 96,
+            pairs_per_image: 2,
+            figures: 0,
+            test_warps: 4,
+            ..Default::default()
+        };
+        let data = RobotcarData::open(&inputs, &protocol).unwrap();
+        let sift = Methods::parse(&["sift".into()], Default::default()).unwrap();
+        eval_robotcar(&protocol, &sift, &data, &Execution::default()).unwrap();
+
+        let feats = tmp.path().join("sift-elsewhere");
+        std::fs::create_dir_all(&feats).unwrap();
+        let detector = cv_baselines::baseline("sift").unwrap();
+        let exported = datasets::pairs::read_export(&export).unwrap();
+        assert_eq!(exported.len(), 3 * 2 * 2 * 2, "3 images × 2 pairs × 2 subsets × 2 sides");
+        for pair in &exported {
+            let loaded = pair.load().unwrap();
+            for (file, img) in [(&pair.image_a, &loaded.image_a), (&pair.image_b, &loaded.image_b)] {
+                let stem = file.file_stem().unwrap().to_str().unwrap();
+                let det = detector.detect(img, 8, usize::MAX).unwrap();
+                det.write_npz(&keypoints::feature_file::key_path(&feats, stem)).unwrap();
+            }
+        }
+        let specs = ["sift".to_string(), format!("features={}", feats.display())];
+        // SIFT on its pixels, as the features written above
+        let pixels = crate::MethodOptions { subpixel: false, ..Default::default() };
+        let both = Methods::parse(&specs, pixels).unwrap();
+        let data = RobotcarData { inputs: RobotcarInputs { export_pairs: None, ..inputs }, ..data };
+        let report = eval_robotcar(&protocol, &both, &data, &Execution::default()).unwrap();
+        let results = &report.report.results;
+        let at_8: Vec<&ResultRecord> = results.iter().filter(|r| r.method == "sift" && r.nms == 8).collect();
+        assert!(at_8.iter().any(|r| r.metric == "M_c") && at_8.iter().any(|r| r.metric == "repeatability"));
+        for r in at_8 {
+            let f = results
+                .iter()
+                .find(|x| {
+                    x.method == "sift-elsewhere"
+                        && (x.subset.as_str(), x.metric.as_str(), x.nms)
+                            == (r.subset.as_str(), r.metric.as_str(), 8)
+                })
+                .unwrap();
+            assert_eq!((f.value, f.pairs), (r.value, r.pairs), "{} {}", r.subset, r.metric);
+            assert_eq!(r.pairs, 6, "3 images × 2 pairs per image");
+        }
+        let viewpoint = results
+            .iter()
+            .find(|r| {
+                r.method == "sift" && r.subset == "viewpoint" && r.metric == "repeatability" && r.nms == 8
+            })
+            .unwrap();
+        assert!(viewpoint.value > 0.0 && viewpoint.value < 1.0, "real warps: {}", viewpoint.value);
+        assert!(
+            report.markdown.contains("2 *viewpoint* pairs") && report.markdown.contains("not independent")
+        );
+        assert!(report.figures.is_empty(), "figures 0: no figure, not even the warp figure");
+    }
+
+    #[test]
+    fn a_split_of_the_fisheye_set_is_named_with_its_role() {
+        let split = datasets::fisheye_set::Split::Test.description();
+        let config = serde_json::json!({"data": {"name": "fisheye-set/test"}, "data_split": split});
+        let md = robotcar_tables(&[rec("viewpoint", "M_c", 0.6, 300)], &config);
+        assert!(
+            md.contains("Table 1 — detector repeatability, fisheye pairs of fisheye-set/test, the development split (the former test split)"),
+            "{md}"
+        );
+        let sealed =
+            serde_json::json!({"data": {"name": "fisheye-set/sealed"}, "data_split": "sealed test split"});
+        assert!(robotcar_tables(&[], &sealed)
+            .contains("fisheye pairs of fisheye-set/sealed, the sealed test split"));
     }
 
     /// A user's own folder, one frame copied: the report opens with the folder's name, the images

@@ -6,7 +6,6 @@
 //! `[width, height]` in pixels everywhere in this crate's API (so HPatches' "240×320 (H×W)" is
 //! `[320, 240]`). Homographies are 3×3 matrices acting on homogeneous pixel coordinates `[x, y, 1]`.
 
-pub mod atomic_dir;
 pub mod bayer;
 pub mod env;
 pub mod fisheye_set;

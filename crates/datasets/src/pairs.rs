@@ -1,8 +1,8 @@
 //! The fisheye test set of `docs/conventions.md` §6 and §8 (RobotCar-style): from base images, illumination pairs
 //! (`I_γ = round(255·(I/255)^γ)`, `γ ~ U[0.1, 2]`, identity ground truth) and viewpoint pairs (one
-//! test-bank warp per base image, `I' = round(bilinear(I, F⁻¹(x')))` with a zero border, not
-//! multiplied by the mask), at every requested square size; and the export of such a set
-//! (`pairs.json` plus PNGs) and its reader.
+//! test-bank warp per base image, or several distinct ones: [`plan_per_image`];
+//! `I' = round(bilinear(I, F⁻¹(x')))` with a zero border, not multiplied by the mask), at every
+//! requested square size; and the export of such a set (`pairs.json` plus PNGs) and its reader.
 
 use crate::robotcar::BaseImage;
 use crate::Subset;
@@ -23,26 +23,56 @@ pub const MATCHING_SIDE: u32 = 512;
 /// Range of the illumination pairs' gamma (`docs/conventions.md` §6).
 pub const GAMMA_RANGE: (f64, f64) = (0.1, 2.0);
 
-/// The random choices for one base image: its gamma and its warp.
+/// The random choices for one pair of each subset: its base image, its gamma and its warp.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairPlan {
     /// Index of the base image.
     pub base: usize,
+    /// Which of its base image's draws this is, `0..draws`.
+    pub draw: usize,
+    /// How many pairs of each subset its base image gives (`pairs_per_image` of [`plan_per_image`]).
+    pub draws: usize,
     pub gamma: f64,
     pub warp: WarpParams,
 }
 
-/// One plan per base image: `gamma` drawn from `ChaCha8Rng::seed_from_u64(seed)` (one draw per base
-/// image, in order), `warp` = test-bank warp `i` for base image `i` (cycling when the bank is shorter).
+/// One plan per base image: [`plan_per_image`] with one pair of each subset per image.
 pub fn plan(n_base: usize, test_bank: &WarpBank, seed: u64) -> Result<Vec<PairPlan>> {
+    plan_per_image(n_base, 1, test_bank, seed)
+}
+
+/// `per_image` plans per base image, base image by base image: plan `q = i·per_image + j` (draw `j`
+/// of base image `i`) has the `q`-th gamma drawn from `ChaCha8Rng::seed_from_u64(seed)` and
+/// test-bank warp `q` (cycling when the bank is shorter), so the `per_image` warps of one image are
+/// distinct warps of the bank; with `per_image = 1` this is one gamma and warp `i` per image. For a
+/// folder of few photographs: the pairs of one image are draws on one photograph, not independent
+/// evidence. Errors when the bank is empty, `per_image` is 0 or exceeds the bank's warps.
+pub fn plan_per_image(
+    n_base: usize,
+    per_image: usize,
+    test_bank: &WarpBank,
+    seed: u64,
+) -> Result<Vec<PairPlan>> {
     if test_bank.is_empty() {
         bail!("the test warp bank is empty");
     }
+    ensure!(per_image >= 1, "pairs per image must be at least 1");
+    ensure!(
+        per_image <= test_bank.len(),
+        "{per_image} pairs per image need {per_image} distinct test warps, the test bank has {}",
+        test_bank.len()
+    );
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..n_base)
-        .map(|i| {
+    (0..n_base * per_image)
+        .map(|q| {
             let gamma = rng.random_range(GAMMA_RANGE.0..=GAMMA_RANGE.1);
-            Ok(PairPlan { base: i, gamma, warp: test_bank.get(i % test_bank.len())? })
+            Ok(PairPlan {
+                base: q / per_image,
+                draw: q % per_image,
+                draws: per_image,
+                gamma,
+                warp: test_bank.get(q % test_bank.len())?,
+            })
         })
         .collect()
 }
@@ -50,7 +80,8 @@ pub fn plan(n_base: usize, test_bank: &WarpBank, seed: u64) -> Result<Vec<PairPl
 /// One generated (or imported) test pair at one size.
 #[derive(Clone, Debug)]
 pub struct TestPair {
-    /// Unique name: `<base index, 4 digits>_<base name>_<kind>_<side>`.
+    /// Unique name: `<base index, 4 digits>_<base name>_<kind>_<side>`; with several pairs per base
+    /// image `<base index>_<base name>_<draw, 2 digits>_<kind>_<side>`.
     pub name: String,
     pub kind: Subset,
     /// Name of the base image (file stem).
@@ -99,11 +130,11 @@ pub fn warp_image(img: &GrayImage, warp: &FisheyeWarp) -> GrayImage {
     warp_lut::remap_u8(img, map.view())
 }
 
-/// Build the pairs: for every base image, one illumination and one viewpoint pair per side
+/// Build the pairs: for every plan, one illumination and one viewpoint pair per side
 /// (`base.images[j]` must be the image at `sides[j]`). `camera` is the camera of the original,
 /// uncropped images, `framing` how the base images were made square; each side gets
 /// `camera.square_framed(side, framing)`. Ordered by side, then kind (illumination first), then
-/// base image.
+/// plan.
 pub fn make_pairs(
     bases: &[BaseImage],
     sides: &[u32],
@@ -126,7 +157,8 @@ pub fn make_pairs(
             let base = bases.get(p.base).context("pair plan names a missing base image")?;
             let img = base.images.get(j).context("base image lacks a requested size")?;
             ensure!(img.dimensions() == (side, side), "base image {} is not {side}×{side}", base.name);
-            let name = format!("{:04}_{}_{}_{side}", p.base, base.name, kind.as_str());
+            let draw = if p.draws > 1 { format!("_{:02}", p.draw) } else { String::new() };
+            let name = format!("{:04}_{}{draw}_{}_{side}", p.base, base.name, kind.as_str());
             let (image_b, warp, gamma) = match kind {
                 Subset::Illumination => (gamma_image(img, p.gamma), None, Some(p.gamma)),
                 Subset::Viewpoint => {
@@ -171,14 +203,14 @@ struct Index {
     pairs: Vec<Entry>,
 }
 
-/// Write every pair's two PNGs and `DIR/pairs.json`, all or nothing (see [`crate::atomic_dir`]).
+/// Write every pair's two PNGs and `DIR/pairs.json`, all or nothing (`atomic_file::replace_dir`).
 pub fn export(dir: &Path, pairs: &[TestPair]) -> Result<()> {
-    crate::atomic_dir::replace_dir(dir, PAIRS_JSON, |tmp| {
+    atomic_file::replace_dir(dir, PAIRS_JSON, |tmp| {
         use rayon::prelude::*;
         pairs.par_iter().try_for_each(|p| -> Result<()> {
             let (a, b) = p.file_names();
-            write_png(&tmp.join(a), &p.image_a)?;
-            write_png(&tmp.join(b), &p.image_b)
+            atomic_file::write_png(&tmp.join(a), &p.image_a)?;
+            atomic_file::write_png(&tmp.join(b), &p.image_b)
         })?;
         let entries = pairs
             .iter()
@@ -201,14 +233,6 @@ pub fn export(dir: &Path, pairs: &[TestPair]) -> Result<()> {
         text.push('\n');
         atomic_file::write_bytes(&tmp.join(PAIRS_JSON), text.as_bytes())
     })
-}
-
-/// Encode a grey image as PNG and write it atomically.
-pub fn write_png(path: &Path, img: &GrayImage) -> Result<()> {
-    let mut buf = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut buf, image::ImageFormat::Png)
-        .with_context(|| format!("encoding {}", path.display()))?;
-    atomic_file::write_bytes(path, buf.get_ref())
 }
 
 /// A pair as listed in an export, images not yet read.
@@ -351,5 +375,26 @@ mod tests {
         let q = plan(5, &bank, 9).unwrap();
         assert_eq!(p, q, "same seed, same plan");
         assert_ne!(plan(5, &bank, 10).unwrap()[0].gamma, p[0].gamma);
+    }
+
+    #[test]
+    fn several_pairs_per_image_draw_distinct_warps_and_keep_one_pair_per_image_as_it_was() {
+        let bank = WarpBank::sample(3, 7, &Default::default()).unwrap();
+        assert_eq!(plan_per_image(4, 1, &bank, 9).unwrap(), plan(4, &bank, 9).unwrap());
+        let p = plan_per_image(2, 3, &bank, 9).unwrap();
+        assert_eq!(p.len(), 6);
+        assert_eq!(
+            p.iter().map(|q| (q.base, q.draw, q.draws)).collect::<Vec<_>>(),
+            [(0, 0, 3), (0, 1, 3), (0, 2, 3), (1, 0, 3), (1, 1, 3), (1, 2, 3)]
+        );
+        for (q, plan) in p.iter().enumerate() {
+            assert_eq!(plan.warp, bank.warps[q], "plan {q}: the q-th warp of the bank");
+        }
+        // the gammas are the first six draws of the seed's stream, as six images would get
+        let six = plan(6, &bank, 9).unwrap();
+        assert!(p.iter().zip(&six).all(|(a, b)| a.gamma == b.gamma));
+        let e = plan_per_image(2, 8, &bank, 9).unwrap_err().to_string();
+        assert!(e.contains("8 distinct test warps") && e.contains("has 7"), "{e}");
+        assert!(plan_per_image(2, 0, &bank, 9).is_err());
     }
 }

@@ -1,5 +1,7 @@
-//! The fisheye training set: splits that never share a photograph or a scene seed, the evaluation
-//! photograph kept out, the real loaders reading what the builder wrote, and reuse by marker.
+//! The fisheye training set: splits that never share a photograph or a scene seed, the sealed test
+//! split beside it (the test split's photographs, scene seeds and textures of no other split), the
+//! evaluation photograph kept out, the real loaders reading what the builder wrote, and reuse by
+//! marker.
 
 use datasets::fisheye_set::photos::{self, PhotoConfig, PhotoRecord};
 use datasets::fisheye_set::{self, DataSummary, FisheyeSetConfig, Split};
@@ -125,6 +127,88 @@ fn splits_share_no_photograph_and_no_scene_seed() {
         }
     }
     assert!(datasets::samples::is_sample_data(&paths.test.images));
+
+    the_sealed_split_shares_nothing_but_test_photographs(&root, &cfg, &paths);
+}
+
+/// The procedural texture seeds of a split's manifest.
+fn texture_seeds(m: &Value) -> BTreeSet<u64> {
+    m["procedural_textures"].as_array().unwrap().iter().map(|t| t["seed"].as_u64().unwrap()).collect()
+}
+
+/// Every file under `dir` with its contents.
+fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.clone(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// The sealed test split of the set at `root`: built beside it without touching it, from the test
+/// split's photographs only, with no scene seed or procedural texture of any other split.
+fn the_sealed_split_shares_nothing_but_test_photographs(
+    root: &Path,
+    cfg: &FisheyeSetConfig,
+    paths: &fisheye_set::FisheyeSetPaths,
+) {
+    let before = tree(root);
+    let (sealed, outcome) = fisheye_set::ensure_sealed(root, cfg).unwrap();
+    assert_eq!(outcome, Outcome::Built);
+    assert_eq!(sealed, paths.sealed);
+    assert!(sealed.dir.starts_with(fisheye_set::sealed_root(root)) && !sealed.dir.starts_with(root));
+    assert_eq!(tree(root), before, "building the sealed split changed the set's folder");
+    assert_eq!(fisheye_set::ensure(root, cfg).unwrap().1, Outcome::Reused, "the set is still current");
+    assert_eq!(fisheye_set::ensure_sealed(root, cfg).unwrap().1, Outcome::Reused);
+
+    let m = manifest(&sealed.manifest);
+    assert_eq!((m["split"].as_str(), m["name"].as_str()), (Some("sealed"), Some("fisheye-set/sealed")));
+    let split_manifest = |s: Split| manifest(&paths.split(s).manifest);
+    // Photographs: the test split's, every one of them, and none of training or validation.
+    let hashes = |m: &Value| -> BTreeSet<String> { records(m).into_iter().map(|r| r.sha256).collect() };
+    let mine = hashes(&m);
+    assert!(!mine.is_empty(), "the sealed split got no photograph");
+    assert!(records(&m).iter().all(|r| r.split == Split::Test));
+    assert_eq!(mine, hashes(&split_manifest(Split::Test)));
+    for s in [Split::Train, Split::Validation] {
+        assert!(mine.is_disjoint(&hashes(&split_manifest(s))), "a {} photograph is sealed", s.as_str());
+    }
+    // Scene seeds and procedural textures: shared with no split at all.
+    let seeds = |m: &Value| -> BTreeSet<u64> {
+        m["images"].as_array().unwrap().iter().map(|im| im["scene_seed"].as_u64().unwrap()).collect()
+    };
+    assert_eq!(seeds(&m).len(), cfg.sealed.count);
+    assert_eq!(texture_seeds(&m).len(), cfg.procedural_textures);
+    for s in Split::ALL {
+        let other = split_manifest(s);
+        assert!(seeds(&m).is_disjoint(&seeds(&other)), "a scene seed of the {} split is sealed", s.as_str());
+        assert!(
+            texture_seeds(&m).is_disjoint(&texture_seeds(&other)),
+            "a procedural texture of the {} split is sealed",
+            s.as_str()
+        );
+    }
+    // Its pictures differ from the development split's, and it reads back as RobotCar data.
+    let (a, b) = (list_images(&sealed.images).unwrap(), list_images(&paths.test.images).unwrap());
+    assert_eq!(a.len(), cfg.sealed.count);
+    assert!(a.iter().all(|x| b.iter().all(|y| std::fs::read(x).unwrap() != std::fs::read(y).unwrap())));
+    assert_eq!(sealed.folder().unwrap().images.len(), cfg.sealed.count);
+    // Which split a folder is, whatever path it was given by.
+    assert_eq!(fisheye_set::split_of_folder(&sealed.images), Some(Split::Sealed));
+    assert_eq!(fisheye_set::split_of_folder(&paths.test.images), Some(Split::Test));
+    assert_eq!(fisheye_set::split_of_folder(&paths.train.images), Some(Split::Train));
+    assert_eq!(fisheye_set::split_of_folder(root), None);
+    let sum = sealed.summary().unwrap();
+    assert_eq!((sum.name.as_str(), sum.count), ("fisheye-set/sealed", cfg.sealed.count));
+    assert!(datasets::samples::is_sample_data(&sealed.images));
 }
 
 #[test]

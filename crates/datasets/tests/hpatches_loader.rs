@@ -204,3 +204,23 @@ fn crop_and_stretch_homographies_map_measured_blob_centres() {
     assert_eq!((t.resized, t.crop_origin), ([320, 480], [0, 120]));
     assert_eq!(hpatches::resize_transform([640, 480], [320, 240], ResizeMode::Crop).crop_origin, [0, 0]);
 }
+
+#[test]
+fn images_too_small_for_the_protocol_are_named_with_the_minimum() {
+    let d = tempfile::tempdir().unwrap();
+    let img = blobs(200, 150, &[[100.0, 75.0]], 10.0);
+    let mut rest: Vec<(RgbImage, Matrix3<f64>)> =
+        (0..5).map(|_| (img.clone(), Matrix3::identity())).collect();
+    rest[2].0 = blobs(8, 8, &[[4.0, 4.0]], 2.0);
+    write_sequence(&d.path().join("v_tiny"), &img, &rest);
+    let seqs = hpatches::load_sequences(d.path()).unwrap();
+    // 200×150 reaches 320×240 enlarged 1.6×; the 8×8 image 4.ppm would be enlarged 40×
+    let e = format!("{:#}", hpatches::check_image_sizes(&seqs, [320, 240], "--rep-size").unwrap_err());
+    assert!(e.contains("4.ppm is 8×8") && e.contains("at least 80×60") && e.contains("--rep-size"), "{e}");
+    rest[2].0 = img.clone();
+    write_sequence(&d.path().join("v_tiny"), &img, &rest);
+    hpatches::check_image_sizes(&seqs, [320, 240], "--rep-size").unwrap();
+    // at 640×480 the minimum is 160×120: 200×150 still fits, 150×112 would not
+    hpatches::check_image_sizes(&seqs, [640, 480], "--hc-size").unwrap();
+    assert!(hpatches::check_image_sizes(&seqs, [1000, 800], "--hc-size").is_err());
+}

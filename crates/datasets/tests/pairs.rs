@@ -66,6 +66,48 @@ fn pairs_follow_the_protocol() {
     assert_eq!(names.len(), ps.len());
 }
 
+/// Several pairs per image: one photograph gives N pairs of each subset with N distinct warps and
+/// N gammas, every name unique and the base image named in each.
+#[test]
+fn several_pairs_per_image_are_distinct_warps_of_one_picture() {
+    let side = 32;
+    let img = image::GrayImage::from_fn(side, side, |x, y| image::Luma([((x * 7 + y * 13) % 251) as u8]));
+    let bases = [datasets::robotcar::BaseImage {
+        name: "front".into(),
+        original_size: [side, side],
+        images: vec![img.clone()],
+    }];
+    let camera =
+        fisheye_camera::FisheyeCamera::new(&[12.0, 0.0, -0.5], [15.5, 15.5], 1.0, [side, side]).unwrap();
+    let bank = WarpBank::sample(5, 4, &Default::default()).unwrap();
+    let plans = pairs::plan_per_image(1, 3, &bank, 21).unwrap();
+    let ps = pairs::make_pairs(&bases, &[side], &camera, Default::default(), &plans).unwrap();
+    assert_eq!(ps.len(), 6);
+    let names: Vec<&str> = ps.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "0000_front_00_illumination_32",
+            "0000_front_01_illumination_32",
+            "0000_front_02_illumination_32",
+            "0000_front_00_viewpoint_32",
+            "0000_front_01_viewpoint_32",
+            "0000_front_02_viewpoint_32"
+        ]
+    );
+    let view: Vec<&TestPair> = ps.iter().filter(|p| p.kind == Subset::Viewpoint).collect();
+    assert_eq!(view.iter().map(|p| p.warp.unwrap()).collect::<Vec<_>>(), bank.warps[..3].to_vec());
+    assert!(view[0].image_b != view[1].image_b && view[1].image_b != view[2].image_b);
+    let gammas: Vec<f64> = ps.iter().filter_map(|p| p.gamma).collect();
+    assert!(gammas[0] != gammas[1] && gammas[1] != gammas[2], "{gammas:?}");
+    assert!(ps.iter().all(|p| p.base == "front" && p.image_a == img));
+    // one pair per image keeps the names it always had
+    let one =
+        pairs::make_pairs(&bases, &[side], &camera, Default::default(), &pairs::plan(1, &bank, 21).unwrap())
+            .unwrap();
+    assert_eq!(one[1].name, "0000_front_viewpoint_32");
+}
+
 #[test]
 fn viewpoint_pairs_move_image_content_as_the_warp_says() {
     // A bright spot in A shows up in B where F maps it: place a spot on a black image and warp it.
@@ -173,7 +215,8 @@ fn malformed_exports_give_clear_errors() {
 
     // An image of the wrong size is caught on load.
     let listed = {
-        pairs::write_png(&dir.join(format!("{}_b.png", ps[2].name)), &image::GrayImage::new(5, 5)).unwrap();
+        atomic_file::write_png(&dir.join(format!("{}_b.png", ps[2].name)), &image::GrayImage::new(5, 5))
+            .unwrap();
         pairs::read_export(&dir).unwrap()
     };
     assert!(format!("{:#}", listed[2].load().unwrap_err()).contains("5×5"));

@@ -199,21 +199,76 @@ fn robotcar_folder_errors_name_the_missing_file() {
 }
 
 #[test]
-fn photo_folders_are_used_and_recorded() {
+fn only_the_test_split_photographs_of_a_folder_are_used_and_recorded() {
+    use datasets::fisheye_set::{photos, Split};
     let d = tempfile::tempdir().unwrap();
-    let photos = d.path().join("photos");
-    std::fs::create_dir(&photos).unwrap();
+    // Made-up photographs, sorted by their split (a salted hash of the file): two of the test split
+    // large enough, one too small, and two of the other splits.
+    let pool = d.path().join("pool");
+    std::fs::create_dir(&pool).unwrap();
+    let (mut test, mut other) = (Vec::new(), Vec::new());
+    for seed in 0..200 {
+        let p = pool.join(format!("p{seed:03}.png"));
+        samples::sources::procedural_scene(170, 130, seed).save(&p).unwrap();
+        let sha = photos::file_sha256(&p).unwrap();
+        match photos::split_of(&sha, 0.2, 0.1) {
+            Split::Test if test.len() < 2 => test.push((p, sha)),
+            Split::Test => {}
+            _ if other.len() < 2 => other.push((p, sha)),
+            _ => {}
+        }
+        if test.len() == 2 && other.len() == 2 {
+            break;
+        }
+    }
+    assert_eq!((test.len(), other.len()), (2, 2));
+    let photos_dir = d.path().join("photos");
+    std::fs::create_dir(&photos_dir).unwrap();
+    let put = |p: &std::path::Path| std::fs::copy(p, photos_dir.join(p.file_name().unwrap())).unwrap();
     let mut cfg = SampleConfig::tiny(2);
     cfg.robotcar.frames = 1;
-    cfg.sources = samples::Sources::PhotoDir(photos.clone());
+    cfg.sources = samples::Sources::PhotoDir(photos_dir.clone());
+    // No test-split photograph: refused, naming the folder, whatever the others are.
+    for (p, _) in &other {
+        put(p);
+    }
     let e = format!("{:#}", samples::ensure(&d.path().join("s"), &cfg).unwrap_err());
-    assert!(e.contains("none of the source photos"), "{e}");
-    let photo = samples::sources::procedural_scene(120, 90, 5);
-    photo.save(photos.join("coffee.png")).unwrap();
+    assert!(e.contains("photos") && e.contains("no test-split photograph of at least 120 px"), "{e}");
+    assert!(!d.path().join("s").exists());
+    // A test-split photograph under twice the images' height is left out too.
+    let small = (0..)
+        .map(|seed| {
+            let p = d.path().join(format!("small{seed}.png"));
+            samples::sources::procedural_scene(150, 100, 1000 + seed).save(&p).unwrap();
+            p
+        })
+        .find(|p| photos::split_of(&photos::file_sha256(p).unwrap(), 0.2, 0.1) == Split::Test)
+        .unwrap();
+    put(&small);
+    assert!(samples::ensure(&d.path().join("s"), &cfg).is_err());
+    for (p, _) in &test {
+        put(p);
+    }
     let (paths, _) = samples::ensure(&d.path().join("s"), &cfg).unwrap();
-    assert!(samples::sample_sources(&paths.root).unwrap().starts_with("photos in "));
-    // Every sequence shows that one photograph: image 1 of two sequences is the same picture.
-    let a = image::open(paths.hpatches.join("i_sample_0/1.ppm")).unwrap();
-    let b = image::open(paths.hpatches.join("v_sample_1/1.ppm")).unwrap();
-    assert_eq!(a.to_rgb8(), b.to_rgb8());
+    let marker: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(paths.root.join(samples::MARKER)).unwrap()).unwrap();
+    let used: Vec<&str> =
+        marker["photographs"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    let want: Vec<&str> = test.iter().map(|(_, sha)| sha.as_str()).collect();
+    assert_eq!(used, want, "exactly the large test-split photographs, in order");
+    assert!(samples::sample_sources(&paths.root).unwrap().starts_with("test-split photographs in "));
+    assert_eq!(
+        samples::hpatches_sample_name(&paths.hpatches).unwrap(),
+        format!("HPatches-layout sample from 2 test-split photographs in {}", photos_dir.display())
+    );
+    // The photographs are what the sequences show: not the procedural scenes of the same seed.
+    let mut procedural = cfg.clone();
+    procedural.sources = samples::Sources::Procedural;
+    let (proc_paths, _) = samples::ensure(&d.path().join("p"), &procedural).unwrap();
+    let first = |p: &SamplePaths| image::open(p.hpatches.join("v_sample_0/1.ppm")).unwrap().to_rgb8();
+    assert_ne!(first(&paths), first(&proc_paths));
+    assert_eq!(
+        samples::hpatches_sample_name(&proc_paths.hpatches).as_deref(),
+        Some("HPatches-layout sample from procedural scenes")
+    );
 }

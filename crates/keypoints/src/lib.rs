@@ -15,17 +15,20 @@
 //! assert_eq!(kept.points, vec![[10.0, 10.0], [30.0, 5.0]]);
 //! ```
 
+pub mod contrast;
 mod detections;
 pub mod draw;
 pub mod feature_file;
 pub mod mask;
 mod nms;
 pub mod npz;
+pub mod subpixel;
 
 pub use detections::{Descriptors, Detections, Detector};
 pub use feature_file::feature_path;
 pub use mask::KeypointMask;
 pub use nms::{
     box_nms, dense_candidates, gather_descriptors, gather_detections, keep_inside_border, maxpool_nms,
-    select_from_score_map, select_points, NMS_IOU,
+    select_from_score_map, select_indices, select_points, NMS_IOU,
 };
+pub use subpixel::refine_on_score_map;

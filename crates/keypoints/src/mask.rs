@@ -44,18 +44,19 @@ impl KeypointMask {
         gather_detections(det, &kept)
     }
 
-    /// The top `k` points of `detect(n)` (a detector keeping its best `n`) among those `mask`
-    /// allows: all of them are asked for and the mask picks, so masked points never crowd out
-    /// allowed ones. Without a mask, `detect(k)`.
-    pub fn top_k_allowed<E>(
+    /// Every point of `detect(n)` (a detector keeping its best `n`, here all of them) that `mask`
+    /// allows, best first. The protocol's order (`docs/protocol.md`): a benchmark filters each
+    /// image's detections to the mask and the view both images share *before* it keeps the top k,
+    /// so this returns candidates, never a top k; without a mask, all of `detect`'s points.
+    pub fn allowed<E>(
         mask: Option<&Self>,
-        k: usize,
         detect: impl FnOnce(usize) -> Result<Detections, E>,
     ) -> Result<Detections, E> {
-        match mask {
-            None => detect(k),
-            Some(m) => Ok(m.keep(&detect(usize::MAX)?, k)),
-        }
+        let all = detect(usize::MAX)?;
+        Ok(match mask {
+            None => all,
+            Some(m) => m.keep(&all, usize::MAX),
+        })
     }
 
     /// The points of `points` the mask allows, in their order.

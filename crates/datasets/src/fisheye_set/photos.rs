@@ -388,7 +388,7 @@ pub fn load(records: &[PhotoRecord]) -> Result<Vec<Photo>> {
     records
         .par_iter()
         .map(|r| {
-            let img = image::open(&r.file)
+            let img = crate::image_file::open(&r.file)
                 .with_context(|| format!("decoding source photo {}", r.file.display()))?;
             Ok(Photo { record: r.clone(), image: shrink(&img.to_rgb8(), MAX_TEXTURE_SIDE) })
         })

@@ -81,7 +81,7 @@ pub fn build(dir: &Path, cfg: &RobotCarSampleConfig, pictures: &Pictures, seed: 
     fisheye_camera::io::write_camera_json(&dir.join("camera.json"), &camera, &extra)?;
 
     let face_side = (cfg.side / 2).max(16);
-    let faces: [image::RgbImage; 6] = std::array::from_fn(|i| pictures.get(i + 2, face_side, face_side));
+    let faces: [image::RgbImage; 6] = std::array::from_fn(|i| pictures.cover(i + 2, face_side, face_side));
     let scene = BoxScene { half: [1.6, 1.0, 2.0], faces };
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x3000);
     let images = dir.join(CAMERA_NAME);
@@ -98,7 +98,7 @@ pub fn build(dir: &Path, cfg: &RobotCarSampleConfig, pictures: &Pictures, seed: 
         let rgb = scene.render(&camera, &pose, LENS_THETA_DEG.to_radians(), gain);
         let raw = crate::bayer::mosaic_rggb(&rgb);
         let path = images.join(format!("{}.png", T0_US + i as u64 * DT_US));
-        crate::pairs::write_png(&path, &raw).with_context(|| format!("writing sample frame {i}"))?;
+        atomic_file::write_png(&path, &raw).with_context(|| format!("writing sample frame {i}"))?;
     }
     Ok(())
 }

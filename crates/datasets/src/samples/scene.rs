@@ -255,19 +255,26 @@ impl<'a> Prepared<'a> {
         Prepared { params, order }
     }
 
-    /// Colour (0–255, linear light) seen along world ray `d` from `o`; `spread` is the pixel's angle.
+    /// The first surface along world ray `d` (unit) from `o`: its distance (metres; `∞` for the
+    /// sky) and what shading it needs. `o` must be the picture's camera centre: the boxes are
+    /// visited in their order of distance from it.
     #[inline]
-    fn trace(&self, o: [f32; 3], d: [f32; 3], spread: f32, textures: &[Texture]) -> [f32; 3] {
+    fn nearest(&self, o: [f32; 3], d: [f32; 3]) -> (f32, Option<Hit>) {
         let s = &self.params.scene;
         let mut best_t = f32::INFINITY;
-        // (surface, u, v, |cos incidence|, visible normal)
-        let mut hit: Option<(Surface, f32, f32, f32, [f32; 3])> = None;
+        let mut hit: Option<Hit> = None;
         if let Some((gy, surf)) = s.ground {
             if d[1] > 1e-6 {
                 let t = (gy - o[1]) / d[1];
                 if t > 0.0 {
                     best_t = t;
-                    hit = Some((surf, o[0] + t * d[0], o[2] + t * d[2], d[1], [0.0, -1.0, 0.0]));
+                    hit = Some(Hit {
+                        surface: surf,
+                        u: o[0] + t * d[0],
+                        v: o[2] + t * d[2],
+                        cos: d[1],
+                        normal: [0.0, -1.0, 0.0],
+                    });
                 }
             }
         }
@@ -327,8 +334,17 @@ impl<'a> Prepared<'a> {
             let nw = [c * nl[0] + sn * nl[2], nl[1], -sn * nl[0] + c * nl[2]];
             let cos = nw[0] * d[0] + nw[1] * d[1] + nw[2] * d[2];
             let vis = if cos > 0.0 { nw.map(|x| -x) } else { nw };
-            hit = Some((b.faces[face], u, v, cos.abs(), vis));
+            hit = Some(Hit { surface: b.faces[face], u, v, cos: cos.abs(), normal: vis });
         }
+        (best_t, hit)
+    }
+
+    /// Colour (0–255, linear light) seen along world ray `d` from `o` (the camera centre), and the
+    /// distance to the surface it comes from (`∞` for the sky); `spread` is the pixel's angle.
+    #[inline]
+    fn trace(&self, o: [f32; 3], d: [f32; 3], spread: f32, textures: &[Texture]) -> ([f32; 3], f32) {
+        let s = &self.params.scene;
+        let (best_t, hit) = self.nearest(o, d);
         let sky = || {
             let up = (-d[1]).clamp(0.0, 1.0).sqrt();
             let [hz, zn] = s.sky;
@@ -336,7 +352,7 @@ impl<'a> Prepared<'a> {
             let glow = 90.0 * sun_dot.powi(32);
             [0, 1, 2].map(|k| hz[k] + (zn[k] - hz[k]) * up + glow)
         };
-        let Some((surf, u, v, cos, n)) = hit else { return sky() };
+        let Some(Hit { surface: surf, u, v, cos, normal: n }) = hit else { return (sky(), best_t) };
         let tex = &textures[surf.texture.min(textures.len() - 1)];
         let footprint = best_t * spread / cos.max(0.15) * surf.texels_per_m;
         let c = tex.sample(
@@ -348,8 +364,19 @@ impl<'a> Prepared<'a> {
         let light = s.ambient + (1.0 - s.ambient) * lambert * 1.3;
         let haze = (-best_t / s.haze_m).exp2();
         let hz = s.sky[0];
-        [0, 1, 2].map(|k| c[k] * surf.tint[k] * light * haze + hz[k] * (1.0 - haze))
+        ([0, 1, 2].map(|k| c[k] * surf.tint[k] * light * haze + hz[k] * (1.0 - haze)), best_t)
     }
+}
+
+/// What the first surface along a ray is: its picture, texture coordinates (metres along the face),
+/// `|cos|` of the incidence and the normal of its visible side.
+#[derive(Clone, Copy)]
+struct Hit {
+    surface: Surface,
+    u: f32,
+    v: f32,
+    cos: f32,
+    normal: [f32; 3],
 }
 
 /// What a rendered picture holds.
@@ -364,6 +391,30 @@ pub enum PixelFormat {
 
 /// Render `params` through `grid` (pixels outside the lens are 0). Single-threaded.
 pub fn render(params: &SceneParams, textures: &[Texture], grid: &RayGrid, format: PixelFormat) -> GrayImage {
+    render_into(params, textures, grid, format, None)
+}
+
+/// [`render`], and the depth of every pixel: the distance in metres from the camera centre along
+/// the pixel's unit ray to the surface it shows (so a point of the camera frame is `depth · ray`),
+/// row-major `i = row·W + col`; NaN where the ray meets the sky or the pixel is outside the lens.
+pub fn render_with_depth(
+    params: &SceneParams,
+    textures: &[Texture],
+    grid: &RayGrid,
+    format: PixelFormat,
+) -> (GrayImage, Vec<f32>) {
+    let mut depth = vec![f32::NAN; grid.rays.len()];
+    let img = render_into(params, textures, grid, format, Some(&mut depth));
+    (img, depth)
+}
+
+fn render_into(
+    params: &SceneParams,
+    textures: &[Texture],
+    grid: &RayGrid,
+    format: PixelFormat,
+    mut depth: Option<&mut [f32]>,
+) -> GrayImage {
     assert!(!textures.is_empty(), "render: no textures");
     let [w, h] = grid.size;
     let prepared = Prepared::new(params);
@@ -383,7 +434,10 @@ pub fn render(params: &SceneParams, textures: &[Texture], grid: &RayGrid, format
             r[1][0] * ray[0] + r[1][1] * ray[1] + r[1][2] * ray[2],
             r[2][0] * ray[0] + r[2][1] * ray[1] + r[2][2] * ray[2],
         ];
-        let c = prepared.trace(o, d, grid.spread[i], textures);
+        let (c, t) = prepared.trace(o, d, grid.spread[i], textures);
+        if let Some(depth) = depth.as_deref_mut() {
+            depth[i] = if t.is_finite() { t } else { f32::NAN };
+        }
         let g = e.gain * (1.0 - e.vignette * grid.theta2[i]).max(0.0);
         let lin = match format {
             PixelFormat::Grey => {
@@ -408,6 +462,44 @@ pub fn render(params: &SceneParams, textures: &[Texture], grid: &RayGrid, format
         *px = (v + 0.5).floor().clamp(0.0, 255.0) as u8;
     }
     out
+}
+
+/// The depth map of [`render_with_depth`] alone, from the geometry (no textures, no shading): the
+/// same values, for ground truth without the pictures. Single-threaded.
+pub fn depth_map(params: &SceneParams, grid: &RayGrid) -> Vec<f32> {
+    let tracer = DepthTracer::new(params);
+    grid.rays
+        .iter()
+        .map(|ray| if ray[0].is_nan() { f32::NAN } else { tracer.depth(*ray).unwrap_or(f32::NAN) })
+        .collect()
+}
+
+/// The geometry of one picture seen from its camera centre: the distance along any ray to the first
+/// surface, exactly as [`render_with_depth`] measures it (the same intersection code), for ground
+/// truth at any point — a keypoint between pixel centres, a ray of another camera.
+pub struct DepthTracer<'a> {
+    prepared: Prepared<'a>,
+}
+
+impl<'a> DepthTracer<'a> {
+    /// The tracer of `params` from its camera centre `params.centre`.
+    pub fn new(params: &'a SceneParams) -> Self {
+        DepthTracer { prepared: Prepared::new(params) }
+    }
+
+    /// Distance in metres from the camera centre along the unit *world* direction `d` to the first
+    /// surface; `None` for the sky.
+    pub fn depth_world(&self, d: [f32; 3]) -> Option<f32> {
+        let t = self.prepared.nearest(self.prepared.params.centre, d).0;
+        t.is_finite().then_some(t)
+    }
+
+    /// The same along the unit ray `ray` of the camera frame (turned into the world by the
+    /// picture's rotation).
+    pub fn depth(&self, ray: [f32; 3]) -> Option<f32> {
+        let r = self.prepared.params.rotation;
+        self.depth_world(std::array::from_fn(|i| r[i][0] * ray[0] + r[i][1] * ray[1] + r[i][2] * ray[2]))
+    }
 }
 
 /// How the random scenes are drawn: textures `0..photos` are photographs, the rest procedural.
@@ -708,12 +800,12 @@ mod tests {
             noise_seed: 0,
         };
         let p = Prepared::new(&params);
-        assert_eq!(p.trace([0.0; 3], [1.0, 0.0, 0.0], 1e-3, &textures)[0], 90.0);
-        assert_eq!(p.trace([0.0; 3], [0.0, 1.0, 0.0], 1e-3, &textures)[0], 10.0);
+        assert_eq!(p.trace([0.0; 3], [1.0, 0.0, 0.0], 1e-3, &textures).0[0], 90.0);
+        assert_eq!(p.trace([0.0; 3], [0.0, 1.0, 0.0], 1e-3, &textures).0[0], 10.0);
         // Straight up: the zenith colour.
-        assert_eq!(p.trace([0.0; 3], [0.0, -1.0, 0.0], 1e-3, &textures)[0], 100.0);
+        assert_eq!(p.trace([0.0; 3], [0.0, -1.0, 0.0], 1e-3, &textures).0[0], 100.0);
         // From inside the box its inner faces are seen: +x face (texture 1).
-        assert_eq!(p.trace([5.0, 0.0, 0.0], [1.0, 0.0, 0.0], 1e-3, &textures)[0], 50.0);
+        assert_eq!(p.trace([5.0, 0.0, 0.0], [1.0, 0.0, 0.0], 1e-3, &textures).0[0], 50.0);
     }
 
     #[test]

@@ -1,93 +1,162 @@
-//! Source pictures for the sample sets: the real photographs bundled with scikit-image (found through
-//! the runner's Python, `$FSP_PYTHON`, and read at run time — never stored in the repository), or,
-//! when that is unavailable or not wanted, seeded procedural scenes.
+//! Source pictures for the sample sets: the photographs of the fisheye set's **test split** — found
+//! as the fisheye set finds its photographs ([`crate::fisheye_set::photos`]: the wallpaper packages,
+//! scikit-image through `$FSP_PYTHON`, or a folder), split by the same content hash, so never a
+//! training or validation photograph — read at run time and never stored in the repository; or,
+//! when there are none or they are not wanted, seeded procedural scenes.
 
+use crate::fisheye_set::photos::{self, PhotoConfig, PhotoRecord};
+use crate::fisheye_set::{FisheyeSetConfig, Split};
 use anyhow::{Context, Result};
 use image::{Rgb, RgbImage};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-
-/// scikit-image's photographs (and textures) used, in this order, when present.
-pub const SKIMAGE_PHOTOS: &[&str] = &[
-    "astronaut.png",
-    "coffee.png",
-    "chelsea.png",
-    "rocket.jpg",
-    "camera.png",
-    "motorcycle_left.png",
-    "hubble_deep_field.jpg",
-    "brick.png",
-    "gravel.png",
-    "grass.png",
-    "coins.png",
-    "moon.png",
-    "page.png",
-    "ihc.png",
-];
 
 /// Where the pictures come from.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Sources {
-    /// scikit-image's photographs if `$FSP_PYTHON` can locate them, else procedural scenes.
+    /// The test-split photographs of the fisheye set's own sources (the default photograph
+    /// configuration, [`PhotoConfig::default`]), else procedural scenes.
     Auto,
-    /// The photographs of this folder (file names of [`SKIMAGE_PHOTOS`]).
+    /// The test-split photographs among the jpg/png files of this folder (split by content hash as
+    /// the fisheye set splits the photographs of `make-fisheye-set --photos`).
     PhotoDir(PathBuf),
-    /// Procedural scenes only (what tests use: no Python needed).
+    /// Procedural scenes only (what tests use: no packages, no Python).
     Procedural,
 }
 
-/// A resolved set of source pictures.
-pub struct Pictures {
-    /// `"skimage"`, `"photos in <folder>"` or `"procedural"`, recorded in the sample marker.
+/// Longest side a source photograph keeps once decoded (larger ones are shrunk by an integer box
+/// filter): about twice the largest view a sample cuts from it.
+const MAX_PHOTO_SIDE: u32 = 3072;
+
+/// The resolved sources: which photographs (hashed, not decoded yet), or procedural scenes.
+#[derive(Clone, Debug)]
+pub struct PictureSources {
+    /// `"test-split photographs"`, `"test-split photographs in <folder>"` or `"procedural"`,
+    /// recorded in the sample marker.
     pub kind: String,
+    /// The photographs used, in order (empty for procedural scenes).
+    pub photos: Vec<PhotoRecord>,
+    /// What the search left out or did not find, in words (for the person building the set).
+    pub notes: Vec<String>,
+    seed: u64,
+}
+
+impl PictureSources {
+    /// Resolve `sources`: find the photographs, keep those of the test split whose shorter side is
+    /// at least `min_side` pixels (smaller ones would be enlarged into blur), or prepare procedural
+    /// scenes from `seed` — with a note saying why when photographs were asked for. A folder
+    /// without a usable test-split photograph is an error naming it.
+    pub fn resolve(sources: &Sources, seed: u64, min_side: u32) -> Result<PictureSources> {
+        let set = FisheyeSetConfig::default();
+        let cfg = match sources {
+            Sources::Procedural => return Ok(Self::procedural(seed, vec![])),
+            Sources::Auto => PhotoConfig::default(),
+            Sources::PhotoDir(d) => PhotoConfig { folder: Some(d.clone()), ..PhotoConfig::none() },
+        };
+        let found = photos::find(&cfg, set.test_fraction, set.validation_fraction)?;
+        let mut notes = found.notes;
+        let test: Vec<PhotoRecord> = found.records.into_iter().filter(|r| r.split == Split::Test).collect();
+        let n_test = test.len();
+        let sized: Vec<(PhotoRecord, bool)> = test
+            .into_par_iter()
+            .map(|r| {
+                let big = image::image_dimensions(&r.file).is_ok_and(|(w, h)| w.min(h) >= min_side);
+                (r, big)
+            })
+            .collect();
+        let kept: Vec<PhotoRecord> = sized.iter().filter(|(_, big)| *big).map(|(r, _)| r.clone()).collect();
+        if kept.len() < n_test {
+            notes.push(format!(
+                "{} test-split photographs left out: shorter side under {min_side} px",
+                n_test - kept.len()
+            ));
+        }
+        if kept.is_empty() {
+            let why = format!(
+                "no test-split photograph of at least {min_side} px ({n_test} test-split photographs found)"
+            );
+            if let Sources::PhotoDir(d) = sources {
+                anyhow::bail!(
+                    "{}: {why}; a photograph's split is a salted hash of its contents, so only some \
+                     photographs of a folder are test photographs (docs/data.md)",
+                    d.display()
+                );
+            }
+            notes.push(format!("{why}: the sample set uses procedural scenes"));
+            return Ok(Self::procedural(seed, notes));
+        }
+        let kind = match sources {
+            Sources::PhotoDir(d) => format!("test-split photographs in {}", d.display()),
+            _ => "test-split photographs".into(),
+        };
+        Ok(PictureSources { kind, photos: kept, notes, seed })
+    }
+
+    fn procedural(seed: u64, notes: Vec<String>) -> PictureSources {
+        PictureSources { kind: "procedural".into(), photos: Vec::new(), notes, seed }
+    }
+
+    /// Decode the photographs (in parallel); a file that cannot be decoded is an error naming it.
+    pub fn load(&self) -> Result<Pictures> {
+        let photos = self
+            .photos
+            .par_iter()
+            .map(|r| {
+                let img = crate::image_file::open(&r.file)
+                    .with_context(|| format!("decoding source photo {}", r.file.display()))?;
+                Ok(photos::shrink(&img.to_rgb8(), MAX_PHOTO_SIDE))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Pictures { photos, seed: self.seed })
+    }
+}
+
+/// Decoded source pictures.
+pub struct Pictures {
     photos: Vec<RgbImage>,
     seed: u64,
 }
 
 impl Pictures {
-    /// Resolve `sources`: load the photographs, or prepare procedural scenes from `seed`.
-    pub fn resolve(sources: &Sources, seed: u64) -> Result<Pictures> {
-        let dir = match sources {
-            Sources::Procedural => None,
-            Sources::PhotoDir(d) => Some(d.clone()),
-            Sources::Auto => skimage_data_dir(),
-        };
-        let procedural = || Pictures { kind: "procedural".into(), photos: Vec::new(), seed };
-        let Some(dir) = dir else { return Ok(procedural()) };
-        let mut photos = Vec::new();
-        for name in SKIMAGE_PHOTOS {
-            let p = dir.join(name);
-            if p.is_file() {
-                let img = image::open(&p).with_context(|| format!("reading source photo {}", p.display()))?;
-                photos.push(img.to_rgb8());
-            }
-        }
-        if photos.is_empty() {
-            if matches!(sources, Sources::PhotoDir(_)) {
-                anyhow::bail!(
-                    "{}: none of the source photos ({}) found",
-                    dir.display(),
-                    SKIMAGE_PHOTOS.join(", ")
-                );
-            }
-            return Ok(procedural());
-        }
-        let kind = match sources {
-            Sources::PhotoDir(d) => format!("photos in {}", d.display()),
-            _ => "skimage".into(),
-        };
-        Ok(Pictures { kind, photos, seed })
+    /// Procedural scenes from `seed` (no photographs).
+    pub fn procedural(seed: u64) -> Pictures {
+        Pictures { photos: Vec::new(), seed }
     }
 
-    /// Picture number `i` (cycling through the photographs; procedural scenes are generated on
-    /// demand at `w × h`, photographs keep their own size).
-    pub fn get(&self, i: usize, w: u32, h: u32) -> RgbImage {
+    /// The number of photographs (0: procedural scenes).
+    pub fn photo_count(&self) -> usize {
+        self.photos.len()
+    }
+
+    /// Which source picture number `i` is: the photograph's index in [`PictureSources::photos`]
+    /// (they cycle), or `i` itself for procedural scenes.
+    pub fn source_index(&self, i: usize) -> usize {
         if self.photos.is_empty() {
-            procedural_scene(w, h, self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(i as u64))
+            i
         } else {
-            self.photos[i % self.photos.len()].clone()
+            i % self.photos.len()
         }
+    }
+
+    /// Picture number `i` covering at least `w × h` pixels: photograph `i` (cycling through them)
+    /// scaled, aspect kept, by the smallest factor that makes it cover `w × h` (triangle filter,
+    /// so shrinking averages rather than aliases), or procedural scene `i` generated at `w × h`.
+    pub fn cover(&self, i: usize, w: u32, h: u32) -> RgbImage {
+        let (w, h) = (w.max(2), h.max(2));
+        if self.photos.is_empty() {
+            return procedural_scene(
+                w,
+                h,
+                self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(i as u64),
+            );
+        }
+        let photo = &self.photos[i % self.photos.len()];
+        let f = (w as f64 / photo.width() as f64).max(h as f64 / photo.height() as f64);
+        let size = |s: u32, min: u32| ((s as f64 * f).ceil() as u32).max(min);
+        let (nw, nh) = (size(photo.width(), w), size(photo.height(), h));
+        image::imageops::resize(photo, nw, nh, image::imageops::FilterType::Triangle)
     }
 }
 
