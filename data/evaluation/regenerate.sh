@@ -13,6 +13,10 @@ vs_classical=(--compare fisheye-superpoint:superpoint --compare fisheye-superpoi
   --compare superpoint:fast --compare superpoint:shi --compare superpoint:orb)
 x() { echo "+ cargo xtask $*" >&2; cargo xtask "$@" --quiet; }
 
+# relative pose (beyond the paper): 100 motion + 50 rig pairs rendered from the development split's
+# photographs at 512², built into the cache on first use
+x eval-pose --methods sift,orb,superpoint,fisheye-superpoint --compare fisheye-superpoint:superpoint \
+  --compare fisheye-superpoint:sift --figures 0 --out data/evaluation/eval-pose
 # the development split (the former test split): 300 pictures, repeatability at 256², M_c at 512²
 x eval-robotcar --methods "fast,harris,shi,sift,orb,$nets" "${vs_classical[@]}" --out data/evaluation/eval-test
 # an even sample of 100 of them, M_c at the training size 256²
@@ -27,7 +31,3 @@ x eval-robotcar "${woodscape[@]}" --crop none --methods "harris,sift,orb,$nets" 
 # the HPatches-layout sample set
 x bench-hpatches --methods "fast,harris,shi,sift,orb,$nets" --compare fisheye-superpoint:superpoint \
   --figures 0 --out data/evaluation/eval-hpatches
-# relative pose (beyond the paper): 100 motion + 50 rig pairs rendered from the development split's
-# photographs at 512², built into the cache on first use
-x eval-pose --methods sift,orb,superpoint,fisheye-superpoint --compare fisheye-superpoint:superpoint \
-  --compare fisheye-superpoint:sift --figures 0 --out data/evaluation/eval-pose
