@@ -31,3 +31,14 @@ x eval-robotcar "${woodscape[@]}" --crop none --methods "harris,sift,orb,$nets" 
 # the HPatches-layout sample set
 x bench-hpatches --methods "fast,harris,shi,sift,orb,$nets" --compare fisheye-superpoint:superpoint \
   --figures 0 --out data/evaluation/eval-hpatches
+
+# Committed reports name no machine's folders: the cache is written <cache>, the fixtures
+# <fixtures>, the checkout's own files relative to its root.
+cache="${FSP_CACHE_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/fisheye-superpoint}"
+fx="$(cd "$fixtures" && pwd -P)"
+root="$(pwd -P)"
+for d in eval-pose eval-test eval-test-256 eval-woodscape eval-woodscape-uncropped eval-hpatches; do
+  for f in data/evaluation/$d/report.md data/evaluation/$d/report.json data/evaluation/$d/pairs.csv; do
+    if [ -f "$f" ]; then sed -i -e "s#$cache#<cache>#g" -e "s#$fx#<fixtures>#g" -e "s#$root/##g" "$f"; fi
+  done
+done
