@@ -35,7 +35,8 @@ struct Package {
     deps: Vec<(String, String)>,
 }
 
-fn workspace_packages(root: &Path) -> Vec<Package> {
+/// `cargo metadata` of the workspace's own packages.
+fn metadata(root: &Path) -> Value {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
         .args(["metadata", "--format-version", "1", "--no-deps", "--offline", "--manifest-path"])
@@ -43,7 +44,11 @@ fn workspace_packages(root: &Path) -> Vec<Package> {
         .output()
         .expect("running cargo metadata");
     assert!(out.status.success(), "cargo metadata failed:\n{}", String::from_utf8_lossy(&out.stderr));
-    let meta: Value = serde_json::from_slice(&out.stdout).expect("cargo metadata's JSON");
+    serde_json::from_slice(&out.stdout).expect("cargo metadata's JSON")
+}
+
+fn workspace_packages(root: &Path) -> Vec<Package> {
+    let meta = metadata(root);
     let root = Path::new(meta["workspace_root"].as_str().unwrap()).to_path_buf();
     let packages = meta["packages"].as_array().unwrap();
     let names: BTreeSet<&str> = packages.iter().map(|p| p["name"].as_str().unwrap()).collect();
@@ -140,6 +145,76 @@ fn crates_depend_only_on_crates_listed_above_them() {
         errors.is_empty(),
         "the crate order of docs/architecture.md is broken:\n  {}",
         errors.join("\n  ")
+    );
+}
+
+/// Everything `fsp-cli` may depend on (normal and build dependencies; `docs/architecture.md`,
+/// `crates/fsp-cli`): the job and configuration types of `pipeline` and `benchmarks`, the camera
+/// crate for the camera commands, and what a command line itself needs (flags and completions,
+/// errors, progress bars, the camera commands' JSON).
+const CLI_DEPENDENCIES: &[&str] = &[
+    "anyhow",
+    "benchmarks",
+    "clap",
+    "clap_complete",
+    "fisheye-camera",
+    "indicatif",
+    "pipeline",
+    "serde_json",
+];
+
+/// The only files of `crates/fsp-cli/src` that may name the camera crate: the camera commands.
+const CLI_CAMERA_FILES: &[&str] = &["camera_cmd.rs"];
+
+#[test]
+fn the_cli_reaches_only_jobs_and_the_camera_crate() {
+    let root = root();
+    let meta = metadata(&root);
+    let cli = meta["packages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "fsp-cli")
+        .expect("the fsp-cli package in cargo metadata");
+    let extra: Vec<String> = cli["dependencies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|d| d["kind"].as_str() != Some("dev"))
+        .map(|d| d["name"].as_str().unwrap())
+        .filter(|name| !CLI_DEPENDENCIES.contains(name))
+        .map(|name| format!("fsp-cli → {name}"))
+        .collect();
+    assert!(
+        extra.is_empty(),
+        "the CLI reaches the libraries only through pipeline and benchmarks (and fisheye-camera for the \
+         camera commands); move the logic into a job there:\n  {}",
+        extra.join("\n  ")
+    );
+    let src = root.join("crates/fsp-cli/src");
+    for f in CLI_CAMERA_FILES {
+        assert!(src.join(f).is_file(), "crates/fsp-cli/src/{f}, the camera commands, is missing");
+    }
+    let (mut named, mut read) = (Vec::new(), 0);
+    for e in std::fs::read_dir(&src).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !name.ends_with(".rs") || CLI_CAMERA_FILES.contains(&name.as_str()) {
+            continue;
+        }
+        read += 1;
+        let text = std::fs::read_to_string(e.path()).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            if !line.trim_start().starts_with("//") && line.contains("fisheye_camera") {
+                named.push(format!("crates/fsp-cli/src/{name}:{}", n + 1));
+            }
+        }
+    }
+    assert!(read > 5, "read only {read} files of crates/fsp-cli/src");
+    assert!(
+        named.is_empty(),
+        "only the camera commands ({}) use fisheye-camera directly:\n  {}",
+        CLI_CAMERA_FILES.join(", "),
+        named.join("\n  ")
     );
 }
 

@@ -45,7 +45,12 @@ mod warp_figure;
 pub mod zones;
 
 pub use self::progress::{Execution, Hidden, Progress, Quiet};
+/// The data and camera types a benchmark's inputs take: where a keypoint mask comes from (`--mask
+/// FILE` or `--mask auto`), how HPatches images reach the protocol's size, how fisheye frames
+/// become squares.
+pub use datasets::{hpatches::ResizeMode, mask_source::MaskSource};
 pub use engine::DEFAULT_BORDER;
+pub use fisheye_camera::SquareFraming;
 pub use hpatches::{bench_hpatches, HpatchesData, HpatchesProtocol};
 pub use method::{Method, MethodOptions, Methods, Network, DEFAULT_METHODS, DEFAULT_SUBPIXEL, METHODS_HELP};
 /// The protocols' correct distance ε in pixels (`docs/protocol.md`), the default of `--eps`.

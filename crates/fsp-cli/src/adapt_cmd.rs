@@ -3,13 +3,11 @@
 
 use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
-use anyhow::{ensure, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
-use datasets::mask_source::MaskSource;
-use datasets::robotcar::{list_keyed_images, ImageKind};
-use fisheye_camera::SquareFraming;
-use pipeline::adapt::{adapt_images, AdaptJob, Shard};
+use pipeline::adapt::{adapt_images, every_nth_image, AdaptJob, Shard};
 use pipeline::config::{AdaptStageConfig, AdaptationConfig, WarpMode};
+use pipeline::{ImageKind, MaskSource, SquareFraming};
 use std::path::PathBuf;
 
 /// How to read a folder of training images (shared by `adapt` and `train`).
@@ -142,11 +140,9 @@ impl Mode {
 }
 
 pub fn run_adapt(args: AdaptArgs) -> Result<()> {
-    ensure!(args.folder.every >= 1, "--every must be ≥ 1");
-    let all = list_keyed_images(&args.images)?;
     let job = AdaptJob {
         weights: args.weights,
-        images: all.iter().step_by(args.folder.every).cloned().collect(),
+        images: every_nth_image(&args.images, args.folder.every)?,
         kind: args.folder.kind(),
         camera: args.folder.camera,
         mask: args.folder.mask,

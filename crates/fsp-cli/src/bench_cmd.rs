@@ -8,11 +8,10 @@ use crate::size::parse_wxh_16;
 use anyhow::{Context, Result};
 use benchmarks::sealed::SealedGate;
 use benchmarks::{
-    BenchReport, Execution, FisheyeSource, HpatchesData, HpatchesProtocol, MethodOptions, Methods,
-    RobotcarData, RobotcarInputs, RobotcarProtocol, METHODS_HELP,
+    BenchReport, Execution, FisheyeSource, HpatchesData, HpatchesProtocol, MaskSource, MethodOptions,
+    Methods, ResizeMode, RobotcarData, RobotcarInputs, RobotcarProtocol, METHODS_HELP,
 };
 use clap::Args;
-use datasets::mask_source::MaskSource;
 use std::path::PathBuf;
 
 /// Options shared by both benchmarks.
@@ -119,8 +118,8 @@ pub struct BenchHpatchesArgs {
     /// How images reach those sizes: crop (one scale factor so the image covers the size, then the
     /// centre — the SuperPoint evaluation) or stretch (separate x and y factors; squashes portrait
     /// images).
-    #[arg(long, default_value = "crop", value_parser = |s: &str| s.parse::<datasets::hpatches::ResizeMode>())]
-    pub resize: datasets::hpatches::ResizeMode,
+    #[arg(long, default_value = "crop", value_parser = |s: &str| s.parse::<ResizeMode>())]
+    pub resize: ResizeMode,
     #[command(flatten)]
     pub common: CommonArgs,
 }

@@ -1,11 +1,10 @@
 //! make-fisheye-set: build the fisheye training set (train / validation / test) into the cache, or
-//! its sealed test split beside it.
+//! its sealed test split beside it — flags → `pipeline::data::FisheyeSetJob`.
 
 use crate::stdout::outln;
 use anyhow::Result;
 use clap::Args;
-use datasets::fisheye_set::{self, photos::PhotoConfig, FisheyeSetConfig, Split};
-use datasets::samples::Outcome;
+use pipeline::data::{FisheyeSetJob, Outcome};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -68,35 +67,36 @@ pub struct MakeFisheyeSetArgs {
 
 pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
     let start = Instant::now();
-    let mut cfg = FisheyeSetConfig { seed: args.seed, camera: args.camera, ..FisheyeSetConfig::default() };
-    cfg.train.count = args.count;
-    cfg.validation.count = args.validation;
-    cfg.test.count = args.test;
-    cfg.sealed.count = args.sealed_count;
-    (cfg.train.side, cfg.validation.side, cfg.test.side) = (args.side, args.side, args.test_side);
-    cfg.sealed.side = args.test_side;
-    (cfg.train.bayer, cfg.validation.bayer) = (args.bayer, args.bayer);
-    cfg.photos =
-        if args.procedural { PhotoConfig::none() } else { PhotoConfig { folder: args.photos, ..cfg.photos } };
-    cfg.photos.install &= !args.no_install;
-    let root = args.out.unwrap_or_else(fisheye_set::default_root);
+    let job = FisheyeSetJob {
+        out: args.out,
+        count: args.count,
+        validation: args.validation,
+        test: args.test,
+        sealed: args.sealed,
+        sealed_count: args.sealed_count,
+        side: args.side,
+        test_side: args.test_side,
+        bayer: args.bayer,
+        camera: args.camera,
+        seed: args.seed,
+        procedural: args.procedural,
+        photos: args.photos,
+        install: !args.no_install,
+        force: args.force,
+    };
+    let built = pipeline::data::make_fisheye_set(&job)?;
+    if args.quiet {
+        return Ok(());
+    }
+    let what = if built.outcome == Outcome::Built { "built" } else { "already up to date" };
     if args.sealed {
-        let (p, outcome) = if args.force {
-            (fisheye_set::build_sealed(&root, &cfg)?, Outcome::Built)
-        } else {
-            fisheye_set::ensure_sealed(&root, &cfg)?
-        };
-        if args.quiet {
-            return Ok(());
-        }
-        let what = if outcome == Outcome::Built { "built" } else { "already up to date" };
-        let sum = p.summary()?;
+        let (p, sum) = &built.splits[0];
         outln!(
             "sealed test split {what} in {} ({:.1} s): {} pictures  (manifest sha256 {})",
-            fisheye_set::sealed_root(&root).display(),
+            built.root.display(),
             start.elapsed().as_secs_f64(),
             sum.count,
-            sum.manifest_sha256.unwrap_or_default()
+            sum.manifest_sha256.as_deref().unwrap_or_default()
         )?;
         let models = p.models.as_ref().map(|m| m.display().to_string()).unwrap_or_default();
         outln!(
@@ -106,19 +106,8 @@ pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
         )?;
         return Ok(());
     }
-    let (paths, outcome) = if args.force {
-        (fisheye_set::build(&root, &cfg)?, Outcome::Built)
-    } else {
-        fisheye_set::ensure(&root, &cfg)?
-    };
-    if args.quiet {
-        return Ok(());
-    }
-    let what = if outcome == Outcome::Built { "built" } else { "already up to date" };
-    outln!("fisheye set {what} in {} ({:.1} s)", paths.root.display(), start.elapsed().as_secs_f64())?;
-    for s in Split::ALL {
-        let p = paths.split(s);
-        let sum = p.summary()?;
+    outln!("fisheye set {what} in {} ({:.1} s)", built.root.display(), start.elapsed().as_secs_f64())?;
+    for (p, sum) in &built.splits {
         // the flags that read this split: RobotCar-layout splits are Bayer mosaics with SDK models
         let flags = match &p.models {
             Some(models) => format!(
@@ -132,9 +121,9 @@ pub fn make_fisheye_set(args: MakeFisheyeSetArgs) -> Result<()> {
         };
         outln!(
             "  {:<10} {} pictures  {flags}  (manifest sha256 {})",
-            s.as_str(),
+            p.split.as_str(),
             sum.count,
-            sum.manifest_sha256.unwrap_or_default()
+            sum.manifest_sha256.as_deref().unwrap_or_default()
         )?;
     }
     Ok(())

@@ -1,12 +1,11 @@
-//! make-mask: the keypoint mask of a fisheye frame's image circle (`warp_lut::image_circle`), written
-//! as the 0 / 255 grey PNG that every `--mask` reads.
+//! make-mask: the keypoint mask of a fisheye frame's image circle, written as the 0 / 255 grey PNG
+//! that every `--mask` reads — flags → `pipeline::mask::MaskJob`.
 
 use crate::stdout::outln;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use fisheye_camera::Camera;
+use pipeline::mask::{MaskJob, DEFAULT_EROSION_PX};
 use std::path::PathBuf;
-use warp_lut::image_circle::{image_circle, DEFAULT_EROSION_PX};
 
 #[derive(Args)]
 pub struct MakeMaskArgs {
@@ -31,19 +30,10 @@ pub struct MakeMaskArgs {
 /// Find the image circle of `--image` (within `--camera`'s valid pixels), erode it, write the mask
 /// atomically and print one line: lit fraction, circle, erosion.
 pub fn make_mask(args: MakeMaskArgs) -> Result<()> {
-    let camera = match &args.camera {
-        Some(path) => Some(fisheye_camera::io::load_camera(path)?),
-        None => None,
-    };
-    let grey = warp_lut::preprocess::round_to_u8(&datasets::robotcar::read_grey(
-        &args.image,
-        datasets::robotcar::ImageKind::Plain,
-    )?);
-    let found = image_circle(&grey, camera.as_ref().map(|c| c as &dyn Camera), args.erode)
-        .with_context(|| format!("finding the image circle of {}", args.image.display()))?;
-    atomic_file::write_png(&args.out, &found.mask.to_image())?;
+    let job = MaskJob { camera: args.camera, image: args.image, out: args.out, erode: args.erode };
+    let found = pipeline::mask::make_mask(&job)?;
     if !args.quiet {
-        outln!("{} → {}", found.summary(), args.out.display())?;
+        outln!("{} → {}", found.summary(), job.out.display())?;
     }
     Ok(())
 }

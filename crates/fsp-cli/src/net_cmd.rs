@@ -9,10 +9,9 @@ use crate::progress::Bars;
 use crate::size::parse_wxh_8;
 use anyhow::Result;
 use clap::Args;
-use datasets::mask_source::MaskSource;
 use pipeline::detect::{detect_images, DetectJob, DetectorOptions};
 use pipeline::matching::{match_images as run_match, MatchJob};
-use pipeline::LayoutChoice;
+use pipeline::{LayoutChoice, MaskSource};
 use std::path::PathBuf;
 
 /// Options shared by `detect` and `match`.

@@ -1,9 +1,10 @@
-//! make-samples: build the embedded HPatches- and RobotCar-layout sample sets.
+//! make-samples: build the embedded HPatches- and RobotCar-layout sample sets — flags →
+//! `pipeline::data::SamplesJob`.
 
 use crate::stdout::outln;
 use anyhow::Result;
 use clap::Args;
-use datasets::samples::{self, Outcome, SampleConfig, Sources};
+use pipeline::data::{Outcome, SamplesJob};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -36,29 +37,25 @@ pub struct MakeSamplesArgs {
 
 /// Build (or reuse) the sample sets and print where they are.
 pub fn make_samples(args: MakeSamplesArgs) -> Result<()> {
-    let root = args.out.unwrap_or_else(samples::default_root);
-    let mut cfg = if args.tiny { SampleConfig::tiny(args.seed) } else { SampleConfig::new(args.seed) };
-    cfg.sources = match (args.procedural || args.tiny, args.photos) {
-        (true, _) => Sources::Procedural,
-        (false, Some(dir)) => Sources::PhotoDir(dir),
-        (false, None) => Sources::Auto,
+    let job = SamplesJob {
+        out: args.out,
+        seed: args.seed,
+        procedural: args.procedural,
+        photos: args.photos,
+        force: args.force,
+        tiny: args.tiny,
     };
-    let (paths, outcome) = if args.force {
-        (samples::build(&root, &cfg)?, Outcome::Built)
-    } else {
-        samples::ensure(&root, &cfg)?
-    };
-    let what = match outcome {
+    let sets = pipeline::data::make_samples(&job)?;
+    let what = match sets.outcome {
         Outcome::Built => "built",
         Outcome::Reused => "already up to date",
     };
     if args.quiet {
         return Ok(());
     }
-    let sources = samples::sample_sources(&paths.root).unwrap_or_else(|| "unknown".into());
-    outln!("sample data {what} in {} (seed {}, pictures: {sources})", paths.root.display(), args.seed)?;
-    let name = samples::hpatches_sample_name(&paths.hpatches).unwrap_or_default();
-    outln!("  HPatches layout:  --hpatches {}  ({name})", paths.hpatches.display())?;
+    let paths = &sets.paths;
+    outln!("sample data {what} in {} (seed {}, pictures: {})", paths.root.display(), job.seed, sets.sources)?;
+    outln!("  HPatches layout:  --hpatches {}  ({})", paths.hpatches.display(), sets.hpatches_name)?;
     outln!(
         "  RobotCar layout:  --robotcar {} --models {} --camera {}",
         paths.robotcar_images.display(),

@@ -1,12 +1,11 @@
 //! `fsp shapes`: write a synthetic-shapes dataset (PNGs, one npz of keypoints per image, a preview
-//! grid and an index).
+//! grid and an index) — flags → `pipeline::data::ShapesJob`.
 
 use crate::stdout::outln;
-use anyhow::{bail, Context, Result};
+use anyhow::Result;
 use clap::Args;
+use pipeline::data::{write_shapes, ShapesJob};
 use std::path::PathBuf;
-use synthetic_shapes::export::write_dataset;
-use synthetic_shapes::{GeneratorConfig, HomographicConfig, PhotometricConfig, ShapeKind};
 
 #[derive(Args)]
 pub struct ShapesArgs {
@@ -41,64 +40,26 @@ pub struct ShapesArgs {
     pub quiet: bool,
 }
 
-fn parse_types(names: &[String]) -> Result<Vec<ShapeKind>> {
-    names
-        .iter()
-        .map(|n| {
-            ShapeKind::from_name(n.trim()).with_context(|| {
-                let all: Vec<&str> = ShapeKind::ALL.iter().map(|k| k.name()).collect();
-                format!("--types: unknown shape type '{n}' (known: {})", all.join(", "))
-            })
-        })
-        .collect()
-}
-
 pub fn shapes(args: ShapesArgs) -> Result<()> {
-    let mut cfg = match &args.config {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            serde_json::from_str::<GeneratorConfig>(&text)
-                .with_context(|| format!("parsing {}", p.display()))?
-        }
-        None => GeneratorConfig::default(),
+    let job = ShapesJob {
+        count: args.count,
+        size: args.size,
+        seed: args.seed,
+        out: args.out,
+        types: args.types,
+        augment: args.augment,
+        config: args.config,
+        preview: args.preview,
     };
-    if let Some([w, h]) = args.size {
-        (cfg.width, cfg.height) = (w as usize, h as usize);
-    }
-    if let Some(t) = &args.types {
-        cfg.types = parse_types(t)?;
-    }
-    if args.augment {
-        cfg.photometric = PhotometricConfig::default();
-        cfg.homographic = HomographicConfig::default();
-    }
-    if args.count == 0 {
-        bail!("--count must be at least 1");
-    }
-    let index = write_dataset(&cfg, args.seed, args.count, &args.out, args.preview)?;
-    let points: usize = index.images.iter().map(|e| e.keypoints).sum();
+    let written = write_shapes(&job)?;
     if !args.quiet {
+        let [w, h] = written.size;
         outln!(
-            "wrote {} images ({}×{}, {} keypoints) to {}",
-            index.count,
-            cfg.width,
-            cfg.height,
-            points,
-            args.out.display()
+            "wrote {} images ({w}×{h}, {} keypoints) to {}",
+            written.count,
+            written.keypoints,
+            job.out.display()
         )?;
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn types_parse_and_reject_unknown_names() {
-        let t = parse_types(&["cube".into(), " star".into()]).unwrap();
-        assert_eq!(t, vec![ShapeKind::Cube, ShapeKind::Star]);
-        let e = parse_types(&["cubes".into()]).unwrap_err().to_string();
-        assert!(e.contains("cubes") && e.contains("checkerboard"));
-    }
 }

@@ -1,14 +1,12 @@
-//! make-luts, warp-image, warp-figure: random Euclidean fisheye warps (`docs/conventions.md` §4).
+//! make-luts, warp-image, warp-figure: random Euclidean fisheye warps (`docs/conventions.md` §4) —
+//! flags → `pipeline::warp::LutJob` and `pipeline::warp::WarpInput`.
 
+use crate::progress::Bars;
 use crate::stdout::outln;
-use anyhow::{ensure, Context, Result};
+use anyhow::Result;
 use clap::Args;
-use fisheye_camera::{io::load_camera, FisheyeCamera};
-use image::GrayImage;
-use std::path::{Path, PathBuf};
-use warp_lut::lut_set::{write_lut_set, LutSetSpec};
-use warp_lut::preprocess::{grey_f32, preprocess_test_image, round_to_u8};
-use warp_lut::{remap_u8, FisheyeWarp, PixelMapBuf, WarpBank, WarpSampling};
+use pipeline::warp::{LutJob, WarpInput};
+use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct MakeLutsArgs {
@@ -47,36 +45,24 @@ pub struct MakeLutsArgs {
 }
 
 pub fn make_luts(args: MakeLutsArgs) -> Result<()> {
-    let spec = LutSetSpec {
+    let job = LutJob {
+        camera: args.camera,
         size: args.size,
         train: args.train,
         test: args.test,
         seed: args.seed,
-        sampling: WarpSampling {
-            rotation_deg: [-args.max_rotation_deg, args.max_rotation_deg],
-            translation: [-args.max_translation, args.max_translation],
-        },
+        max_rotation_deg: args.max_rotation_deg,
+        max_translation: args.max_translation,
+        out: args.out,
     };
-    let set = write_lut_set(&args.camera, &spec, &args.out, &mut |path, bank, header, time| {
-        if args.quiet {
-            return;
-        }
-        let mib = header.file_len() as f64 / (1 << 20) as f64;
-        let n = args.size;
-        eprintln!(
-            "{}: {} warps at {n}×{n}, {mib:.1} MiB, {:.2} s",
-            path.display(),
-            bank.len(),
-            time.as_secs_f64()
-        );
-    })?;
+    let counts = pipeline::warp::make_luts(&job, &Bars::new(args.quiet))?;
     if !args.quiet {
         outln!(
             "wrote {} (train {} warps, test {} warps, seed {})",
-            args.out.display(),
-            set.train.len(),
-            set.test.len(),
-            args.seed
+            job.out.display(),
+            counts.train,
+            counts.test,
+            job.seed
         )?;
     }
     Ok(())
@@ -107,42 +93,14 @@ pub struct WarpInputArgs {
     pub quiet: bool,
 }
 
-/// The grey image, the camera that goes with it, and the warp.
-fn prepare(args: &WarpInputArgs) -> Result<(GrayImage, FisheyeWarp)> {
-    let camera = load_camera(&args.camera)?;
-    let bank = WarpBank::load(&args.bank)?;
-    let params = bank.get(args.index).with_context(|| format!("warp bank {}", args.bank.display()))?;
-    let img = datasets::image_file::open(&args.image)?;
-    let (grey, cam) = prepared_image(&img, &camera, args.size, &args.image)?;
-    Ok((grey, FisheyeWarp::new(cam, params)?))
-}
-
-fn prepared_image(
-    img: &image::DynamicImage,
-    camera: &FisheyeCamera,
-    size: Option<u32>,
-    path: &Path,
-) -> Result<(GrayImage, FisheyeCamera)> {
-    match size {
-        Some(n) => {
-            let grey = preprocess_test_image(img, n)
-                .with_context(|| format!("preprocessing image {}", path.display()))?;
-            let cam = camera.square_resized(n).with_context(|| format!("scaling the camera to {n}×{n}"))?;
-            Ok((grey, cam))
-        }
-        None => {
-            let dims = [img.width(), img.height()];
-            let cam_size = fisheye_camera::Camera::size(camera);
-            ensure!(
-                dims == cam_size,
-                "image {} is {}×{} but the camera is {}×{}: pass --size N, or a camera of the image's size",
-                path.display(),
-                dims[0],
-                dims[1],
-                cam_size[0],
-                cam_size[1]
-            );
-            Ok((round_to_u8(&grey_f32(img)), camera.clone()))
+impl WarpInputArgs {
+    fn input(&self) -> WarpInput {
+        WarpInput {
+            camera: self.camera.clone(),
+            bank: self.bank.clone(),
+            index: self.index,
+            image: self.image.clone(),
+            size: self.size,
         }
     }
 }
@@ -158,11 +116,9 @@ pub struct WarpImageArgs {
 }
 
 pub fn warp_image(args: WarpImageArgs) -> Result<()> {
-    let (grey, warp) = prepare(&args.input)?;
-    let warped = remap_u8(&grey, PixelMapBuf::warp_map(&warp).view());
-    atomic_file::write_png(&args.out, &warped)?;
+    let [w, h] = pipeline::warp::warp_image(&args.input.input(), &args.out)?;
     if !args.input.quiet {
-        outln!("wrote {} ({}×{})", args.out.display(), warped.width(), warped.height())?;
+        outln!("wrote {} ({w}×{h})", args.out.display())?;
     }
     Ok(())
 }
@@ -179,9 +135,7 @@ pub struct WarpFigureArgs {
 }
 
 pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
-    let (grey, warp) = prepare(&args.input)?;
-    let (figure, mean) = benchmarks::figure3(&grey, &warp)?;
-    atomic_file::write_png(&args.out, &figure)?;
+    let mean = pipeline::warp::warp_figure(&args.input.input(), &args.out)?;
     if !args.input.quiet {
         outln!(
             "wrote {}; mean |original − unwarped| inside the mask: {mean:.3} grey levels",
@@ -189,96 +143,4 @@ pub fn warp_figure(args: WarpFigureArgs) -> Result<()> {
         )?;
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use fisheye_camera::io::write_camera_json;
-    use warp_lut::LutFile;
-
-    fn camera_file(dir: &Path) -> PathBuf {
-        let cam = FisheyeCamera::new(&[330.0, -25.0, 40.0, -6.5], [640.3, 482.7], 1.0, [1280, 966]).unwrap();
-        let p = dir.join("cam.json");
-        write_camera_json(&p, &cam, &serde_json::Map::new()).unwrap();
-        p
-    }
-
-    fn input(dir: &Path, bank: &Path, index: usize, size: Option<u32>) -> WarpInputArgs {
-        let img = image::RgbImage::from_fn(160, 120, |x, y| {
-            let v = (128.0 + 60.0 * ((x as f64 / 13.0).sin() + (y as f64 / 17.0).cos())) as u8;
-            image::Rgb([v, v / 2, 255 - v])
-        });
-        let image = dir.join("in.png");
-        img.save(&image).unwrap();
-        WarpInputArgs { camera: camera_file(dir), bank: bank.to_path_buf(), index, image, size, quiet: true }
-    }
-
-    #[test]
-    fn make_luts_then_warp_image_and_figure() {
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("luts");
-        let args = MakeLutsArgs {
-            camera: camera_file(dir.path()),
-            size: 32,
-            train: 6,
-            test: 3,
-            seed: 5,
-            max_rotation_deg: 30.0,
-            max_translation: 0.3,
-            out: out.clone(),
-            quiet: true,
-        };
-        make_luts(args).unwrap();
-        let train = WarpBank::load(&out.join("train_bank.json")).unwrap();
-        let test = WarpBank::load(&out.join("test_bank.json")).unwrap();
-        assert_eq!((train.len(), test.len(), train.seed), (6, 3, 5));
-        test.ensure_disjoint(&train).unwrap();
-        let cam = load_camera(&out.join("camera_32x32.json")).unwrap();
-        let lut = LutFile::open_for(&out.join("train_32x32.lut"), &cam, &train).unwrap();
-        assert_eq!(lut.len(), 6);
-        LutFile::open_for(&out.join("test_32x32.lut"), &cam, &test).unwrap();
-
-        let bank = out.join("train_bank.json");
-        let warped = dir.path().join("w.png");
-        warp_image(WarpImageArgs { input: input(dir.path(), &bank, 2, Some(32)), out: warped.clone() })
-            .unwrap();
-        let w = datasets::image_file::open(&warped).unwrap().to_luma8();
-        assert_eq!(w.dimensions(), (32, 32));
-        // The file equals remapping the preprocessed image through the LUT's warp map.
-        let src = preprocess_test_image(&datasets::image_file::open(&dir.path().join("in.png")).unwrap(), 32)
-            .unwrap();
-        assert_eq!(w, remap_u8(&src, lut.warp_map(2)));
-
-        let fig = dir.path().join("fig.png");
-        warp_figure(WarpFigureArgs { input: input(dir.path(), &bank, 0, Some(32)), out: fig.clone() })
-            .unwrap();
-        let (w, h) = datasets::image_file::open(&fig).unwrap().to_rgb8().dimensions();
-        assert!(w > 4 * 32 && h > 32, "four titled panels and a colour bar: {w}×{h}");
-    }
-
-    #[test]
-    fn bad_inputs_are_clear_errors() {
-        let dir = tempfile::tempdir().unwrap();
-        let bank = dir.path().join("bank.json");
-        WarpBank::sample(1, 2, &WarpSampling::default()).unwrap().save(&bank).unwrap();
-        let out = dir.path().join("w.png");
-        let e = format!(
-            "{:#}",
-            warp_image(WarpImageArgs { input: input(dir.path(), &bank, 2, Some(32)), out: out.clone() })
-                .unwrap_err()
-        );
-        assert!(e.contains("bank.json") && e.contains("2 warps"), "{e}");
-        let e = format!(
-            "{:#}",
-            warp_image(WarpImageArgs { input: input(dir.path(), &bank, 0, None), out: out.clone() })
-                .unwrap_err()
-        );
-        assert!(e.contains("160×120") && e.contains("--size"), "{e}");
-        assert!(!out.exists(), "no output on error");
-        let mut args = input(dir.path(), &bank, 0, Some(32));
-        args.image = dir.path().join("missing.png");
-        let e = format!("{:#}", warp_image(WarpImageArgs { input: args, out }).unwrap_err());
-        assert!(e.contains("missing.png"), "{e}");
-    }
 }

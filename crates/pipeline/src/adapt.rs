@@ -7,7 +7,7 @@ use adaptation::{adapt, LutMapSource, MapSource, OwnedMapSource};
 use anyhow::{ensure, Context, Result};
 use benchmarks::Progress;
 use datasets::mask_source::MaskSource;
-use datasets::robotcar::{read_grey, square_images, ImageKind};
+use datasets::robotcar::{list_keyed_images, read_grey, square_images, ImageKind};
 use fisheye_camera::{FisheyeCamera, SquareFraming};
 use keypoints::feature_file::{feature_path, is_complete, write_labels};
 use keypoints::KeypointMask;
@@ -40,6 +40,14 @@ impl Shard {
         ensure!(count >= 1 && index < count, "--shard {s:?}: need 0 ≤ i < n");
         Ok(Shard { index, count })
     }
+}
+
+/// Every `every`-th image of the folder `folder`, sorted (`datasets::robotcar::list_keyed_images`:
+/// png/jpg files, two images with one stem refused): the images of an [`AdaptJob`].
+pub fn every_nth_image(folder: &Path, every: usize) -> Result<Vec<PathBuf>> {
+    ensure!(every >= 1, "--every must be ≥ 1");
+    let all = list_keyed_images(folder)?;
+    Ok(all.iter().step_by(every).cloned().collect())
 }
 
 /// One adaptation run.

@@ -12,6 +12,10 @@
 //! - [`demo`]: the demo sequence — both training modes on the sample data, then both benchmarks
 //!   with the shipped models beside them.
 //! - [`shipped`]: where the networks the project ships are (`data/`; re-exported from `benchmarks`).
+//! - [`data`]: the data-preparation jobs — a synthetic-shapes dataset, the sample sets, the fisheye
+//!   set or its sealed test split.
+//! - [`warp`]: a LUT folder of random fisheye warps, one warp applied to an image, Figure 3 for it.
+//! - [`mask`]: the keypoint mask of a frame's image circle, written as a PNG.
 //!
 //! This is the one crate that knows both `adaptation` and `training`; neither of them knows the
 //! other.
@@ -44,14 +48,23 @@
 
 pub mod adapt;
 pub mod config;
+pub mod data;
 pub mod demo;
 pub mod detect;
+pub mod mask;
 pub mod matching;
 /// Where the networks the project ships are: `benchmarks::shipped`, the one resolver that
 /// `detect`, `match` and both benchmarks' `--methods` share.
 pub use benchmarks::shipped;
 pub mod train_run;
+pub mod warp;
 
 /// Where and in which precision a job's network runs, and the layout of its weights file (the
 /// network crate's choices, re-exported with the jobs that take them).
 pub use superpoint_net::{ComputeChoice, DeviceChoice, LayoutChoice, PrecisionChoice};
+
+/// Where a job's keypoint mask comes from (`--mask FILE` or `--mask auto`), how its frames are read
+/// (plain or raw Bayer) and how they become squares (centre crop or padding): the data and camera
+/// crates' types, re-exported with the jobs that take them.
+pub use datasets::{mask_source::MaskSource, robotcar::ImageKind};
+pub use fisheye_camera::SquareFraming;
