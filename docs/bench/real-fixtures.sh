@@ -61,7 +61,7 @@ if [ -n "${FSP_BIN:-}" ]; then
   FSP=$FSP_BIN
 else
   (cd "$REPO" && eval "$(cargo xtask env)" && cargo build --release -q -p fsp-cli)
-  FSP=$REPO/target/release/fsp
+  FSP=${CARGO_TARGET_DIR:-$REPO/target}/release/fsp
 fi
 
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/real-fixtures.XXXXXX")
