@@ -26,17 +26,19 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 
-def block(cin, cout, k, relu=True):
+def block(cin, cout, k, relu=True, bn=True):
     layers = [("conv", nn.Conv2d(cin, cout, k, padding=k // 2))]
     layers.append(("activation", nn.ReLU(inplace=True) if relu else nn.Identity()))
-    layers.append(("bn", nn.BatchNorm2d(cout, eps=1e-3)))
+    layers.append(("bn", nn.BatchNorm2d(cout, eps=1e-3) if bn else nn.Identity()))
     return nn.Sequential(__import__("collections").OrderedDict(layers))
 
 
 class SuperPoint(nn.Module):
-    """State-dict compatible with rpautrat's PyTorch port (backbone.S.J, detector.I, descriptor.I)."""
+    """State-dict compatible with rpautrat's PyTorch port (backbone.S.J, detector.I, descriptor.I).
+    `logits_bn=False`: no batch-norm after the logits convolution (no `detector.1.bn.*` tensors, as in
+    the shipped FisheyeSuperPoint)."""
 
-    def __init__(self):
+    def __init__(self, logits_bn=True):
         super().__init__()
         chans = [1, 64, 64, 128, 128]
         stages = []
@@ -46,7 +48,7 @@ class SuperPoint(nn.Module):
                 layers.append(nn.MaxPool2d(2, 2))
             stages.append(nn.Sequential(*layers))
         self.backbone = nn.Sequential(*stages)
-        self.detector = nn.Sequential(block(128, 256, 3), block(256, 65, 1, relu=False))
+        self.detector = nn.Sequential(block(128, 256, 3), block(256, 65, 1, relu=False, bn=logits_bn))
         self.descriptor = nn.Sequential(block(128, 256, 3), block(256, 256, 1, relu=False))
 
     def forward(self, x):

@@ -6,11 +6,19 @@
 //! jobs on the machine; labels byte-identical. Freed
 //! memory now stays with the process (its resident size stays at its peak), which is what a
 //! process running networks wants.
+//!
+//! Blocks of [`MMAP_THRESHOLD`] and more (an activation of a full camera frame: 64 channels of a
+//! 1280×966 frame in fp32 are 317 MB) still get `mmap`s of their own and go back to the kernel when
+//! freed. Kept in the heap, a freed block of that size was not always reused: `fsp detect` on one
+//! 1600×1532 frame peaked at 1.7, 2.3 or 2.9 GB from run to run (one or two 629 MB activations
+//! more), against 1.7 GB every run with them mapped; their page faults cost little beside the
+//! convolution that fills them. Adaptation's and training's blocks (10 warps × 64 channels of
+//! 256² in fp32: 168 MB) stay below it.
 
 use std::sync::Once;
 
-/// Blocks up to this size come from the heap rather than a fresh `mmap`.
-pub const MMAP_THRESHOLD: i32 = 1 << 30;
+/// Blocks below this size come from the heap rather than a fresh `mmap` (256 MiB).
+pub const MMAP_THRESHOLD: i32 = 256 << 20;
 /// Free memory at the top of the heap is returned to the kernel only beyond this.
 pub const TRIM_THRESHOLD: i32 = 1 << 30;
 /// Extra memory asked of the kernel each time the heap grows.

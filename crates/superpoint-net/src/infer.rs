@@ -62,6 +62,15 @@ pub struct InferenceNet {
     border: RefCell<HashMap<(usize, i64, i64), Tensor>>,
 }
 
+/// `t` in `p`'s compute kind, consuming `t` (so a converted original is freed at once).
+fn cast_owned(p: Precision, t: Tensor) -> Tensor {
+    if t.kind() == p.kind() {
+        t
+    } else {
+        t.to_kind(p.kind())
+    }
+}
+
 fn col(t: &Tensor) -> Tensor {
     t.view([1, -1, 1, 1])
 }
@@ -225,40 +234,49 @@ impl InferenceNet {
     }
 
     /// Add the zero-padding correction of layer `i` to the outer ring of `y` `[N, O, h, w]`.
+    ///
+    /// The correction at a pixel is `conv(ones, k) − Σk` there: zero inside, set by which of the
+    /// kernel's taps fall outside on the ring. The ring of an `h × w` output is that of a
+    /// `(2p+1) × w` one (`p` the padding): its rows `[0, p)` are the top rows, its rows
+    /// `[p+1, 2p+1)` the bottom rows, and its middle row `p` holds the left and right columns of
+    /// every row in between. Only that strip is computed and cached, not an `[O, h, w]` map.
     fn fix_border(&self, l: &FoldedConv, i: usize, y: &mut Tensor) {
         let Some(k) = &l.shift_kernel else { return };
         let p = l.spec.k / 2;
         let (_, _, h, w) = y.size4().unwrap();
+        let whole = h <= 2 * p || w <= 2 * p;
         let mut cache = self.border.borrow_mut();
         let corr = cache.entry((i, h, w)).or_insert_with(|| {
-            let ones = Tensor::ones([1, 1, h, w], (Kind::Float, self.device));
+            let ones = Tensor::ones([1, 1, if whole { h } else { 2 * p + 1 }, w], (Kind::Float, self.device));
             let c = ones.conv2d(k, None::<Tensor>, [1, 1], [p, p], [1, 1], 1)
                 - k.sum_dim_intlist([1i64, 2, 3].as_slice(), false, Kind::Float).view([1, -1, 1, 1]);
             self.precision.for_layer(&l.spec).cast(&c)
         });
-        if h <= 2 * p || w <= 2 * p {
+        if whole {
             *y += &*corr;
             return;
         }
-        for (r0, len) in [(0, p), (h - p, p)] {
-            let mut v = y.narrow(2, r0, len);
-            v += corr.narrow(2, r0, len);
+        for (r0, c0) in [(0, 0), (h - p, p + 1)] {
+            let mut v = y.narrow(2, r0, p);
+            v += corr.narrow(2, c0, p);
         }
-        for (c0, len) in [(0, p), (w - p, p)] {
-            let mut v = y.narrow(2, p, h - 2 * p).narrow(3, c0, len);
-            v += corr.narrow(2, p, h - 2 * p).narrow(3, c0, len);
+        for c0 in [0, w - p] {
+            let mut v = y.narrow(2, p, h - 2 * p).narrow(3, c0, p);
+            v += corr.narrow(2, p, 1).narrow(3, c0, p);
         }
     }
 
-    fn layer(&self, i: usize, x: &Tensor) -> Tensor {
+    fn layer(&self, i: usize, x: Tensor) -> Tensor {
         self.apply(&self.layers[i], i, x)
     }
 
-    /// One folded convolution; `key` names it in the border-correction cache.
-    fn apply(&self, l: &FoldedConv, key: usize, x: &Tensor) -> Tensor {
-        let x = &self.precision.for_layer(&l.spec).cast(x);
+    /// One folded convolution; `key` names it in the border-correction cache. Takes its input by
+    /// value so that the input is freed as soon as the convolution has read it.
+    fn apply(&self, l: &FoldedConv, key: usize, x: Tensor) -> Tensor {
+        let x = cast_owned(self.precision.for_layer(&l.spec), x);
         let p = l.spec.k / 2;
         let mut y = x.conv2d(&l.w, Some(&l.b), [1, 1], [p, p], [1, 1], 1);
+        drop(x);
         self.fix_border(l, key, &mut y);
         if l.spec.relu {
             y = y.relu_();
@@ -269,13 +287,17 @@ impl InferenceNet {
         if l.spec.pool_after {
             y = y.max_pool2d([2, 2], [2, 2], [0, 0], [1, 1], false);
         }
+        if l.spec.part == Part::Encoder {
+            // every reader of an encoder layer computes in the network's precision: the fp32
+            // output of the first convolution becomes bf16 here (its reader's own cast would then be
+            // a no-op), so the two copies are never alive beside the next layer's output
+            y = cast_owned(self.precision, y);
+        }
         y
     }
 
-    fn run(&self, part: Part, x: &Tensor) -> Tensor {
-        (0..self.layers.len())
-            .filter(|&i| self.layers[i].spec.part == part)
-            .fold(x.shallow_clone(), |y, i| self.layer(i, &y))
+    fn run(&self, part: Part, x: Tensor) -> Tensor {
+        (0..self.layers.len()).filter(|&i| self.layers[i].spec.part == part).fold(x, |y, i| self.layer(i, y))
     }
 
     /// Raw outputs `(logits [N,65,Hc,Wc], descriptors before normalisation)` for `[N, 1, H, W]`
@@ -291,19 +313,19 @@ impl InferenceNet {
         tch::no_grad(|| {
             // each layer casts its input to its own precision (the first one reads the image in fp32)
             let x = channels_last(&x.to_device(self.device).to_kind(Kind::Float));
-            let f = self.run(Part::Encoder, &x);
+            let f = self.run(Part::Encoder, x);
             if let Some(h) = &self.fused_heads {
-                let y = self.apply(h, FUSED, &f);
+                let y = self.apply(h, FUSED, f);
                 let (det, desc) =
                     (self.layers[first(&self.layers, Part::Detector).unwrap()].spec.cout, h.spec.cout);
                 let logits =
-                    self.layer(first(&self.layers, Part::Detector).unwrap() + 1, &y.narrow(1, 0, det));
+                    self.layer(first(&self.layers, Part::Detector).unwrap() + 1, y.narrow(1, 0, det));
                 let d = self
-                    .layer(first(&self.layers, Part::Descriptor).unwrap() + 1, &y.narrow(1, det, desc - det));
+                    .layer(first(&self.layers, Part::Descriptor).unwrap() + 1, y.narrow(1, det, desc - det));
                 return (logits, Some(d));
             }
-            let logits = self.run(Part::Detector, &f);
-            let desc = self.arch.descriptor.then(|| self.run(Part::Descriptor, &f));
+            let logits = self.run(Part::Detector, f.shallow_clone());
+            let desc = self.arch.descriptor.then(|| self.run(Part::Descriptor, f.shallow_clone()));
             (logits, desc)
         })
     }
@@ -366,10 +388,11 @@ mod tests {
 
     #[test]
     fn folded_equals_unfolded() {
-        for negative in [false, true] {
+        // 16×40: the 1/8 maps are 2×5, thinner than a 3×3 kernel's ring (the whole-map correction)
+        for (negative, [n, h, w]) in [(false, [2, 40, 48]), (true, [2, 40, 48]), (false, [1, 16, 40])] {
             let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
             fill(&net, negative);
-            let x = hashed(2 * 40 * 48, 1).view([2, 1, 40, 48]);
+            let x = hashed(n * h * w, 1).view([n, 1, h, w]);
             let folded = InferenceNet::new(&net, true).forward(&x);
             let plain = InferenceNet::new(&net, false).forward(&x);
             // the trainable module in eval mode is a third, independent implementation
@@ -388,6 +411,37 @@ mod tests {
             // the border ring is where a naive fold would go wrong: the test must see real shifts
             assert!(ref_prob.std(false).double_value(&[]) > 1e-4);
         }
+    }
+
+    /// The cached border correction is a strip of `2p + 1` rows, and adding it changes exactly what
+    /// adding the whole-map correction `conv(ones, k) − Σk` (zero inside the ring) changes.
+    #[test]
+    fn border_correction_is_a_strip_equal_to_the_whole_map() {
+        let net = SuperPointNet::new(Arch::superpoint(Layout::Rpautrat), Device::Cpu);
+        fill(&net, false);
+        let inf = InferenceNet::new(&net, true);
+        let (h, w) = (37i64, 52i64);
+        let mut checked = 0;
+        for (i, l) in inf.layers.iter().enumerate() {
+            let Some(k) = &l.shift_kernel else { continue };
+            let p = l.spec.k / 2;
+            let o = l.spec.cout;
+            let y0 = hashed(o * h * w, i as u64).view([1, o, h, w]);
+            let mut y = y0.copy();
+            inf.fix_border(l, i, &mut y);
+            let ones = Tensor::ones([1, 1, h, w], (Kind::Float, Device::Cpu));
+            let full = ones.conv2d(k, None::<Tensor>, [1, 1], [p, p], [1, 1], 1)
+                - k.sum_dim_intlist([1i64, 2, 3].as_slice(), false, Kind::Float).view([1, -1, 1, 1]);
+            let inside = full.narrow(2, p, h - 2 * p).narrow(3, p, w - 2 * p);
+            assert!(inside.abs().max().double_value(&[]) < 1e-5, "layer {i}: nonzero inside the ring");
+            assert!(full.abs().max().double_value(&[]) > 1e-3, "layer {i}: the test needs real shifts");
+            let d = max_diff(&y, &(&y0 + &full));
+            assert!(d < 1e-5, "layer {i}: strip correction differs from the whole-map one by {d}");
+            let cached = inf.border.borrow()[&(i, h, w)].size();
+            assert_eq!(cached, vec![1, o, 2 * p + 1, w], "layer {i}");
+            checked += 1;
+        }
+        assert!(checked >= 5, "only {checked} layers have a border correction");
     }
 
     #[test]
