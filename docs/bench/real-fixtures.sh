@@ -8,7 +8,8 @@
 # Per camera: (1) eval-robotcar --export-pairs writes the test pairs (one photograph, N pairs of each
 # subset: --pairs-per-image N), (2) docs/bench/anchors.py computes ALIKED and DISK on them,
 # (3) eval-robotcar evaluates every method, the anchors through features=DIR. OUT receives numbers
-# only (report.json, report.md, pairs.csv, timing.json per camera, and README.md with the summary
+# only (report.json — whose per_pair holds every pair's values —, report.md, timing.json per camera,
+# the anchors' anchor-*.json, and README.md with the summary
 # table): the exported images, the features and every figure stay in a temporary folder that is
 # removed at the end, and the fixture images are never copied.
 #
@@ -83,7 +84,7 @@ for c in "${CAMERAS[@]}"; do
     --methods "$METHODS,features=$WORK/$name/features/aliked-n16,features=$WORK/$name/features/disk" \
     "${compare[@]}" --out "$WORK/$name/report"
   mkdir -p "$STAGE/$name"
-  for f in report.json report.md pairs.csv timing.json; do
+  for f in report.json report.md timing.json; do
     cp "$WORK/$name/report/$f" "$STAGE/$name/$f"
   done
   cp "$WORK/$name/features/aliked-n16/anchor.json" "$STAGE/$name/anchor-aliked-n16.json"
@@ -107,4 +108,4 @@ if [ -e "$OUT" ]; then
 else
   mv "$STAGE" "$OUT"
 fi
-echo "written: $OUT (README.md, and per camera report.json, report.md, pairs.csv, timing.json)" >&2
+echo "written: $OUT (README.md, and per camera report.json, report.md, timing.json)" >&2

@@ -3,7 +3,7 @@
     python3 docs/bench/real_fixtures_summary.py --stage DIR --pairs-per-image N \
         [--replace FROM TO]... --cameras NAME|IMAGES|CALIBRATION ...
 
-DIR holds one folder per camera with eval-robotcar's report.json, report.md, pairs.csv, timing.json
+DIR holds one folder per camera with eval-robotcar's report.json, report.md, timing.json
 and the anchors' anchor-*.json. Every text file is first rewritten with the --replace pairs (machine
 paths → names), then DIR/README.md is written: what was measured, the per-camera table (viewpoint
 repeatability at NMS 4 and 8, viewpoint M_c, every method) and, per camera, where FisheyeSuperPoint
@@ -22,7 +22,7 @@ COLUMNS = (
     ("viewp. rep. NMS=8", "viewpoint", "repeatability", 8),
     ("viewp. M_c", "viewpoint", "M_c", 8),
 )
-TEXT_FILES = ("report.json", "report.md", "pairs.csv", "timing.json", "anchor-aliked-n16.json",
+TEXT_FILES = ("report.json", "report.md", "timing.json", "anchor-aliked-n16.json",
               "anchor-disk.json")
 MODEL_NAMES = {"radial_poly": "radial polynomial", "kannala_brandt": "Kannala–Brandt",
                "ocam": "OCamCalib", "double_sphere": "Double Sphere", "ucm": "UCM", "eucm": "EUCM"}
@@ -168,7 +168,8 @@ picture, not photographs: the pairs are not independent, any interval over pairs
 variance between photographs (the reports' comparisons, which resample photographs, have one cluster
 and so give no interval), and a lead on one camera says little about that lens in general. The
 photographs are not in the repository; only numbers are (per camera `report.json`, `report.md`,
-`pairs.csv`, `timing.json`, and the anchors' `anchor-*.json`). No figures.
+`timing.json`, and the anchors' `anchor-*.json`; every pair's values are in `report.json`'s
+`per_pair`). No figures.
 
 Regenerate the whole folder (fixtures in the checkout's sibling `shared/fixtures`, the anchors' venv
 as in `docs/bench/anchors.py`):
