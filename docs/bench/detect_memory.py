@@ -54,27 +54,34 @@ def write_frame(path, w, h):
     Image.fromarray(frame(w, h)).save(path)
 
 
-def peer(args):
-    """One PyTorch detection on `args.frame`, the way a PyTorch user would run it."""
-    import numpy as np
+def load_model(weights, bf16):
+    """The PyTorch peer network (`superpoint_pytorch.SuperPoint`, weights loaded strictly), in eval
+    mode: NCHW for fp32 eager, channels-last for bf16 autocast."""
     import torch
-    import torch.nn.functional as F
-    from PIL import Image
     from safetensors.torch import load_file
 
     sys.path.insert(0, HERE)
-    from superpoint_pytorch import SuperPoint, dense
+    from superpoint_pytorch import SuperPoint
 
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    bf16 = args.precision == "bf16"
     fmt = torch.channels_last if bf16 else torch.contiguous_format
-    sd = load_file(args.weights)
+    sd = load_file(weights)
     model = SuperPoint(logits_bn="detector.1.bn.weight" in sd)
     model.load_state_dict(sd, strict=True)
     del sd
-    model = model.eval().to(memory_format=fmt)
-    img = np.asarray(Image.open(args.frame).convert("L"))
+    return model.eval().to(memory_format=fmt)
+
+
+def detect_frame(model, img, bf16, k=1000, threshold=0.001):
+    """One PyTorch detection on the 8-bit grey frame `img` `[h, w]`: the network, then softmax,
+    depth-to-space, max-pool NMS of radius 2, threshold, top k, descriptors by `grid_sample`.
+    Returns (scores, points, descriptors)."""
+    import torch
+    import torch.nn.functional as F
+
+    sys.path.insert(0, HERE)
+    from superpoint_pytorch import dense
+
+    fmt = torch.channels_last if bf16 else torch.contiguous_format
     h, w = img.shape
     x = torch.from_numpy(img.copy()).float().div_(255.0)[None, None]
     x = F.pad(x, (0, (8 - w % 8) % 8, 0, (8 - h % 8) % 8)).contiguous(memory_format=fmt)
@@ -82,12 +89,28 @@ def peer(args):
         prob, desc = dense(model, x)
         prob, desc = prob.float()[0, :h, :w], desc.float()
         nms = prob * (prob == F.max_pool2d(prob[None], 5, 1, 2)[0])
-        scores, idx = nms.flatten().topk(min(1000, int((nms >= 0.001).sum())))
+        scores, idx = nms.flatten().topk(min(k, int((nms >= threshold).sum())))
         pts = torch.stack([idx % w, idx // w], 1).float()
         _, _, hc, wc = desc.shape
         g = (pts + 0.5) / pts.new_tensor([wc * 8, hc * 8]) * 2 - 1
         s = F.grid_sample(desc, g.view(1, 1, -1, 2), mode="bilinear", align_corners=False)
         s = F.normalize(s.reshape(desc.shape[1], -1), dim=0).t()
+    return scores, pts, s
+
+
+def peer(args):
+    """One PyTorch detection on `args.frame`, the way a PyTorch user would run it."""
+    import numpy as np
+    import torch
+    from PIL import Image
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    bf16 = args.precision == "bf16"
+    model = load_model(args.weights, bf16)
+    img = np.asarray(Image.open(args.frame).convert("L"))
+    h, w = img.shape
+    scores, _, s = detect_frame(model, img, bf16)
     print(f"peer {w}x{h} {args.precision}: {len(scores)} keypoints, descriptors {tuple(s.shape)}")
 
 

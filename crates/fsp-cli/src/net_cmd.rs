@@ -69,6 +69,13 @@ pub struct NetOptions {
     /// so that its keypoints never depend on its neighbours (docs/precision.md).
     #[arg(long, default_value_t = 8, value_parser = crate::number::count)]
     batch: usize,
+    /// Memory the network may use for one batch, e.g. 4G, 1.5GB, 2GiB: batches are cut to fit,
+    /// and a frame too large for it alone is detected in overlapping tiles whose stitched maps
+    /// equal the whole frame's (to the precision's rounding), so any frame size runs. `auto`: half
+    /// of the memory available when the run starts (MemAvailable; 4 GiB where that is unknown).
+    /// The process itself (libtorch, the weights) takes about 0.5 GB more.
+    #[arg(long, default_value = "auto", value_parser = |s: &str| pipeline::MemoryBudget::parse(s).map_err(|e| e.to_string()))]
+    max_memory: pipeline::MemoryBudget,
     /// No progress bar and no summary line; errors still go to standard error.
     #[arg(long)]
     quiet: bool,
@@ -91,6 +98,7 @@ impl NetOptions {
             crop: self.crop,
             mask: self.mask.clone(),
             batch: self.batch,
+            max_memory: self.max_memory,
         }
     }
 }
@@ -134,19 +142,24 @@ pub fn detect(args: DetectArgs) -> Result<()> {
     let done = detect_images(&args.job(), &Bars::images(args.net.quiet))?;
     if !args.net.quiet {
         let total = done.keypoints;
+        let per_image = done.times.iter().map(|t| t.detect_s()).sum::<f64>() / done.times.len().max(1) as f64;
+        let tiles = done.times.iter().map(|t| t.tiles).max().unwrap_or(1);
+        let tiled = if tiles > 1 { format!(", up to {tiles} tiles per frame") } else { String::new() };
         if done.single {
             let o = &done.outputs[0];
             eprintln!(
-                "{total} keypoints ({}) → {} and {}",
+                "{total} keypoints ({}, {:.0} ms{tiled}) → {} and {}",
                 done.precision,
+                per_image * 1e3,
                 o.json.display(),
                 o.npz.display()
             );
         } else {
             eprintln!(
-                "{total} keypoints in {} images ({}) → {}",
+                "{total} keypoints in {} images ({}, {:.0} ms per image{tiled}) → {}",
                 done.outputs.len(),
                 done.precision,
+                per_image * 1e3,
                 args.out.display()
             );
         }
@@ -266,13 +279,18 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
         let rows = &done.pairs;
         match rows.as_slice() {
             [r] => {
+                let [ta, tb] = r.time.detect;
                 eprintln!(
-                    "{} / {} keypoints, {} matches, {} inliers ({}) → {}.{{json,npz,png}}",
+                    "{} / {} keypoints, {} matches, {} inliers ({}, {:.0} + {:.0} ms detection, {:.0} ms \
+                     matching) → {}.{{json,npz,png}}",
                     r.keypoints[0],
                     r.keypoints[1],
                     r.matches,
                     r.inliers,
                     done.precision,
+                    ta.detect_s() * 1e3,
+                    tb.detect_s() * 1e3,
+                    r.time.match_s * 1e3,
                     args.out.display()
                 );
                 if let Some(v) = &r.verdict {
@@ -284,13 +302,25 @@ pub fn match_images(args: MatchArgs) -> Result<()> {
                 let supported = rows.iter().filter(|r| r.supported == Some(true)).count();
                 let verdicts =
                     if judged > 0 { format!(", {supported} of {judged} supported") } else { String::new() };
+                // every frame but the first is image B of one pair
+                let frames: Vec<f64> = rows
+                    .first()
+                    .map(|r| r.time.detect[0].detect_s())
+                    .into_iter()
+                    .chain(rows.iter().map(|r| r.time.detect[1].detect_s()))
+                    .collect();
+                let per_frame = frames.iter().sum::<f64>() / frames.len().max(1) as f64;
+                let per_pair = rows.iter().map(|r| r.time.match_s).sum::<f64>() / rows.len().max(1) as f64;
                 eprintln!(
-                    "{} frames, {} pairs, {} matches, {} inliers{verdicts} ({}) → {}",
+                    "{} frames, {} pairs, {} matches, {} inliers{verdicts} ({}, {:.0} ms detection per \
+                     frame, {:.0} ms matching per pair) → {}",
                     done.frames,
                     rows.len(),
                     rows.iter().map(|r| r.matches).sum::<usize>(),
                     rows.iter().map(|r| r.inliers).sum::<usize>(),
                     done.precision,
+                    per_frame * 1e3,
+                    per_pair * 1e3,
                     args.out.display()
                 );
             }

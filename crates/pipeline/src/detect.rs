@@ -16,8 +16,11 @@ use keypoints::npz::{NpyArray, NpyData};
 use keypoints::{Descriptors, Detections, KeypointMask};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 use superpoint_net::detector::DenseResult;
-use superpoint_net::{ComputeChoice, InferenceNet, LayoutChoice, Precision, SizeMode, SuperPointDetector};
+use superpoint_net::{
+    ComputeChoice, InferenceNet, LayoutChoice, MemoryBudget, Precision, SizeMode, SuperPointDetector,
+};
 
 /// The network and how its output is decoded: the options shared by [`detect_images`] and
 /// [`crate::matching::match_images`].
@@ -59,6 +62,33 @@ pub struct DetectorOptions {
     /// one size share a forward pass (1 turns batching off); in bf16 each image has its own pass,
     /// so that its keypoints never depend on its neighbours (docs/precision.md).
     pub batch: usize,
+    /// Memory a batch may take (`superpoint_net::memory`): batches are cut to fit, and a frame
+    /// that does not fit alone is detected in overlapping tiles with the same result.
+    pub max_memory: MemoryBudget,
+}
+
+impl Default for DetectorOptions {
+    /// `fsp detect`'s defaults: the shipped FisheyeSuperPoint at the input's size, box NMS 4 px,
+    /// top 1000, threshold 0.001, a 4 px border, sub-pixel keypoints, padding, no mask, batches of 8,
+    /// on the automatic device and precision.
+    fn default() -> Self {
+        DetectorOptions {
+            weights: None,
+            size: None,
+            nms: 4,
+            k: 1000,
+            layout: LayoutChoice::Auto,
+            compute: ComputeChoice::default(),
+            threshold: 0.001,
+            border: 4,
+            maxpool_nms: false,
+            subpixel: benchmarks::DEFAULT_SUBPIXEL,
+            crop: false,
+            mask: None,
+            batch: 8,
+            max_memory: MemoryBudget::Auto,
+        }
+    }
 }
 
 impl DetectorOptions {
@@ -94,6 +124,7 @@ impl DetectorOptions {
         d.decode.maxpool_nms = self.maxpool_nms;
         d.decode.subpixel = self.subpixel;
         d.size_mode = if self.crop { SizeMode::Crop } else { SizeMode::Pad };
+        d.max_memory = self.max_memory;
         Ok(d)
     }
 }
@@ -102,79 +133,152 @@ impl DetectorOptions {
 pub(crate) struct Input {
     pub(crate) grey: GrayImage,
     pub(crate) net_input: GrayImage,
+    /// Seconds spent reading, decoding and resizing it.
+    pub(crate) read_s: f64,
 }
 
 fn load_image(path: &Path, size: Option<[u32; 2]>) -> Result<Input> {
+    let start = Instant::now();
     let img: DynamicImage = datasets::image_file::open(path)?;
-    let grey_f = warp_lut::preprocess::grey_f32(&img);
+    let mut input = input_of(&img, size, &path.display())?;
+    input.read_s = start.elapsed().as_secs_f64();
+    Ok(input)
+}
+
+/// The input made of a decoded image `img` (named `name` in errors): its grey version, and the
+/// one the network sees.
+pub(crate) fn input_of(
+    img: &DynamicImage,
+    size: Option<[u32; 2]>,
+    name: &dyn std::fmt::Display,
+) -> Result<Input> {
+    let grey_f = warp_lut::preprocess::grey_f32(img);
     let grey = warp_lut::preprocess::round_to_u8(&grey_f);
     let net_input = match size {
         Some(s) if s != [grey.width(), grey.height()] => {
             let r = warp_lut::preprocess::resize_area(&grey_f, s)
-                .with_context(|| format!("resizing {} to {}x{}", path.display(), s[0], s[1]))?;
+                .with_context(|| format!("resizing {name} to {}x{}", s[0], s[1]))?;
             warp_lut::preprocess::round_to_u8(&r)
         }
         _ => grey.clone(),
     };
-    Ok(Input { grey, net_input })
+    Ok(Input { grey, net_input, read_s: 0.0 })
+}
+
+/// Where one image's time went, in seconds: reading and resizing it, the network (its share of
+/// a batched pass, every tile of a tiled frame) and the decoding (NMS, sub-pixel refinement,
+/// mask, top-k, descriptor sampling).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ImageTime {
+    pub read_s: f64,
+    pub network_s: f64,
+    pub decode_s: f64,
+    /// Tiles the frame was detected in to stay within the memory budget (1: whole).
+    pub tiles: usize,
+}
+
+impl ImageTime {
+    /// Network and decoding: the time `detect` spends on an image once it is in memory.
+    pub fn detect_s(&self) -> f64 {
+        self.network_s + self.decode_s
+    }
 }
 
 /// Detections in input-image pixels from the network's output on `input`: `docs/conventions.md` §1
 /// resize `x = (x' + 0.5)·(W/W') − 0.5` per axis. The top `k` are chosen among the points the mask
 /// allows (its size is checked against every image before the run, [`check_sizes`]) that have
 /// contrast in the input image (`keypoints::contrast`: a flat window — a black frame — keeps none).
-fn decode_one(
+///
+/// Candidates come best first and each is judged alone, so the first `n` that pass are the same
+/// however many candidates are drawn: a few times `k` are drawn, more only when too few of them pass,
+/// and descriptors are sampled for the `k` kept only (decoding every candidate of a textured
+/// 1600×1532 frame and sampling all their descriptors took a second).
+pub(crate) fn decode_one(
     d: &SuperPointDetector,
     input: &Input,
     dense: DenseResult,
     o: &DetectorOptions,
     mask: Option<&(String, KeypointMask)>,
-) -> Result<(Detections, DenseResult)> {
-    let mut det = d.decode(&dense, o.nms, usize::MAX)?;
+) -> Result<(Detections, DenseResult, ImageTime)> {
+    let start = Instant::now();
     let sx = input.grey.width() as f32 / input.net_input.width() as f32;
     let sy = input.grey.height() as f32 / input.net_input.height() as f32;
+    let to_input = |p: [f32; 2]| [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5];
+    let allowed = |p: [f32; 2]| {
+        mask.is_none_or(|(_, m)| m.allows(p))
+            && keypoints::contrast::has_contrast(&input.grey, p, keypoints::contrast::MIN_CONTRAST)
+    };
+    let mut drawn = o.k.saturating_mul(4).max(64);
+    let (candidates, kept) = loop {
+        let c = d.select(&dense, o.nms, drawn);
+        let kept: Vec<usize> = (0..c.len()).filter(|&i| allowed(to_input(c.points[i]))).take(o.k).collect();
+        if kept.len() >= o.k || c.len() < drawn {
+            break (c, kept);
+        }
+        drawn = drawn.saturating_mul(4);
+    };
+    let mut det = d.with_descriptors(&dense, keypoints::gather_detections(&candidates, &kept))?;
     for p in &mut det.points {
-        *p = [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5];
+        *p = to_input(*p);
     }
-    if let Some((_, m)) = mask {
-        det = m.keep(&det, usize::MAX);
-    }
-    Ok((keypoints::contrast::keep_with_contrast(&det, &input.grey, o.k), dense))
+    let time = ImageTime {
+        read_s: input.read_s,
+        network_s: dense.seconds,
+        decode_s: start.elapsed().as_secs_f64(),
+        tiles: dense.tiles,
+    };
+    Ok((det, dense, time))
 }
 
 /// Before the first image is detected (sizes from the file headers, so a folder run with one
 /// frame of another size fails naming it before it writes anything): every image has the size of
 /// `mask`, and `o.border` leaves pixels of the image the network sees (`2·border < min(W, H)`).
-fn check_sizes(paths: &[PathBuf], o: &DetectorOptions, mask: Option<&(String, KeypointMask)>) -> Result<()> {
+/// Returns the size the network sees of each image.
+fn check_sizes(
+    paths: &[PathBuf],
+    o: &DetectorOptions,
+    mask: Option<&(String, KeypointMask)>,
+) -> Result<Vec<[u32; 2]>> {
+    let mut sizes = Vec::with_capacity(paths.len());
     for p in paths {
         let (w, h) = image::image_dimensions(p)
             .or_else(|_| datasets::image_file::open(p).map(|i| (i.width(), i.height())))
             .with_context(|| format!("reading the size of image {}", p.display()))?;
-        if let Some((name, m)) = mask {
-            ensure!(
-                m.size() == [w, h],
-                "keypoint mask {name} is {}×{}, image {} is {w}×{h}: a mask is drawn on the frames' full size",
-                m.size()[0],
-                m.size()[1],
-                p.display()
-            );
-        }
-        let [nw, nh] = o.size.unwrap_or([w, h]);
+        check_size(&p.display(), [w, h], o, mask)?;
+        sizes.push(o.size.unwrap_or([w, h]));
+    }
+    Ok(sizes)
+}
+
+/// [`check_sizes`] for one image `image` of `[w, h]` pixels.
+pub(crate) fn check_size(
+    image: &dyn std::fmt::Display,
+    [w, h]: [u32; 2],
+    o: &DetectorOptions,
+    mask: Option<&(String, KeypointMask)>,
+) -> Result<()> {
+    if let Some((name, m)) = mask {
         ensure!(
-            2 * u64::from(o.border) < u64::from(nw.min(nh)),
-            "a border of {} px leaves no pixel of {} as the network sees it ({nw}×{nh}): expected a \
-             border below {} px",
-            o.border,
-            p.display(),
-            nw.min(nh).div_ceil(2)
+            m.size() == [w, h],
+            "keypoint mask {name} is {}×{}, image {image} is {w}×{h}: a mask is drawn on the frames' full size",
+            m.size()[0],
+            m.size()[1],
         );
     }
+    let [nw, nh] = o.size.unwrap_or([w, h]);
+    ensure!(
+        2 * u64::from(o.border) < u64::from(nw.min(nh)),
+        "a border of {} px leaves no pixel of {image} as the network sees it ({nw}×{nh}): expected a \
+         border below {} px",
+        o.border,
+        nw.min(nh).div_ceil(2)
+    );
     Ok(())
 }
 
 /// `mask`, read once (an automatic one from `first`, the first image, saying so through `progress`),
 /// with its name for messages.
-fn load_mask(
+pub(crate) fn load_mask(
     o: &DetectorOptions,
     first: Option<&Path>,
     progress: &dyn Progress,
@@ -193,6 +297,7 @@ pub(crate) struct Detected {
     pub(crate) input: Input,
     pub(crate) det: Detections,
     pub(crate) dense: DenseResult,
+    pub(crate) time: ImageTime,
 }
 
 /// The images named: files as given, folders expanded to their images (in
@@ -280,9 +385,25 @@ pub(crate) fn stem(p: &Path) -> String {
     p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
 
-/// Detect on every image in `paths`, `o.batch` at a time (consecutive images whose network input
-/// has one size share a forward pass), and hand each result to `each` in order. Progress is one
-/// phase `label` of one step per image, reported only for two images or more.
+/// Consecutive images detected together: at most `o.batch`, of one network-input size, and as
+/// many as the detector's memory budget holds (`sizes` from [`check_sizes`]). Index ranges.
+fn batches(d: &SuperPointDetector, sizes: &[[u32; 2]], o: &DetectorOptions) -> Vec<std::ops::Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < sizes.len() {
+        let [w, h] = sizes[start];
+        let fit = d.images_within_budget(w as usize, h as usize, o.batch.max(1));
+        let same = sizes[start..].iter().take(fit).take_while(|s| **s == sizes[start]).count();
+        out.push(start..start + same);
+        start += same;
+    }
+    out
+}
+
+/// Detect on every image in `paths`, in batches of at most `o.batch` consecutive images whose
+/// network input has one size and which fit the memory budget together ([`batches`]), and hand
+/// each result to `each` in order. Progress is one phase `label` of one step per image, reported
+/// only for two images or more.
 pub(crate) fn detect_all(
     d: &SuperPointDetector,
     paths: &[PathBuf],
@@ -292,12 +413,13 @@ pub(crate) fn detect_all(
     mut each: impl FnMut(Detected) -> Result<()>,
 ) -> Result<()> {
     let mask = load_mask(o, paths.first().map(PathBuf::as_path), progress)?;
-    check_sizes(paths, o, mask.as_ref())?;
+    let sizes = check_sizes(paths, o, mask.as_ref())?;
     let shown = paths.len() >= 2;
     if shown {
         progress.start(label, paths.len() as u64);
     }
-    for chunk in paths.chunks(o.batch.max(1)) {
+    for range in batches(d, &sizes, o) {
+        let chunk = &paths[range];
         let inputs: Vec<(PathBuf, Input)> =
             chunk.iter().map(|p| Ok((p.clone(), load_image(p, o.size)?))).collect::<Result<_>>()?;
         let mut dense = Vec::with_capacity(inputs.len());
@@ -308,8 +430,8 @@ pub(crate) fn detect_all(
             );
         }
         for ((path, input), dense) in inputs.into_iter().zip(dense) {
-            let (det, dense) = decode_one(d, &input, dense, o, mask.as_ref())?;
-            each(Detected { path, input, det, dense })?;
+            let (det, dense, time) = decode_one(d, &input, dense, o, mask.as_ref())?;
+            each(Detected { path, input, det, dense, time })?;
             if shown {
                 progress.advance();
             }
@@ -355,6 +477,8 @@ struct DetectJson<'a> {
     k: usize,
     /// Whether `keypoints` were refined to sub-pixel positions ([`DetectorOptions::subpixel`]).
     subpixel: bool,
+    /// Where this image's time went, in seconds.
+    time: ImageTime,
     keypoints: &'a [[f32; 2]],
     scores: &'a [f32],
     descriptors: Vec<&'a [f32]>,
@@ -394,6 +518,8 @@ pub struct DetectSummary {
     pub keypoints: usize,
     /// The precision the network computed in (`docs/precision.md`).
     pub precision: Precision,
+    /// Each image's time, in image order.
+    pub times: Vec<ImageTime>,
 }
 
 /// Detect on `job.images` and write each image's JSON, npz and (with `viz`) figure. Every
@@ -436,15 +562,16 @@ pub fn detect_images(job: &DetectJob, progress: &dyn Progress) -> Result<DetectS
             atomic_file::check_destination(p)?;
         }
     }
-    let (mut index, mut total) = (0, 0);
+    let (mut index, mut total, mut times) = (0, 0, Vec::with_capacity(paths.len()));
     detect_all(&d, &paths, &job.detector, progress, "detect", |found| {
         total += found.det.len();
+        times.push(found.time);
         write_detection(&d, job, &weights, &found, &outputs[index])?;
         index += 1;
         Ok(())
     })?;
     made.keep();
-    Ok(DetectSummary { single, outputs, keypoints: total, precision: d.precision() })
+    Ok(DetectSummary { single, outputs, keypoints: total, precision: d.precision(), times })
 }
 
 /// Write one image's JSON, npz and (with `viz`) figure; everything is computed before the first
@@ -468,6 +595,7 @@ fn write_detection(
         nms: job.detector.nms,
         k: job.detector.k,
         subpixel: job.detector.subpixel,
+        time: found.time,
         keypoints: &det.points,
         scores: &det.scores,
         descriptors: if dim > 0 { desc.chunks(dim).collect() } else { vec![] },
@@ -536,6 +664,57 @@ mod tests {
         made.create(&new).unwrap();
         made.keep();
         assert!(new.is_dir());
+    }
+
+    /// Drawing a few times k candidates (more when too few pass the mask and the contrast rule)
+    /// keeps exactly the points of decoding every candidate and filtering them all, descriptors
+    /// included — on a frame where a mask rejects most of the best candidates.
+    #[test]
+    fn drawing_candidates_lazily_keeps_what_decoding_them_all_keeps() {
+        let weights = PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/fisheye-superpoint/fisheye-superpoint.safetensors"
+        ));
+        let o =
+            DetectorOptions { weights: Some(weights), k: 50, threshold: 0.0, ..DetectorOptions::default() };
+        let d = o.build_detector().unwrap();
+        // texture everywhere, a flat band (no contrast), and a mask open on the bottom fifth only
+        let grey = GrayImage::from_fn(160, 120, |x, y| {
+            let v = if (40..60).contains(&y) { 90 } else { (x * 37 + y * 91 + x * y * 13) % 251 };
+            image::Luma([v as u8])
+        });
+        let mask = KeypointMask::new(GrayImage::from_fn(160, 120, |_, y| {
+            image::Luma([if y >= 96 { 255 } else { 0 }])
+        }));
+        let input = Input { net_input: grey.clone(), grey, read_s: 0.0 };
+        for m in [None, Some(("bottom".to_string(), mask))] {
+            let dense = d.dense(&input.net_input).unwrap();
+            let mut all = d.decode(&dense, o.nms, usize::MAX).unwrap();
+            // the mapping to input pixels (here of scale 1, which can still move the last bit)
+            for p in &mut all.points {
+                *p = [(p[0] + 0.5) - 0.5, (p[1] + 0.5) - 0.5];
+            }
+            let mut all = match &m {
+                Some((_, mask)) => mask.keep(&all, usize::MAX),
+                None => all,
+            };
+            all = keypoints::contrast::keep_with_contrast(&all, &input.grey, o.k);
+            let (lazy, _, _) = decode_one(&d, &input, dense, &o, m.as_ref()).unwrap();
+            assert_eq!(
+                (&lazy.points, &lazy.scores),
+                (&all.points, &all.scores),
+                "mask {:?}",
+                m.as_ref().map(|x| &x.0)
+            );
+            let (Some(Descriptors::Float { data: a, .. }), Some(Descriptors::Float { data: b, .. })) =
+                (&lazy.descriptors, &all.descriptors)
+            else {
+                panic!("descriptors missing")
+            };
+            let dd = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max);
+            assert!(dd <= 1e-6, "descriptors differ by {dd}");
+            assert_eq!(lazy.len(), o.k);
+        }
     }
 
     #[test]

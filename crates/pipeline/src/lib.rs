@@ -61,7 +61,7 @@ pub mod warp;
 
 /// Where and in which precision a job's network runs, and the layout of its weights file (the
 /// network crate's choices, re-exported with the jobs that take them).
-pub use superpoint_net::{ComputeChoice, DeviceChoice, LayoutChoice, PrecisionChoice};
+pub use superpoint_net::{ComputeChoice, DeviceChoice, LayoutChoice, MemoryBudget, PrecisionChoice};
 
 /// Where a job's keypoint mask comes from (`--mask FILE` or `--mask auto`), how its frames are read
 /// (plain or raw Bayer) and how they become squares (centre crop or padding): the data and camera

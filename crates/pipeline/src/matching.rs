@@ -10,7 +10,7 @@
 
 use crate::detect::NewFolders;
 use crate::detect::{check_images, check_prefix, detect_all, expand_images, stem, with_ext};
-use crate::detect::{Detected, DetectorOptions};
+use crate::detect::{Detected, DetectorOptions, ImageTime};
 use anyhow::{bail, ensure, Context, Result};
 use benchmarks::Progress;
 use fisheye_camera::{Camera, FisheyeCamera};
@@ -89,6 +89,8 @@ struct MatchJson<'a> {
     ransac_px: Option<f64>,
     ransac_deg: Option<f64>,
     cameras: Option<[String; 2]>,
+    /// Where the pair's time went, in seconds.
+    time: PairTime,
     inliers: usize,
     model: Option<ModelJson>,
     verdict: Option<&'a Verdict>,
@@ -149,7 +151,7 @@ impl ModelJson {
 }
 
 /// What one matched pair amounted to.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PairSummary {
     pub images: [PathBuf; 2],
     pub keypoints: [usize; 2],
@@ -161,6 +163,17 @@ pub struct PairSummary {
     pub verdict: Option<String>,
     /// The pair's output prefix (PREFIX.{json,npz,png}).
     pub output: PathBuf,
+    /// Where the pair's time went.
+    pub time: PairTime,
+}
+
+/// Where a matched pair's time went, in seconds: each image's detection (`crate::detect::ImageTime`;
+/// a frame of a sequence is detected once, and its time is given with both of its pairs) and the
+/// matching with its geometric verification.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PairTime {
+    pub detect: [ImageTime; 2],
+    pub match_s: f64,
 }
 
 /// What a matching run wrote.
@@ -303,39 +316,96 @@ struct Cameras {
 /// The verification settings are consistent: thresholds in range, a camera for the essential
 /// matrix, a verification to judge when support is required.
 fn check_verification(job: &MatchJob) -> Result<()> {
-    if let Some(r) = job.ratio {
-        ensure!(
-            r.is_finite() && r > 0.0 && r <= 1.0,
-            "ratio test {r}: expected a ratio in (0, 1] (0 keeps no match, above 1 tests nothing)"
-        );
-    }
-    ensure!(
-        job.ransac_px.is_finite() && job.ransac_px > 0.0,
-        "the RANSAC threshold {} px must be a positive number",
-        job.ransac_px
-    );
-    ensure!(
-        job.ransac_deg.is_finite() && job.ransac_deg > 0.0 && job.ransac_deg < 90.0,
-        "the RANSAC threshold {}° must be in (0°, 90°)",
-        job.ransac_deg
-    );
-    ensure!(
-        job.verify != Verify::Essential || job.camera.is_some(),
-        "--verify essential works on bearings: give the camera (--camera CAM, and --camera-b for a second one)"
-    );
+    job.pair_rule().check(job.camera.is_some())?;
     ensure!(
         !job.require_supported || job.verify != Verify::None,
         "a required verdict (--min-inliers) needs a geometric check (--verify homography|fundamental|essential)"
     );
-    let r = &job.verdict;
-    ensure!(
-        r.min_ratio.is_finite()
-            && (0.0..=1.0).contains(&r.min_ratio)
-            && r.max_nfa.is_finite()
-            && r.max_nfa > 0.0,
-        "verdict rule {r:?}: the ratio must be in [0, 1] and the NFA bound positive"
-    );
     Ok(())
+}
+
+/// How the keypoints of two images are matched and verified: the part of a [`MatchJob`] about one
+/// pair, without its files (what [`match_pair_of`] takes).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairRule {
+    /// [`MatchJob::mutual`].
+    pub mutual: bool,
+    /// [`MatchJob::ratio`].
+    pub ratio: Option<f32>,
+    /// [`MatchJob::verify`].
+    pub verify: Verify,
+    /// [`MatchJob::ransac_px`] (pixels).
+    pub ransac_px: f64,
+    /// [`MatchJob::ransac_deg`] (degrees).
+    pub ransac_deg: f64,
+    /// [`MatchJob::verdict`].
+    pub verdict: VerdictRule,
+}
+
+impl Default for PairRule {
+    /// `fsp match`'s defaults: mutual matches, no ratio test, no verification, 3 px, 0.5°, the
+    /// default verdict rule.
+    fn default() -> Self {
+        PairRule {
+            mutual: true,
+            ratio: None,
+            verify: Verify::None,
+            ransac_px: 3.0,
+            ransac_deg: 0.5,
+            verdict: VerdictRule::default(),
+        }
+    }
+}
+
+impl MatchJob {
+    /// The job's rule for each pair.
+    pub fn pair_rule(&self) -> PairRule {
+        PairRule {
+            mutual: self.mutual,
+            ratio: self.ratio,
+            verify: self.verify,
+            ransac_px: self.ransac_px,
+            ransac_deg: self.ransac_deg,
+            verdict: self.verdict,
+        }
+    }
+}
+
+impl PairRule {
+    /// The settings are consistent: thresholds in range, a camera (`camera`: one is given) for the
+    /// essential matrix, a verdict rule in range. Errors name the value.
+    pub fn check(&self, camera: bool) -> Result<()> {
+        let job = self;
+        if let Some(r) = job.ratio {
+            ensure!(
+                r.is_finite() && r > 0.0 && r <= 1.0,
+                "ratio test {r}: expected a ratio in (0, 1] (0 keeps no match, above 1 tests nothing)"
+            );
+        }
+        ensure!(
+            job.ransac_px.is_finite() && job.ransac_px > 0.0,
+            "the RANSAC threshold {} px must be a positive number",
+            job.ransac_px
+        );
+        ensure!(
+            job.ransac_deg.is_finite() && job.ransac_deg > 0.0 && job.ransac_deg < 90.0,
+            "the RANSAC threshold {}° must be in (0°, 90°)",
+            job.ransac_deg
+        );
+        ensure!(
+            job.verify != Verify::Essential || camera,
+            "--verify essential works on bearings: give the camera (--camera CAM, and --camera-b for a second one)"
+        );
+        let r = &job.verdict;
+        ensure!(
+            r.min_ratio.is_finite()
+                && (0.0..=1.0).contains(&r.min_ratio)
+                && r.max_nfa.is_finite()
+                && r.max_nfa > 0.0,
+            "verdict rule {r:?}: the ratio must be in [0, 1] and the NFA bound positive"
+        );
+        Ok(())
+    }
 }
 
 /// Grey levels a keypoint's 9×9 window must span for its matches to count as evidence in the
@@ -356,19 +426,87 @@ fn bearings(
     camera: &FisheyeCamera,
     name: &str,
     points: &[[f32; 2]],
-    image: &Path,
+    image: &dyn std::fmt::Display,
     size: [u32; 2],
 ) -> Result<Vec<Option<[f64; 3]>>> {
     ensure!(
         camera.size() == size,
-        "camera {name} is for {}×{} images, {} is {}×{}",
+        "camera {name} is for {}×{} images, {image} is {}×{}",
         camera.size()[0],
         camera.size()[1],
-        image.display(),
         size[0],
         size[1]
     );
     Ok(points.iter().map(|p| camera.unproject([p[0] as f64, p[1] as f64])).collect())
+}
+
+/// One image of a pair to match: its keypoints (with descriptors), the 8-bit grey image they were
+/// detected on (its texture decides which matches count as evidence) and, for bearings, its camera
+/// with the camera file's name; `name` names the image in errors.
+#[derive(Clone, Copy)]
+pub struct PairImage<'a> {
+    pub name: &'a dyn std::fmt::Display,
+    pub grey: &'a image::GrayImage,
+    pub detections: &'a keypoints::Detections,
+    pub camera: Option<(&'a FisheyeCamera, &'a str)>,
+}
+
+/// What matching one pair computes, before anything is written: the descriptor matches (indices
+/// into A's and B's keypoints, descriptor distance), their verification (inlier mask, fitted model,
+/// verdict) and, when both images have a camera, every keypoint's unit bearing (`None` outside the
+/// camera's valid field), A's then B's.
+#[derive(Clone, Debug)]
+pub struct PairMatches {
+    pub matches: Vec<metrics::matching::Match>,
+    pub verification: Verification,
+    pub bearings: Option<[Vec<Option<[f64; 3]>>; 2]>,
+}
+
+/// Match `a` to `b` under `rule` ([`PairRule::check`]ed by the caller): descriptor matching, then
+/// the verification — on the bearings by an essential matrix for [`Verify::Essential`] (both images
+/// need a camera of their size), else on pixels; only matches whose two keypoints lie on image
+/// texture ([`MIN_TEXTURE_RANGE`]) count as the verdict's evidence. What `match` computes for each
+/// pair it writes.
+pub fn match_pair_of(rule: &PairRule, a: PairImage<'_>, b: PairImage<'_>) -> Result<PairMatches> {
+    let (da, db) = (a.detections, b.detections);
+    let (Some(qa), Some(qb)) = (&da.descriptors, &db.descriptors) else { bail!("no descriptors") };
+    let matching = metrics::matching::MatchRule { mutual: rule.mutual, ratio: rule.ratio };
+    let matches = metrics::matching::match_descriptors(qa, qb, &matching)?;
+    let size = |i: &image::GrayImage| -> [u32; 2] { i.dimensions().into() };
+    let rays = match (a.camera, b.camera) {
+        (Some((ca, na)), Some((cb, nb))) => Some([
+            bearings(ca, na, &da.points, a.name, size(a.grey))?,
+            bearings(cb, nb, &db.points, b.name, size(b.grey))?,
+        ]),
+        _ => None,
+    };
+    ensure!(
+        rule.verify != Verify::Essential || rays.is_some(),
+        "--verify essential works on bearings: give the camera (--camera CAM, and --camera-b for a second one)"
+    );
+    // a match is evidence only when both keypoints lie on image texture
+    let (ta, tb) = (on_texture(a.grey, &da.points), on_texture(b.grey, &db.points));
+    let evidence: Vec<bool> = matches.iter().map(|m| ta[m.a] && tb[m.b]).collect();
+    let verification = match (&rays, rule.verify) {
+        (Some([ra, rb]), Verify::Essential) => metrics::verify::verify_bearings(
+            ra,
+            rb,
+            &matches,
+            rule.ransac_deg,
+            &rule.verdict,
+            Some(&evidence),
+        ),
+        _ => metrics::verify::verify_pixels(
+            &da.points,
+            &db.points,
+            &matches,
+            rule.verify,
+            rule.ransac_px,
+            &rule.verdict,
+            Some(&evidence),
+        ),
+    };
+    Ok(PairMatches { matches, verification, bearings: rays })
 }
 
 /// Match `a` to `b` under `job`'s rule and verification and write PREFIX.{json,npz,png}; every
@@ -383,34 +521,19 @@ fn match_pair(
     prefix: &Path,
 ) -> Result<PairSummary> {
     let (ia, ib, da, db) = (&a.input, &b.input, &a.det, &b.det);
-    let (Some(qa), Some(qb)) = (&da.descriptors, &db.descriptors) else { bail!("no descriptors") };
-    let rule = metrics::matching::MatchRule { mutual: job.mutual, ratio: job.ratio };
-    let matches = metrics::matching::match_descriptors(qa, qb, &rule)?;
-    let size = |i: &image::GrayImage| -> [u32; 2] { i.dimensions().into() };
-    let rays = match cameras {
-        Some(c) => Some([
-            bearings(&c.models[0], &c.names[0], &da.points, &a.path, size(&ia.grey))?,
-            bearings(&c.models[1], &c.names[1], &db.points, &b.path, size(&ib.grey))?,
-        ]),
-        None => None,
+    let (name_a, name_b) = (a.path.display(), b.path.display());
+    let [ca, cb] = match cameras {
+        Some(c) => [Some((&c.models[0], c.names[0].as_str())), Some((&c.models[1], c.names[1].as_str()))],
+        None => [None, None],
     };
-    // a match is evidence only when both keypoints lie on image texture
-    let (ta, tb) = (on_texture(&ia.grey, &da.points), on_texture(&ib.grey, &db.points));
-    let evidence: Vec<bool> = matches.iter().map(|m| ta[m.a] && tb[m.b]).collect();
-    let verification = match (&rays, job.verify) {
-        (Some([ra, rb]), Verify::Essential) => {
-            metrics::verify::verify_bearings(ra, rb, &matches, job.ransac_deg, &job.verdict, Some(&evidence))
-        }
-        _ => metrics::verify::verify_pixels(
-            &da.points,
-            &db.points,
-            &matches,
-            job.verify,
-            job.ransac_px,
-            &job.verdict,
-            Some(&evidence),
-        ),
-    };
+    let start = std::time::Instant::now();
+    let found = match_pair_of(
+        &job.pair_rule(),
+        PairImage { name: &name_a, grey: &ia.grey, detections: da, camera: ca },
+        PairImage { name: &name_b, grey: &ib.grey, detections: db, camera: cb },
+    )?;
+    let PairMatches { matches, verification, bearings: rays } = found;
+    let time = PairTime { detect: [a.time, b.time], match_s: start.elapsed().as_secs_f64() };
     let inliers = &verification.inliers;
     let n_in = verification.inlier_count();
     let verdict = verification.verdict.as_ref();
@@ -429,6 +552,7 @@ fn match_pair(
         ransac_px: matches!(job.verify, Verify::Homography | Verify::Fundamental).then_some(job.ransac_px),
         ransac_deg: (job.verify == Verify::Essential).then_some(job.ransac_deg),
         cameras: cameras.map(|c| c.names.clone()),
+        time,
         inliers: n_in,
         model: ModelJson::new(&verification),
         verdict,
@@ -542,6 +666,7 @@ fn match_pair(
         supported: verdict.map(|v| v.supported),
         verdict: verdict.map(|v| v.reason.clone()),
         output: prefix.to_path_buf(),
+        time,
     })
 }
 
@@ -569,6 +694,7 @@ mod tests {
             crop: false,
             mask: None,
             batch: 2,
+            max_memory: Default::default(),
         }
     }
 

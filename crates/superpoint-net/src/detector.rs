@@ -3,11 +3,13 @@
 
 use crate::decode::{sample_descriptors, select, DecodeConfig};
 use crate::infer::InferenceNet;
+use crate::memory::{batch_bytes, plan_tiles, tile_margin, MemoryBudget, Tile};
 use anyhow::{bail, Result};
 use image::GrayImage;
 use keypoints::{Descriptors, Detections, Detector};
 use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
+use std::time::Instant;
 use tch::{Device, Kind, Tensor};
 
 /// How an image whose sides are not multiples of 8 is fitted to the network.
@@ -52,6 +54,11 @@ pub struct DenseResult {
     pub height: usize,
     /// `[256, H'/8, W'/8]` normalised descriptors of the padded / cropped image (CPU).
     pub desc: Option<Tensor>,
+    /// Seconds of network time spent on this image: its forward pass (an fp32 batch's pass is
+    /// shared equally among its images), every tile of a tiled frame, and the copy back to the CPU.
+    pub seconds: f64,
+    /// Tiles the frame was split into to stay within the memory budget (1: the whole frame).
+    pub tiles: usize,
 }
 
 /// A SuperPoint / MagicPoint detector for benchmarks and the CLI.
@@ -61,6 +68,9 @@ pub struct SuperPointDetector {
     net: Mutex<InferenceNet>,
     pub decode: DecodeConfig,
     pub size_mode: SizeMode,
+    /// What one call of [`Self::dense_batch`] may take ([`crate::memory`]): fp32 batches are split
+    /// into passes that fit, and a frame that does not fit alone is computed in tiles.
+    pub max_memory: MemoryBudget,
 }
 
 impl SuperPointDetector {
@@ -71,6 +81,7 @@ impl SuperPointDetector {
             net: Mutex::new(net),
             decode: DecodeConfig::default(),
             size_mode: SizeMode::Pad,
+            max_memory: MemoryBudget::Auto,
         }
     }
 
@@ -84,9 +95,38 @@ impl SuperPointDetector {
         Ok(self.dense_batch(&[img])?.pop().expect("one result per image"))
     }
 
+    /// Images per forward pass in [`Self::dense_batch`]: 1 in bf16 (see there); in fp32 as many of
+    /// `n` images of `width × height` as fit the memory budget together, at least 1.
+    fn per_pass(&self, net: &InferenceNet, n: usize, width: usize, height: usize) -> usize {
+        if net.precision() == crate::Precision::Bf16 {
+            return 1;
+        }
+        let budget = self.max_memory.bytes();
+        (1..=n.max(1))
+            .rev()
+            .find(|&k| batch_bytes(&net.arch, net.precision(), n, k, width, height) <= budget)
+            .unwrap_or(1)
+    }
+
+    /// How many of `limit` consecutive images of `width × height` network-input pixels one call of
+    /// [`Self::dense_batch`] can take within the memory budget, at least 1: their inputs and results
+    /// are all kept until the call returns, beside one pass of one image at least (the call fits
+    /// its passes to what is left; a single image that does not fit is computed in tiles).
+    pub fn images_within_budget(&self, width: usize, height: usize, limit: usize) -> usize {
+        let Ok(net) = self.net.lock() else { return 1 };
+        let budget = self.max_memory.bytes();
+        (1..=limit.max(1))
+            .rev()
+            .find(|&n| batch_bytes(&net.arch, net.precision(), n, 1, width, height) <= budget)
+            .unwrap_or(1)
+    }
+
     /// Run the network on images of one size, one result per image in order; errors when the
-    /// sizes differ. In fp32 one forward pass takes the batch of `N`; in bf16 each image has its
-    /// own pass, so that every image's result is exactly what [`Self::dense`] gives it alone.
+    /// sizes differ. In fp32 forward passes take as many images as fit the memory budget
+    /// ([`Self::max_memory`]); in bf16 each image has its own pass, so that every image's result
+    /// is exactly what [`Self::dense`] gives it alone. An image whose pass alone would exceed the
+    /// budget is computed in overlapping tiles ([`crate::memory::plan_tiles`]) whose stitched maps
+    /// equal the whole image's to the precision's rounding.
     pub fn dense_batch(&self, images: &[&GrayImage]) -> Result<Vec<DenseResult>> {
         let Some(first) = images.first() else { return Ok(Vec::new()) };
         if let Some(other) = images.iter().find(|i| i.dimensions() != first.dimensions()) {
@@ -102,26 +142,42 @@ impl SuperPointDetector {
         let mut inputs = Vec::with_capacity(images.len());
         let (mut width, mut height) = (0, 0);
         for img in images {
-            let (x, w, h) = image_tensor(img, self.size_mode, net.device())?;
+            // kept on the CPU until its pass: a batch's images are not all on the device at once
+            let (x, w, h) = image_tensor(img, self.size_mode, Device::Cpu)?;
             (width, height) = (w, h);
             inputs.push(x);
         }
+        let (_, _, padded_h, padded_w) = inputs[0].size4()?;
+        let (padded_w, padded_h) = (padded_w as usize, padded_h as usize);
+        let budget = self.max_memory.bytes();
+        let alone = batch_bytes(&net.arch, net.precision(), 1, 1, padded_w, padded_h);
+        let tiles = if alone > budget {
+            plan_tiles(&net.arch, net.precision(), padded_w, padded_h, tile_margin(&net.arch), budget)?
+        } else {
+            Vec::new()
+        };
         // bf16 rounds every activation to 8 mantissa bits, so a kernel whose summation order
         // depends on the batch size (oneDNN and cuDNN choose kernels and work splits by shape)
         // can move one rounding, and a point near the threshold comes and goes with its batch
         // neighbours. In bf16 each image therefore has a pass of its own: a batch gives each image
         // exactly what it gets alone. fp32 stacks the batch (docs/precision.md, "Batches").
-        let per_pass = if net.precision() == crate::Precision::Bf16 { 1 } else { inputs.len() };
+        let per_pass =
+            if tiles.is_empty() { self.per_pass(&net, inputs.len(), padded_w, padded_h) } else { 1 };
         let mut out = Vec::with_capacity(images.len());
         for pass in inputs.chunks(per_pass) {
-            let d = net.forward(&Tensor::cat(pass, 0));
-            let prob_all =
-                d.prob.narrow(1, 0, height as i64).narrow(2, 0, width as i64).to_device(Device::Cpu);
-            let desc_all = d.desc.map(|t| t.to_device(Device::Cpu));
+            let start = Instant::now();
+            let (prob_all, desc_all) = if tiles.is_empty() {
+                let d = net.forward(&Tensor::cat(pass, 0).to_device(net.device()));
+                (d.prob.to_device(Device::Cpu), d.desc.map(|t| t.to_device(Device::Cpu)))
+            } else {
+                forward_tiled(&net, &pass[0], &tiles)
+            };
+            let prob_all = prob_all.narrow(1, 0, height as i64).narrow(2, 0, width as i64);
+            let seconds = start.elapsed().as_secs_f64() / pass.len() as f64;
             for i in 0..pass.len() as i64 {
                 let prob: Vec<f32> = Vec::try_from(prob_all.get(i).contiguous().view([-1]))?;
                 let desc = desc_all.as_ref().map(|t| t.get(i).contiguous());
-                out.push(DenseResult { prob, width, height, desc });
+                out.push(DenseResult { prob, width, height, desc, seconds, tiles: tiles.len().max(1) });
             }
         }
         Ok(out)
@@ -139,7 +195,20 @@ impl SuperPointDetector {
         k: usize,
         config: &DecodeConfig,
     ) -> Result<Detections> {
-        let mut det = select(&dense.prob, dense.width, dense.height, nms, k, config);
+        let det = select(&dense.prob, dense.width, dense.height, nms, k, config);
+        self.with_descriptors(dense, det)
+    }
+
+    /// The best `k` keypoints of `dense` under this detector's decoding, without descriptors
+    /// (pixels of the network input). The first `n` of them are the same whatever `k ≥ n` is asked:
+    /// candidates are taken best first and NMS only looks at those taken before.
+    pub fn select(&self, dense: &DenseResult, nms: u32, k: usize) -> Detections {
+        select(&dense.prob, dense.width, dense.height, nms, k, &self.decode)
+    }
+
+    /// `det` (pixels of the network input) with its descriptors sampled from `dense`; unchanged when
+    /// the network has no descriptor head.
+    pub fn with_descriptors(&self, dense: &DenseResult, mut det: Detections) -> Result<Detections> {
         if let Some(desc) = &dense.desc {
             let s = sample_descriptors(desc, &det.points);
             let dim = s.size()[1] as usize;
@@ -148,6 +217,33 @@ impl SuperPointDetector {
         }
         Ok(det)
     }
+}
+
+/// The network's outputs on one padded image `x` `[1, 1, H, W]` (CPU) computed tile by tile:
+/// each tile's forward pass on its rectangle, its core cut out and copied into full-size maps.
+/// Returns `(prob [1, H, W], desc [1, 256, H/8, W/8])` on the CPU, as one pass over `x` would.
+fn forward_tiled(net: &InferenceNet, x: &Tensor, tiles: &[Tile]) -> (Tensor, Option<Tensor>) {
+    let (_, _, h, w) = x.size4().expect("[1, 1, H, W] image");
+    let prob = Tensor::zeros([1, h, w], (Kind::Float, Device::Cpu));
+    let desc = net
+        .arch
+        .descriptor
+        .then(|| Tensor::zeros([1, crate::arch::DESC_DIM, h / 8, w / 8], (Kind::Float, Device::Cpu)));
+    for t in tiles {
+        let [tx, ty, tw, th] = [t.x, t.y, t.width, t.height].map(|v| v as i64);
+        let [cx, cy, cw, ch] = [t.core_x, t.core_y, t.core_width, t.core_height].map(|v| v as i64);
+        let part = x.narrow(2, ty, th).narrow(3, tx, tw).to_device(net.device());
+        let d = net.forward(&part);
+        drop(part);
+        let core = d.prob.narrow(1, cy - ty, ch).narrow(2, cx - tx, cw).to_device(Device::Cpu);
+        prob.narrow(1, cy, ch).narrow(2, cx, cw).copy_(&core);
+        if let (Some(full), Some(td)) = (&desc, &d.desc) {
+            let core =
+                td.narrow(2, (cy - ty) / 8, ch / 8).narrow(3, (cx - tx) / 8, cw / 8).to_device(Device::Cpu);
+            full.narrow(2, cy / 8, ch / 8).narrow(3, cx / 8, cw / 8).copy_(&core);
+        }
+    }
+    (prob, desc)
 }
 
 impl Detector for SuperPointDetector {
@@ -193,20 +289,27 @@ mod tests {
         GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 37 + y * 91 + x * y * 13) % 251) as u8]))
     }
 
-    /// In bf16 a batch gives each image bit for bit what it gets alone (each image has its own
-    /// pass), on images whose content differs from their neighbours'.
-    #[test]
-    fn in_bf16_a_batch_gives_each_image_exactly_what_it_gets_alone() {
+    /// A random MagicLeap-layout SuperPoint (seed `seed`) in bf16, threshold 0; `None` (the test
+    /// skipped, saying why) where the CPU has no native bf16.
+    fn bf16_detector(seed: i64) -> Option<SuperPointDetector> {
         if !test_support::require_bf16_hardware(crate::PrecisionChoice::Bf16.resolve(Device::Cpu)) {
-            return;
+            return None;
         }
-        tch::manual_seed(5);
+        tch::manual_seed(seed);
         let net = SuperPointNet::new(Arch::superpoint(Layout::MagicLeap), Device::Cpu);
         let mut det = SuperPointDetector::new(
             "bf16",
             InferenceNet::new(&net, true).with_precision(crate::Precision::Bf16),
         );
         det.decode.threshold = 0.0;
+        Some(det)
+    }
+
+    /// In bf16 a batch gives each image bit for bit what it gets alone (each image has its own
+    /// pass), on images whose content differs from their neighbours'.
+    #[test]
+    fn in_bf16_a_batch_gives_each_image_exactly_what_it_gets_alone() {
+        let Some(det) = bf16_detector(5) else { return };
         let imgs: Vec<GrayImage> = (0..5u32)
             .map(|k| {
                 GrayImage::from_fn(77, 53, |x, y| {
@@ -345,5 +448,108 @@ mod tests {
                 assert_eq!(full.prob[y * 48 + x], part.prob[y * 44 + x]);
             }
         }
+    }
+
+    /// How far bf16 maps of a tiled frame may lie from the whole frame's: a kernel chosen by shape
+    /// may round an activation the other way (measured on AVX512-BF16: prob 5.3e-4, desc 1.5e-3).
+    const BF16_TILE_TOLERANCE: f32 = 5e-3;
+
+    /// A textured image without the short period of [`noise`]: smooth blobs plus fine noise.
+    fn texture(w: u32, h: u32, salt: u32) -> GrayImage {
+        GrayImage::from_fn(w, h, |x, y| {
+            let (fx, fy) = (x as f32, y as f32);
+            let smooth = 96.0 * ((fx * 0.11 + salt as f32).sin() * (fy * 0.07).cos() + 1.0);
+            let fine = (x.wrapping_mul(2_654_435_761).wrapping_add(y.wrapping_mul(40_503)).wrapping_add(salt)
+                >> 27) as f32;
+            image::Luma([(smooth + 2.0 * fine).min(255.0) as u8])
+        })
+    }
+
+    fn max_abs(a: &[f32], b: &[f32]) -> f32 {
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max)
+    }
+
+    /// Each tile with the network's receptive field around its core computes the core's outputs
+    /// from the same pixels as the whole frame: the stitched maps equal the untiled ones to fp32
+    /// rounding, and so do the detections. With too small a margin the zero padding at the tiles'
+    /// edges shows (the check can fail).
+    #[test]
+    fn a_frame_in_tiles_equals_the_whole_frame() {
+        let mut det = detector();
+        let img = texture(203, 141, 1);
+        let whole = det.dense(&img).unwrap();
+        assert_eq!(whole.tiles, 1);
+        let net = det.net.lock().unwrap();
+        let alone = batch_bytes(&net.arch, net.precision(), 1, 1, 208, 144);
+        let arch = net.arch;
+        drop(net);
+        det.max_memory = MemoryBudget::Bytes(alone / 2);
+        let tiled = det.dense(&img).unwrap();
+        assert!(tiled.tiles >= 2, "the budget must force tiles");
+        assert_eq!((tiled.width, tiled.height), (203, 141));
+        let dp = max_abs(&tiled.prob, &whole.prob);
+        let dd = (tiled.desc.as_ref().unwrap() - whole.desc.as_ref().unwrap()).abs().max().double_value(&[]);
+        assert!(dp <= 1e-5 && dd <= 1e-5, "tiled vs whole: prob {dp:.2e}, desc {dd:.2e}");
+        // the maps differ by rounding only; near-ties of the random network may swap places
+        let (a, b) = (det.decode(&tiled, 4, 200).unwrap(), det.decode(&whole, 4, 200).unwrap());
+        let common = a.points.iter().filter(|p| b.points.contains(p)).count();
+        assert!(common * 100 >= 98 * b.points.len(), "{common} of {} keypoints in common", b.points.len());
+
+        // the same tiles with an 8 px margin: the tiles' zero padding reaches the cores
+        let (x, _, _) = image_tensor(&img, SizeMode::Pad, Device::Cpu).unwrap();
+        let tiles = plan_tiles(&arch, crate::Precision::Fp32, 208, 144, 8, alone / 2).unwrap();
+        let net = det.net.lock().unwrap();
+        let (prob, _) = forward_tiled(&net, &x, &tiles);
+        let short: Vec<f32> =
+            Vec::try_from(prob.narrow(1, 0, 141).narrow(2, 0, 203).contiguous().view([-1])).unwrap();
+        assert!(max_abs(&short, &whole.prob) > 1e-3, "a too small margin went unnoticed");
+    }
+
+    /// An fp32 batch larger than the budget is split into passes that fit; each image gets what
+    /// it gets alone.
+    #[test]
+    fn a_batch_beyond_the_budget_is_split_into_passes() {
+        let mut det = detector();
+        let imgs: Vec<GrayImage> = (0..4).map(|k| texture(64, 48, k)).collect();
+        let refs: Vec<&GrayImage> = imgs.iter().collect();
+        let net = det.net.lock().unwrap();
+        let (arch, p) = (net.arch, net.precision());
+        drop(net);
+        // room for the four results and a pass of two
+        det.max_memory = MemoryBudget::Bytes(batch_bytes(&arch, p, 4, 2, 64, 48));
+        assert_eq!(det.per_pass(&det.net.lock().unwrap(), 4, 64, 48), 2);
+        // four results and a pass of two leave room for more results beside a pass of one
+        assert!(det.images_within_budget(64, 48, 8) >= 4);
+        let one = det.max_memory;
+        det.max_memory = MemoryBudget::Bytes(batch_bytes(&arch, p, 1, 1, 64, 48));
+        assert_eq!(det.images_within_budget(64, 48, 8), 1);
+        det.max_memory = one;
+        for (img, b) in imgs.iter().zip(det.dense_batch(&refs).unwrap()) {
+            let alone = det.dense(img).unwrap();
+            assert!(max_abs(&b.prob, &alone.prob) < 1e-5);
+            assert_eq!(b.tiles, 1);
+            assert!(b.seconds > 0.0);
+        }
+    }
+
+    /// In bf16 the tiles' passes round like the whole frame's except where a kernel's summation
+    /// order changes with the tile's shape: the stitched maps agree within bf16's rounding.
+    #[test]
+    fn in_bf16_a_frame_in_tiles_agrees_with_the_whole_frame() {
+        let Some(mut det) = bf16_detector(3) else { return };
+        let img = texture(203, 141, 2);
+        let whole = det.dense(&img).unwrap();
+        let arch = det.net.lock().unwrap().arch;
+        let alone = batch_bytes(&arch, crate::Precision::Bf16, 1, 1, 208, 144);
+        det.max_memory = MemoryBudget::Bytes(alone / 2);
+        let tiled = det.dense(&img).unwrap();
+        assert!(tiled.tiles >= 2);
+        let dp = max_abs(&tiled.prob, &whole.prob);
+        let dd = (tiled.desc.as_ref().unwrap() - whole.desc.as_ref().unwrap()).abs().max().double_value(&[]);
+        eprintln!("bf16 tiled vs whole: prob {dp:.2e}, desc {dd:.2e}");
+        assert!(
+            dp <= BF16_TILE_TOLERANCE && dd <= f64::from(BF16_TILE_TOLERANCE),
+            "prob {dp:.2e}, desc {dd:.2e}"
+        );
     }
 }

@@ -9,6 +9,8 @@
 //!   (`grid_sample(align_corners=False)` conventions on the 1/8 grid, see [`decode`]).
 //! - [`SuperPointDetector`]: the [`keypoints::Detector`] implementation; any image size (padded or
 //!   cropped to a multiple of 8), keypoints in input-image pixels (`docs/conventions.md` §1).
+//! - [`memory`]: the memory budget of detection, the estimate of a pass's peak, and the tiles
+//!   a frame too large for the budget is split into (stitched outputs equal the whole frame's).
 //! - [`loss`], [`train`], [`adam`]: detector / descriptor losses (both weightings), the trainer of
 //!   every stage ([`Trainer`]: losses, backward and a step of the restorable [`Adam`]).
 //! - [`precision`]: fp32 or bf16 (`auto` = bf16 where the CPU has AMX-BF16 / AVX512-BF16), for
@@ -29,6 +31,7 @@ pub mod detector;
 pub mod device;
 pub mod infer;
 pub mod loss;
+pub mod memory;
 pub mod model;
 pub mod precision;
 pub mod train;
@@ -41,6 +44,7 @@ pub use detector::{SizeMode, SuperPointDetector};
 pub use device::{Compute, ComputeChoice, DeviceChoice};
 pub use infer::{Dense, InferenceNet};
 pub use loss::LossConfig;
+pub use memory::MemoryBudget;
 pub use model::SuperPointNet;
 pub use precision::{Precision, PrecisionChoice};
 /// The `tch` version this crate is built on (devices, tensors for callers).
