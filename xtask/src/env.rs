@@ -14,8 +14,10 @@ use std::process::Command;
 
 /// The torch version tch 0.26 expects.
 pub const TORCH_VERSION: &str = "2.13.0";
-/// Python packages installed into the venv besides torch (reference scripts, sample photographs).
-const PY_EXTRAS: &[&str] = &["numpy", "safetensors", "scikit-image"];
+/// Python packages installed into the venv besides torch (reference scripts, sample photographs,
+/// the Python package's build and tests: maturin, pytest; the ONNX export's check: onnx, onnxruntime).
+const PY_EXTRAS: &[&str] =
+    &["numpy", "safetensors", "scikit-image", "maturin", "pytest", "onnx", "onnxruntime"];
 const APT_PACKAGES: &[&str] = &["libopencv-dev", "clang", "libclang-dev"];
 
 /// Variables to set on every cargo/binary invocation.
@@ -28,6 +30,11 @@ impl Env {
         for (k, v) in &self.vars {
             cmd.env(k, v);
         }
+    }
+
+    /// The value this environment gives `name`, if any.
+    pub fn var(&self, name: &str) -> Option<&str> {
+        self.vars.iter().rev().find(|(k, _)| k == name).map(|(_, v)| v.as_str())
     }
 
     pub fn shell_exports(&self) -> String {

@@ -7,6 +7,7 @@
 //! every command that is not one of the runner's own goes to `fsp`, which owns the list of commands.
 
 mod env;
+mod wheel;
 
 use std::process::{Command, ExitCode};
 
@@ -16,6 +17,7 @@ fn usage() -> String {
          Runner commands:\n  \
          test            Format check, clippy (warnings are errors) and the whole workspace's tests\n  \
          setup           Only prepare libtorch (cached venv) and OpenCV (system packages)\n  \
+         wheel           Build the Python package's wheel into target/wheels (--install: pip-install it into the venv)\n  \
          env             Print shell exports for using cargo/the binaries directly: eval \"$(cargo xtask env)\"\n\n\
          Any other command is a project command: it runs the release `fsp` binary with the arguments\n\
          (`cargo xtask <COMMAND> --help` explains each; the list follows).\n\n\
@@ -41,6 +43,7 @@ fn main() -> ExitCode {
         "setup" => env::prepare().map(|_| ()),
         "env" => env::prepare().map(|e| print!("{}", e.shell_exports())),
         "test" => run_tests(rest),
+        "wheel" => wheel::run(rest),
         _ => run_fsp(&args),
     };
     match result {
@@ -69,15 +72,18 @@ fn status(mut cmd: Command, what: &str) -> Result<(), String> {
 fn run_tests(rest: &[String]) -> Result<(), String> {
     if rest.iter().any(|a| a == "-h" || a == "--help") {
         println!(
-            "cargo xtask test [--no-lint] [-- ARGS]\n\n\
+            "cargo xtask test [--no-lint | --python] [-- ARGS]\n\n\
              Prepares libtorch and OpenCV, then runs `cargo fmt --check`, `cargo clippy --workspace\n\
-             --all-targets -D warnings` and `cargo test --workspace` (ARGS go to cargo test), and lists\n\
-             the tests that skipped something (a fixture, the Python environment or bf16 hardware\n\
-             missing; under CI=true a missing fixture or Python fails instead)."
+             --all-targets -D warnings` and `cargo test --workspace` (ARGS go to cargo test), then\n\
+             builds the Python package (dev profile), installs it into the venv and runs its pytest\n\
+             suite (python/tests), and lists the tests that skipped something (a fixture, the Python\n\
+             environment or bf16 hardware missing; under CI=true a missing fixture or Python fails\n\
+             instead). --python runs only the Python package's step."
         );
         return Ok(());
     }
-    let lint = !rest.iter().any(|a| a == "--no-lint");
+    let python_only = rest.iter().any(|a| a == "--python");
+    let lint = !python_only && !rest.iter().any(|a| a == "--no-lint");
     let extra: Vec<&String> = rest.iter().skip_while(|a| *a != "--").skip(1).collect();
     let e = env::prepare()?;
     if lint {
@@ -99,7 +105,10 @@ fn run_tests(rest: &[String]) -> Result<(), String> {
     let skips = std::env::temp_dir().join(format!("fsp-test-skips-{}.log", std::process::id()));
     let _ = std::fs::remove_file(&skips);
     test.env(SKIP_LOG_ENV, &skips);
-    let result = status(test, "cargo test");
+    let mut result = if python_only { Ok(()) } else { status(test, "cargo test") };
+    if result.is_ok() {
+        result = wheel::pytest(&e, &skips);
+    }
     match std::fs::read_to_string(&skips) {
         Ok(text) => eprint!("{}", skip_summary(&text)),
         Err(_) if result.is_ok() => eprintln!("[xtask] no test skipped"),

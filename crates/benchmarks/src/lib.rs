@@ -10,6 +10,8 @@
 //!   `timing.json`, figures ([`BenchReport::write`]).
 //! - [`Progress`]: how a caller follows the run (the library draws no progress bar).
 //! - [`data_used`]: the data of a report in words — its name, the images used, copies among them.
+//! - [`run`]: a whole run from one configuration (one field per flag of the CLI): data, methods,
+//!   evaluation, comparisons, the sealed split's log and the report folder.
 //! - [`sealed`]: the log of the sealed test split — every evaluation on it recorded, weights
 //!   evaluated once.
 //! - [`shipped`]: the networks the project ships (`data/`), which `--methods` names
@@ -39,6 +41,7 @@ pub mod pose;
 mod progress;
 pub mod report;
 mod robotcar;
+pub mod run;
 pub mod sealed;
 pub mod shipped;
 mod warp_figure;

@@ -108,18 +108,28 @@ impl MaskSource {
                         frame[1]
                     );
                 }
-                let found = image_circle(&grey, camera, DEFAULT_EROSION_PX)
-                    .with_context(|| format!("--mask auto from {}", first.display()))?;
-                let name = format!("auto ({})", first.display());
-                ensure_allows_a_pixel(&found.mask.to_image(), &name)?;
-                Ok(LoadedMask {
-                    image: found.mask.to_image(),
-                    name: format!("auto ({})", first.display()),
-                    auto: Some((first.to_path_buf(), found)),
-                })
+                let (image, name, found) = auto_mask(&grey, &first.display(), camera)?;
+                Ok(LoadedMask { image, name, auto: Some((first.to_path_buf(), found)) })
             }
         }
     }
+}
+
+/// The `auto` mask of a decoded frame `grey` (named `image` in messages): its image circle within
+/// `camera`'s valid pixels (when given; of the frame's size), eroded by the protocols' 4 px, as a
+/// 0 / 255 mask; with its name for messages (`auto (IMAGE)`) and what was found. A mask that allows
+/// no pixel is refused.
+pub fn auto_mask(
+    grey: &GrayImage,
+    image: &dyn std::fmt::Display,
+    camera: Option<&dyn Camera>,
+) -> Result<(GrayImage, String, ImageCircle)> {
+    let found = image_circle(grey, camera, DEFAULT_EROSION_PX)
+        .with_context(|| format!("--mask auto from {image}"))?;
+    let name = format!("auto ({image})");
+    let mask = found.mask.to_image();
+    ensure_allows_a_pixel(&mask, &name)?;
+    Ok((mask, name, found))
 }
 
 /// A mask that allows no pixel would make every command that uses it measure or write nothing:

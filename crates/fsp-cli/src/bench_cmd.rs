@@ -5,12 +5,9 @@ use crate::adapt_cmd::Crop;
 use crate::compute_args::ComputeArgs;
 use crate::progress::Bars;
 use crate::size::parse_wxh_16;
-use anyhow::{Context, Result};
-use benchmarks::sealed::SealedGate;
-use benchmarks::{
-    BenchReport, Execution, FisheyeSource, HpatchesData, HpatchesProtocol, MaskSource, MethodOptions,
-    Methods, ResizeMode, RobotcarData, RobotcarInputs, RobotcarProtocol, METHODS_HELP,
-};
+use anyhow::Result;
+use benchmarks::run::{HpatchesRun, RobotcarRun, RunCommon, RunOutcome};
+use benchmarks::{MaskSource, ResizeMode, METHODS_HELP};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -68,19 +65,22 @@ pub struct CommonArgs {
 }
 
 impl CommonArgs {
-    /// The options every method of the run is made with.
-    pub fn method_options(&self) -> MethodOptions {
-        MethodOptions { compute: self.compute.choice(), subpixel: self.subpixel }
+    /// The library's options of both benchmarks.
+    pub fn run(&self) -> RunCommon {
+        RunCommon {
+            methods: self.methods.clone(),
+            eps: self.eps,
+            border: self.border,
+            out: self.out.clone(),
+            compute: self.compute.choice(),
+            subpixel: self.subpixel,
+            jobs: self.jobs,
+            seed: self.seed,
+            figures: self.figures,
+            compare: self.compare.clone(),
+            compare_seeds: self.compare_seeds.clone(),
+        }
     }
-}
-
-/// Every `--compare` and `--compare-seeds` name is one of the methods (checked before anything is
-/// evaluated).
-fn check_comparisons(c: &CommonArgs, methods: &Methods) -> Result<()> {
-    for (a, b) in c.compare.iter().chain(c.compare_seeds.iter().flatten()) {
-        methods.check_comparison(a, b)?;
-    }
-    Ok(())
 }
 
 /// `A1:B1,A2:B2,…` → the pairs, at least two.
@@ -125,17 +125,14 @@ pub struct BenchHpatchesArgs {
 }
 
 impl BenchHpatchesArgs {
-    pub fn protocol(&self) -> HpatchesProtocol {
-        let c = &self.common;
-        HpatchesProtocol {
+    pub fn run(&self) -> HpatchesRun {
+        HpatchesRun {
+            hpatches: self.hpatches.clone(),
+            max_sequences: self.max_sequences,
             rep_size: self.rep_size,
             hc_size: self.hc_size,
             resize: self.resize,
-            eps: c.eps,
-            border: c.border,
-            seed: c.seed,
-            figures: c.figures,
-            ..Default::default()
+            common: self.common.run(),
         }
     }
 }
@@ -143,11 +140,8 @@ impl BenchHpatchesArgs {
 pub fn bench_hpatches(args: BenchHpatchesArgs) -> Result<()> {
     let c = &args.common;
     let bars = Bars::new(c.quiet);
-    let data = HpatchesData::open(args.hpatches.as_deref(), args.max_sequences, c.seed, &bars)?;
-    let methods = Methods::parse(&c.methods, c.method_options())?;
-    check_comparisons(c, &methods)?;
-    let report = benchmarks::bench_hpatches(&args.protocol(), &methods, &data, &execution(c, &bars))?;
-    publish(report, c, None)
+    let done = benchmarks::run::run_hpatches(&args.run(), &bars)?;
+    show(done, c)
 }
 
 /// Which split of the fisheye set `eval-robotcar` evaluates when no folder is given.
@@ -157,6 +151,15 @@ pub enum EvalSplit {
     Development,
     /// The sealed test split: once per shipped model, every use logged (--sealed-log).
     Sealed,
+}
+
+impl EvalSplit {
+    fn split(self) -> benchmarks::run::EvalSplit {
+        match self {
+            EvalSplit::Development => benchmarks::run::EvalSplit::Development,
+            EvalSplit::Sealed => benchmarks::run::EvalSplit::Sealed,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -227,64 +230,37 @@ pub struct EvalRobotcarArgs {
 }
 
 impl EvalRobotcarArgs {
-    pub fn protocol(&self) -> RobotcarProtocol {
-        let c = &self.common;
-        RobotcarProtocol {
+    pub fn run(&self) -> RobotcarRun {
+        RobotcarRun {
+            robotcar: self.robotcar.clone(),
+            models: self.models.clone(),
+            camera: self.camera.clone(),
+            images: self.images.clone(),
+            split: self.split.map(EvalSplit::split),
+            sealed_log: self.sealed_log.clone(),
+            sealed_reuse: self.sealed_reuse,
+            command: benchmarks::sealed::command_line(
+                std::env::args_os().map(|a| a.to_string_lossy().into_owned()),
+            ),
             count: self.count,
             pairs_per_image: self.pairs_per_image,
-            rep_side: self.rep_side,
-            match_side: self.match_side,
-            eps: c.eps,
-            border: c.border,
-            seed: c.seed,
-            figures: c.figures,
-            ..Default::default()
-        }
-    }
-
-    pub fn inputs(&self) -> Result<RobotcarInputs> {
-        let source = match (&self.robotcar, &self.images) {
-            (Some(dir), _) => FisheyeSource::Robotcar {
-                images: dir.clone(),
-                models: self.models.clone().context("--robotcar needs --models")?,
-                camera: self.camera.clone().unwrap_or_else(|| "mono_left".into()),
-            },
-            (None, Some(dir)) => FisheyeSource::Images {
-                images: dir.clone(),
-                camera: self
-                    .camera
-                    .as_ref()
-                    .map(PathBuf::from)
-                    .context("--images needs --camera CAMERA_FILE")?,
-            },
-            (None, None) => match self.split {
-                Some(EvalSplit::Sealed) => FisheyeSource::SealedSet,
-                Some(EvalSplit::Development) | None => FisheyeSource::FisheyeSet,
-            },
-        };
-        Ok(RobotcarInputs {
-            source,
             test_bank: self.test_bank.clone(),
             train_bank: self.train_bank.clone(),
             export_pairs: self.export_pairs.clone(),
             mask: self.mask.clone(),
             framing: self.crop.framing(),
-        })
+            rep_side: self.rep_side,
+            match_side: self.match_side,
+            common: self.common.run(),
+        }
     }
 }
 
 pub fn eval_robotcar(args: EvalRobotcarArgs) -> Result<()> {
     let c = &args.common;
     let bars = Bars::new(c.quiet);
-    let protocol = args.protocol();
-    let data = RobotcarData::open(&args.inputs()?, &protocol)?;
-    let methods = Methods::parse(&c.methods, c.method_options())?;
-    check_comparisons(c, &methods)?;
-    let command =
-        benchmarks::sealed::command_line(std::env::args_os().map(|a| a.to_string_lossy().into_owned()));
-    let gate = SealedGate::admit(&args.sealed_log, &methods, &data, &command, &c.out, args.sealed_reuse)?;
-    let report = benchmarks::eval_robotcar(&protocol, &methods, &data, &execution(c, &bars))?;
-    publish(report, c, gate)
+    let done = benchmarks::run::run_robotcar(&args.run(), &bars)?;
+    show(done, c)
 }
 
 #[derive(Args)]
@@ -349,8 +325,8 @@ impl EvalPoseArgs {
 pub fn eval_pose(args: EvalPoseArgs) -> Result<()> {
     let c = &args.common;
     let bars = Bars::new(c.quiet);
-    let methods = Methods::parse(&c.methods, c.method_options())?;
-    check_comparisons(c, &methods)?;
+    let run = c.run();
+    let methods = run.methods()?;
     let protocol = args.protocol();
     let inputs = benchmarks::PoseInputs {
         pairs_dir: args.pairs_dir.clone(),
@@ -358,35 +334,19 @@ pub fn eval_pose(args: EvalPoseArgs) -> Result<()> {
         no_install: args.no_install,
     };
     let data = benchmarks::PoseData::open(&inputs, &protocol)?;
-    let report = benchmarks::eval_pose(&protocol, &methods, &data, &execution(c, &bars))?;
-    publish(report, c, None)
+    let execution = benchmarks::Execution { jobs: c.jobs, progress: &bars };
+    let report = benchmarks::eval_pose(&protocol, &methods, &data, &execution)?;
+    show(benchmarks::run::publish(report, &run, None)?, c)
 }
 
-fn execution<'a>(c: &CommonArgs, bars: &'a Bars) -> Execution<'a> {
-    Execution { jobs: c.jobs, progress: bars }
-}
-
-/// Add the comparisons, log an evaluation of the sealed split (`sealed`), write the report
-/// directory, then print `report.md`.
-fn publish(mut report: BenchReport, c: &CommonArgs, sealed: Option<SealedGate>) -> Result<()> {
-    for (a, b) in &c.compare {
-        report.add_comparison(a, b)?;
-    }
-    for study in &c.compare_seeds {
-        report.add_seed_study(study)?;
-    }
-    if let Some(gate) = sealed {
-        let log = gate.log.path().to_path_buf();
-        gate.record()?;
-        if !c.quiet {
+/// Print what a written run says: that the sealed split's log recorded it, then `report.md`.
+fn show(done: RunOutcome, c: &CommonArgs) -> Result<()> {
+    if !c.quiet {
+        if let Some(log) = &done.sealed_log {
             eprintln!("sealed test split: this evaluation is logged in {}", log.display());
         }
-    }
-    let out = &c.out;
-    report.write(out)?;
-    if !c.quiet {
-        crate::stdout::print(&report.markdown)?;
-        eprintln!("report written to {}", benchmarks::shown_path(out));
+        crate::stdout::print(&done.report.markdown)?;
+        eprintln!("report written to {}", benchmarks::shown_path(&c.out));
     }
     Ok(())
 }

@@ -7,6 +7,7 @@ mod bench_cmd;
 mod camera_cmd;
 mod compute_args;
 mod demo_cmd;
+mod export_cmd;
 mod fisheye_set_cmd;
 mod mask_cmd;
 mod net_cmd;
@@ -53,6 +54,8 @@ enum Cmd {
     Detect(net_cmd::DetectArgs),
     /// Draw mutual-nearest-neighbour matches between two images.
     Match(net_cmd::MatchArgs),
+    /// Export SuperPoint weights as an ONNX graph: probability map and dense descriptors.
+    ExportOnnx(export_cmd::ExportOnnxArgs),
     /// Generate the synthetic-shapes dataset.
     Shapes(shapes_cmd::ShapesArgs),
     /// Repeatability and homography correctness on HPatches (the paper's Tables 1 and 2).
@@ -135,6 +138,7 @@ pub fn main() -> ExitCode {
         Cmd::MakeMask(a) => mask_cmd::make_mask(a),
         Cmd::Detect(a) => net_cmd::detect(a),
         Cmd::Match(a) => net_cmd::match_images(a),
+        Cmd::ExportOnnx(a) => export_cmd::export_onnx(a),
         Cmd::Shapes(a) => shapes_cmd::shapes(a),
         Cmd::BenchHpatches(a) => bench_cmd::bench_hpatches(a),
         Cmd::EvalRobotcar(a) => bench_cmd::eval_robotcar(a),

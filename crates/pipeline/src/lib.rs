@@ -9,6 +9,8 @@
 //!   and npz (and a figure) per image, keypoints in input-image pixels.
 //! - [`matching`]: matching two images or the consecutive frames of a sequence — descriptor
 //!   matches, RANSAC verification, one JSON, npz and figure per pair, `sequence.csv`.
+//! - [`in_memory`]: detection and matching on decoded images, the results returned instead of
+//!   written (what the Python package calls).
 //! - [`demo`]: the demo sequence — both training modes on the sample data, then both benchmarks
 //!   with the shipped models beside them.
 //! - [`shipped`]: where the networks the project ships are (`data/`; re-exported from `benchmarks`).
@@ -16,6 +18,7 @@
 //!   set or its sealed test split.
 //! - [`warp`]: a LUT folder of random fisheye warps, one warp applied to an image, Figure 3 for it.
 //! - [`mask`]: the keypoint mask of a frame's image circle, written as a PNG.
+//! - [`export`]: a weights file as an ONNX graph (`onnx_export`), written atomically.
 //!
 //! This is the one crate that knows both `adaptation` and `training`; neither of them knows the
 //! other.
@@ -51,6 +54,8 @@ pub mod config;
 pub mod data;
 pub mod demo;
 pub mod detect;
+pub mod export;
+pub mod in_memory;
 pub mod mask;
 pub mod matching;
 /// Where the networks the project ships are: `benchmarks::shipped`, the one resolver that
